@@ -20,6 +20,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from hri_sim.tags import _kernels
 from hri_sim.tags.family import TagFamily
 
 __all__ = ["Ellipse", "FitResult", "fit_tag", "basis_table"]
@@ -48,6 +49,8 @@ _LOG_S0 = math.log(_S_GRID[0])
 # Spread of the blur index across a window (grid steps) below which one table slice serves all.
 _ONE_BLUR_SPREAD = 0.3
 _S_SCALE = (len(_S_GRID) - 1) / (math.log(_S_GRID[-1]) - math.log(_S_GRID[0]))
+# The tables' axes as the compiled kernels take them.
+_TABLE_AXES = (_RHO_MAX, float(_S_GRID[0]), float(_S_GRID[-1]), _LOG_S0, _S_SCALE, _ONE_BLUR_SPREAD)
 
 
 @dataclass(frozen=True)
@@ -149,62 +152,17 @@ def _derivative_tables(family: TagFamily) -> tuple[np.ndarray, np.ndarray]:
 
 def _model_jacobian(family: TagFamily, xs, ys, ell: Ellipse, sigma: float, beta: np.ndarray) -> np.ndarray:
     """Analytic derivative of the fitted model ``X beta`` with respect to
-    ``(cx, cy, a, b, angle, log sigma, k1, k2)`` at fixed linear coefficients: shape ``(n, 8)``."""
-    rho, u, v, dx, dy, u0, v0, w = _rho(xs, ys, ell)
-    rs = np.maximum(rho, 1e-9)
-    centre = rho <= 1e-9
-    cu, sv = np.where(centre, 1.0, u / rs), np.where(centre, 0.0, v / rs)
-    r_dir2 = (ell.a * cu) ** 2 + (ell.b * sv) ** 2
-    r_dir = np.sqrt(r_dir2) / w
-    # (np.minimum/np.maximum: np.clip's dispatch costs more than the arithmetic on small windows)
-    ls = np.log(np.minimum(np.maximum(sigma / r_dir, _S_GRID[0]), _S_GRID[-1]))
-    fs = (ls - _LOG_S0) * _S_SCALE
-    i0 = np.minimum(fs.astype(int), len(_S_GRID) - 2)
-    ws = fs - i0
-    fr = np.minimum(rho, _RHO_MAX * 0.9999) * ((_N_RHO - 1) / _RHO_MAX)
-    j0 = fr.astype(int)
-    wr = fr - j0
-    b = beta[3:]
-    out = []
-    one_blur = fs.max() - fs.min() < _ONE_BLUR_SPREAD
-    for tab in _derivative_tables(family):
-        if one_blur:
-            f = float(fs.mean())
-            i = min(int(f), len(_S_GRID) - 2)
-            sl = (tab[i, :, :len(b)] + (tab[i + 1, :, :len(b)] - tab[i, :, :len(b)]) * (f - i)) @ b
-            out.append(sl[j0] + (sl[j0 + 1] - sl[j0]) * wr)
-            continue
-        tb = tab[:, :, :len(b)] @ b  # (S, RHO)
-        t00, t01 = tb[i0, j0], tb[i0, j0 + 1]
-        t10, t11 = tb[i0 + 1, j0], tb[i0 + 1, j0 + 1]
-        out.append((t00 + (t01 - t00) * wr) * (1 - ws) + (t10 + (t11 - t10) * wr) * ws)
-    g_rho, g_logs = out
-    c, s = math.cos(ell.angle), math.sin(ell.angle)
-    a, bb = ell.a, ell.b
-    one = np.ones_like(u0)
-    zero = np.zeros_like(u0)
-    # d(u0, v0) / d(cx, cy, a, b, angle)
-    du0 = np.stack([-c / a * one, -s / a * one, -u0 / a, zero, v0 * bb / a], 1)
-    dv0 = np.stack([s / bb * one, -c / bb * one, zero, -v0 / bb, -u0 * a / bb], 1)
-    k1, k2 = ell.k1, ell.k2
-    w2 = w * w
-    du = (1 / w - u0 * k1 / w2)[:, None] * du0 + (-u0 * k2 / w2)[:, None] * dv0
-    dv = (-v0 * k1 / w2)[:, None] * du0 + (1 / w - v0 * k2 / w2)[:, None] * dv0
-    drho = cu[:, None] * du + sv[:, None] * dv
-    J = np.empty((len(rho), 8))
-    J[:, :5] = g_rho[:, None] * drho
-    # The blur in radius units, sigma / r_dir, also moves with the axes.
-    J[:, 2] -= g_logs * (a * cu ** 2) / r_dir2
-    J[:, 3] -= g_logs * (bb * sv ** 2) / r_dir2
-    J[:, 5] = g_logs
-    # d rho / d k: q = q0 / w
-    drho_k1 = -(cu * u0 + sv * v0) * u0 / w2
-    drho_k2 = -(cu * u0 + sv * v0) * v0 / w2
-    J[:, 6] = g_rho * drho_k1
-    J[:, 7] = g_rho * drho_k2
-    scale = max(a, 1.0)
-    J[:, 0] -= beta[1] / scale
-    J[:, 1] -= beta[2] / scale
+    ``(cx, cy, a, b, angle, log sigma, k1, k2)`` at fixed linear coefficients: shape ``(n, 8)``.
+
+    The blurred columns move with each pixel's normalised radius (table derivative in radius)
+    and with its blur in radius units (derivative in log blur), which itself depends on the
+    axes along the pixel's direction; the plane terms ``x, y`` move with the centre.
+    """
+    d_rho, d_logs = _derivative_tables(family)
+    J = np.empty((len(xs), 8))
+    _kernels.model_jacobian(d_rho, d_logs, np.ascontiguousarray(xs, float), np.ascontiguousarray(ys, float),
+                            *_geometry_args(ell), float(sigma), np.ascontiguousarray(beta, dtype=float),
+                            *_TABLE_AXES, J)
     return J
 
 
@@ -219,62 +177,45 @@ def _window_pixels(gray: np.ndarray, ell: Ellipse, window: float):
     ys, xs = np.mgrid[y0:y1, x0:x1]
     xs = xs.ravel() + 0.5
     ys = ys.ravel() + 0.5
-    rho = _rho(xs, ys, ell)[0]
+    rho = _rho(xs, ys, ell)
     sel = rho < window
     if sel.sum() < 12:
         return None
     return xs[sel], ys[sel], gray[y0:y1, x0:x1].ravel()[sel].astype(float)
 
 
-def _rho(xs, ys, ell: Ellipse):
-    """Canonical radius of each pixel and the intermediate terms the Jacobian needs."""
+def _rho(xs, ys, ell: Ellipse) -> np.ndarray:
+    """Canonical radius of each pixel centre (1 at the disc's outer edge)."""
     dx, dy = xs - ell.cx, ys - ell.cy
     c, s = math.cos(ell.angle), math.sin(ell.angle)
-    u0 = (dx * c + dy * s) / ell.a
-    v0 = (-dx * s + dy * c) / ell.b
-    if ell.k1 == 0.0 and ell.k2 == 0.0:
-        w = np.ones_like(u0)
-        u, v = u0, v0
-    else:
-        w = np.maximum(1.0 + ell.k1 * u0 + ell.k2 * v0, 0.2)
-        u, v = u0 / w, v0 / w
-    return np.hypot(u, v), u, v, dx, dy, u0, v0, w
+    u = (dx * c + dy * s) / ell.a
+    v = (-dx * s + dy * c) / ell.b
+    if ell.k1 != 0.0 or ell.k2 != 0.0:
+        w = np.maximum(1.0 + ell.k1 * u + ell.k2 * v, 0.2)
+        u, v = u / w, v / w
+    return np.hypot(u, v)
 
 
 def _columns(family: TagFamily, xs, ys, ell: Ellipse, sigma: float) -> tuple[np.ndarray, np.ndarray]:
-    """Design matrix ``[1, x, y, grey, harmonics...]`` of the imaged model at these pixels."""
-    rho, u, v, dx, dy, _, _, w = _rho(xs, ys, ell)
-    rs = np.maximum(rho, 1e-9)
-    # Radial pixel scale along each pixel's direction: sqrt(a² cos² + b² sin²) of its angle,
-    # magnified by the perspective where the plane comes nearer (w < 1).
-    r_dir = np.sqrt((ell.a * u / rs) ** 2 + (ell.b * v / rs) ** 2)
-    r_dir = np.where(rho > 1e-9, r_dir, math.sqrt(ell.a * ell.b)) / w
+    """Design matrix ``[1, x, y, grey, harmonics...]`` of the imaged model at these pixels.
+
+    Each pixel samples the blurred tables at its normalised radius and at its blur in radius
+    units: ``sigma`` over the disc's radial pixel scale along the pixel's direction,
+    ``sqrt(a² cos² + b² sin²)`` of its angle, magnified where the plane comes nearer (w < 1).
+    Returns ``(X, rho)``; ``x, y`` are offsets from the centre over ``max(a, 1)``.
+    """
     table = basis_table(family)
-    ls = np.log(np.minimum(np.maximum(sigma / r_dir, _S_GRID[0]), _S_GRID[-1]))
-    fs = (ls - _LOG_S0) * _S_SCALE
-    i0 = np.minimum(fs.astype(int), len(_S_GRID) - 2)
-    ws = (fs - i0)[:, None]
-    fr = np.minimum(rho, _RHO_MAX * 0.9999) * ((_N_RHO - 1) / _RHO_MAX)
-    j0 = fr.astype(int)
-    wr = (fr - j0)[:, None]
-    if fs.max() - fs.min() < _ONE_BLUR_SPREAD:
-        # Nearly round discs see one blur (in radius units) everywhere: interpolate one slice.
-        f = float(fs.mean())
-        i = min(int(f), len(_S_GRID) - 2)
-        sl = table[i] + (table[i + 1] - table[i]) * (f - i)
-        t0 = sl[j0]
-        cols = t0 + (sl[j0 + 1] - t0) * wr
-    else:
-        t00, t01 = table[i0, j0], table[i0, j0 + 1]
-        t10, t11 = table[i0 + 1, j0], table[i0 + 1, j0 + 1]
-        cols = (t00 + (t01 - t00) * wr) * (1 - ws) + (t10 + (t11 - t10) * wr) * ws
-    scale = max(ell.a, 1.0)
-    X = np.empty((len(rho), 3 + cols.shape[1]))
-    X[:, 0] = 1.0
-    X[:, 1] = dx / scale
-    X[:, 2] = dy / scale
-    X[:, 3:] = cols
+    X = np.empty((len(xs), 3 + table.shape[2]))
+    rho = np.empty(len(xs))
+    _kernels.design_matrix(table, np.ascontiguousarray(xs, float), np.ascontiguousarray(ys, float),
+                           *_geometry_args(ell), float(sigma), *_TABLE_AXES, X, rho)
     return X, rho
+
+
+def _geometry_args(ell: Ellipse) -> tuple[float, ...]:
+    # Plain floats, so the kernels are compiled for one signature only.
+    return (float(ell.cx), float(ell.cy), float(ell.a), float(ell.b), float(ell.angle), float(ell.k1),
+            float(ell.k2))
 
 
 def _solve(X: np.ndarray, y: np.ndarray):

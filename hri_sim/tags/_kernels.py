@@ -1,0 +1,209 @@
+"""Compiled inner loops of the decoder: the imaged model's design matrix and its Jacobian.
+
+A fit evaluates the blurred model at a few hundred pixels some thirty times (the coarse search,
+every Levenberg–Marquardt trial, the blur checks); written as whole-array NumPy expressions each
+evaluation is some forty small array operations whose dispatch costs more than the arithmetic.
+Here each is one pass over the pixels, compiled by Numba (cached on disk after the first run).
+The functions mirror the maths documented in :mod:`hri_sim.tags.decode`, which owns the tables
+and calls them; they take plain arrays and floats so that Numba compiles each once.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["design_matrix", "model_jacobian"]
+
+_TINY = 1e-9
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _pixel_geometry(x, y, cx, cy, a, b, c, s, k1, k2, projective):
+    """``(rho, u, v, dx, dy, u0, v0, w)`` of one pixel centre (see ``decode.Ellipse``)."""
+    dx = x - cx
+    dy = y - cy
+    u0 = (dx * c + dy * s) / a
+    v0 = (-dx * s + dy * c) / b
+    if projective:
+        w = 1.0 + k1 * u0 + k2 * v0
+        if w < 0.2:
+            w = 0.2
+        u = u0 / w
+        v = v0 / w
+    else:
+        w = 1.0
+        u = u0
+        v = v0
+    return math.hypot(u, v), u, v, dx, dy, u0, v0, w
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _blur_index(sigma, r_dir, s_lo, s_hi, log_s0, s_scale):
+    t = sigma / r_dir
+    if t < s_lo:
+        t = s_lo
+    if t > s_hi:
+        t = s_hi
+    return (math.log(t) - log_s0) * s_scale
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_lo, s_hi, log_s0, s_scale,
+                  one_blur_spread, X, rho):
+    """Fill ``X`` (n, 3 + C) with ``[1, dx/scale, dy/scale, table columns]`` and ``rho`` (n,).
+
+    ``table`` is (S, R, C): blurred columns per normalised blur (log-spaced) and radius. Each
+    pixel's column values are interpolated bilinearly in (log blur, radius); when the blur index
+    spreads less than ``one_blur_spread`` grid steps over the window, one blur (the mean index)
+    serves every pixel, as for a nearly round disc.
+    """
+    n = xs.shape[0]
+    n_s, n_r, n_c = table.shape
+    c = math.cos(angle)
+    s = math.sin(angle)
+    projective = k1 != 0.0 or k2 != 0.0
+    scale = a if a > 1.0 else 1.0
+    r_step = (n_r - 1) / rho_max
+    rho_cap = rho_max * 0.9999
+    fs = np.empty(n)
+    jr = np.empty(n, np.int64)
+    wr = np.empty(n)
+    f_lo = 1e300
+    f_hi = -1e300
+    f_sum = 0.0
+    for p in range(n):
+        r, u, v, dx, dy, _, _, w = _pixel_geometry(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective)
+        rho[p] = r
+        if r > _TINY:
+            r_dir = math.sqrt((a * u / r) ** 2 + (b * v / r) ** 2) / w
+        else:
+            r_dir = math.sqrt(a * b) / w
+        f = _blur_index(sigma, r_dir, s_lo, s_hi, log_s0, s_scale)
+        fs[p] = f
+        f_sum += f
+        f_lo = min(f_lo, f)
+        f_hi = max(f_hi, f)
+        fr = min(r, rho_cap) * r_step
+        j = int(fr)
+        jr[p] = j
+        wr[p] = fr - j
+        X[p, 0] = 1.0
+        X[p, 1] = dx / scale
+        X[p, 2] = dy / scale
+    if n > 0 and f_hi - f_lo < one_blur_spread:
+        f = f_sum / n
+        i = min(int(f), n_s - 2)
+        t = f - i
+        for p in range(n):
+            j = jr[p]
+            q = wr[p]
+            for k in range(n_c):
+                lo = table[i, j, k] + (table[i + 1, j, k] - table[i, j, k]) * t
+                hi = table[i, j + 1, k] + (table[i + 1, j + 1, k] - table[i, j + 1, k]) * t
+                X[p, 3 + k] = lo + (hi - lo) * q
+    else:
+        for p in range(n):
+            f = fs[p]
+            i = min(int(f), n_s - 2)
+            t = f - i
+            j = jr[p]
+            q = wr[p]
+            for k in range(n_c):
+                t00 = table[i, j, k]
+                t01 = table[i, j + 1, k]
+                t10 = table[i + 1, j, k]
+                t11 = table[i + 1, j + 1, k]
+                X[p, 3 + k] = (t00 + (t01 - t00) * q) * (1.0 - t) + (t10 + (t11 - t10) * q) * t
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _interp_dot(tab, i, t, j, q, b):
+    """Bilinear interpolation of ``tab[:, :, :len(b)] @ b`` at blur index ``i + t``, radius ``j + q``."""
+    acc = 0.0
+    for k in range(b.shape[0]):
+        t00 = tab[i, j, k]
+        t01 = tab[i, j + 1, k]
+        t10 = tab[i + 1, j, k]
+        t11 = tab[i + 1, j + 1, k]
+        acc += ((t00 + (t01 - t00) * q) * (1.0 - t) + (t10 + (t11 - t10) * q) * t) * b[k]
+    return acc
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, beta, rho_max, s_lo, s_hi,
+                   log_s0, s_scale, one_blur_spread, J):
+    """Fill ``J`` (n, 8) with d(model)/d(cx, cy, a, b, angle, log sigma, k1, k2) at fixed ``beta``.
+
+    ``beta`` is ``[offset, x slope, y slope, grey, harmonics...]`` (the first columns of the
+    design matrix); ``d_rho`` and ``d_logs`` are the tables' derivatives in normalised radius and
+    in log blur.
+    """
+    n = xs.shape[0]
+    n_s, n_r, _ = d_rho.shape
+    c = math.cos(angle)
+    s = math.sin(angle)
+    projective = k1 != 0.0 or k2 != 0.0
+    scale = a if a > 1.0 else 1.0
+    r_step = (n_r - 1) / rho_max
+    rho_cap = rho_max * 0.9999
+    coef = beta[3:]
+    # The plane terms are offsets over max(a, 1), so they move with a too.
+    plane_a = 1.0 / (a * a) if a > 1.0 else 0.0
+    fs = np.empty(n)
+    f_lo = 1e300
+    f_hi = -1e300
+    f_sum = 0.0
+    cus = np.empty(n)
+    svs = np.empty(n)
+    for p in range(n):
+        r, u, v, _, _, _, _, w = _pixel_geometry(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective)
+        if r <= _TINY:
+            cu, sv = 1.0, 0.0
+        else:
+            cu, sv = u / r, v / r
+        cus[p] = cu
+        svs[p] = sv
+        r_dir = math.sqrt((a * cu) ** 2 + (b * sv) ** 2) / w
+        f = _blur_index(sigma, r_dir, s_lo, s_hi, log_s0, s_scale)
+        fs[p] = f
+        f_sum += f
+        f_lo = min(f_lo, f)
+        f_hi = max(f_hi, f)
+    one_blur = n > 0 and f_hi - f_lo < one_blur_spread
+    f_mean = f_sum / n if n > 0 else 0.0
+    for p in range(n):
+        r, u, v, dx, dy, u0, v0, w = _pixel_geometry(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective)
+        cu = cus[p]
+        sv = svs[p]
+        fr = min(r, rho_cap) * r_step
+        j = int(fr)
+        q = fr - j
+        f = f_mean if one_blur else fs[p]
+        i = min(int(f), n_s - 2)
+        t = f - i
+        g_rho = _interp_dot(d_rho, i, t, j, q, coef)
+        g_logs = _interp_dot(d_logs, i, t, j, q, coef)
+        w2 = w * w
+        # d(u0, v0) / d(cx, cy, a, b, angle), then through the projective division.
+        du0_0, du0_1, du0_2, du0_3, du0_4 = -c / a, -s / a, -u0 / a, 0.0, v0 * b / a
+        dv0_0, dv0_1, dv0_2, dv0_3, dv0_4 = s / b, -c / b, 0.0, -v0 / b, -u0 * a / b
+        uu = 1.0 / w - u0 * k1 / w2
+        uv = -u0 * k2 / w2
+        vu = -v0 * k1 / w2
+        vv = 1.0 / w - v0 * k2 / w2
+        ru = cu * uu + sv * vu
+        rv = cu * uv + sv * vv
+        J[p, 0] = g_rho * (ru * du0_0 + rv * dv0_0) - beta[1] / scale
+        J[p, 1] = g_rho * (ru * du0_1 + rv * dv0_1) - beta[2] / scale
+        r_dir2 = (a * cu) ** 2 + (b * sv) ** 2
+        # The blur in radius units, sigma / r_dir, also moves with the axes.
+        J[p, 2] = g_rho * (ru * du0_2 + rv * dv0_2) - g_logs * (a * cu * cu) / r_dir2 - plane_a * (
+            beta[1] * dx + beta[2] * dy)
+        J[p, 3] = g_rho * (ru * du0_3 + rv * dv0_3) - g_logs * (b * sv * sv) / r_dir2
+        J[p, 4] = g_rho * (ru * du0_4 + rv * dv0_4)
+        J[p, 5] = g_logs
+        radial = cu * u0 + sv * v0
+        J[p, 6] = -g_rho * radial * u0 / w2
+        J[p, 7] = -g_rho * radial * v0 / w2
