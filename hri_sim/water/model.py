@@ -13,8 +13,9 @@ noise with a read-noise floor and a shot-noise part whose variance grows with th
 the frame is quantised to 8 bits. The noise comes from a seeded generator: the same seed gives
 the same frames.
 
-Everything runs on whole frames through OpenCV's vectorised arithmetic, because this model runs
-on every camera frame of every episode (budget: a few ms at 640x480). The noise is drawn with one
+Everything runs through OpenCV's vectorised arithmetic, because this model runs on every camera
+frame of every episode (budget: a few ms at 640x480), on strips of rows small enough for the CPU's
+cache (a strip goes from range to 8 bits before the next one starts). The noise is drawn with one
 uniformly random byte per pixel and channel, mapped through the 256 equiprobable quantiles of the
 normal distribution (rescaled to unit variance) and scaled by the noise level of the pixel's
 clean 8-bit value, all in one precomputed 65536-entry table: the same distribution to within
@@ -63,40 +64,64 @@ def _check_inputs(image: np.ndarray, range_m: np.ndarray) -> tuple[np.ndarray, n
     return np.ascontiguousarray(image), d
 
 
+#: Pixels per strip of rows: the frame is processed strip by strip so that a strip's float
+#: buffers stay in the CPU's cache between the dozen passes over it; at 640x480 whole-frame
+#: passes go to main memory and cost about twice as much.
+_STRIP_PIXELS = 49152
+
+# Bit generators whose raw output is 64 uniformly random bits (MT19937's is 32 bits): for them
+# ``random_raw(n // 8)`` gives exactly the bytes ``Generator.bytes(n)`` would, twice as fast.
+_RAW64_BIT_GENERATORS = (np.random.PCG64, np.random.PCG64DXSM, np.random.Philox, np.random.SFC64)
+
+
+class _Constants:
+    """Per-channel constants of one preset, as OpenCV scalars: 4-tuples, since a bare float
+    would be Scalar(x, 0, 0, 0), applied to the first channel only."""
+
+    def __init__(self, preset: WaterPreset) -> None:
+        self.clamp = (_MIN_EXPONENT,) * 3 + (0.0,)
+        self.neg_beta_d = tuple(-b for b in preset.beta_d) + (0.0,)
+        self.neg_beta_b = tuple(-b for b in preset.beta_b) + (0.0,)
+        self.veil = tuple(255.0 * b for b in preset.b_inf) + (0.0,)
+        self.neg_veil = tuple(-v for v in self.veil)
+
+
 class _Scratch:
-    """Reusable float32 buffers for one frame size: allocating fresh multi-megabyte arrays on
-    every frame costs more (in page faults) than the arithmetic itself."""
+    """Reusable buffers for one frame size: allocating fresh multi-megabyte arrays on every
+    frame costs more (in page faults) than the arithmetic itself."""
 
     def __init__(self, height: int, width: int) -> None:
         shape = (height, width, 3)
         self.shape = shape
-        self.d3 = np.empty(shape, np.float32)
-        self.t_direct = np.empty(shape, np.float32)
-        self.work = np.empty(shape, np.float32)
-        self.out = np.empty(shape, np.float32)
+        self.dn = np.empty(shape, np.float32)      # the model's output, digital numbers
+        self.work = np.empty(shape, np.float32)    # range, then backscatter; the motion blur
         self.blur = np.empty(shape, np.float32)
         self.clean = np.empty(shape, np.uint8)
         self.index = np.empty((height, width * 3, 2), np.uint8)
+        strips = max(1, -(-height * width // _STRIP_PIXELS))
+        rows = -(-height // strips)
+        #: Row slices of the strips, top to bottom.
+        self.strips = tuple(slice(r, min(r + rows, height)) for r in range(0, height, rows))
 
 
-def _form_dn(image: np.ndarray, d: np.ndarray, preset: WaterPreset, s: _Scratch) -> np.ndarray:
-    """The model on 8-bit radiance: ``s.out``, float32 ``(H, W, 3)`` in digital numbers, >= 0."""
-    # Per-channel constants go to OpenCV as 4-tuples: a bare float would be Scalar(x, 0, 0, 0),
-    # applied to the first channel only.
-    clamp = (_MIN_EXPONENT,) * 3 + (0.0,)
-    veil = tuple(255.0 * b for b in preset.b_inf) + (0.0,)
-    cv2.merge((d, d, d), dst=s.d3)
-    cv2.multiply(s.d3, tuple(-b for b in preset.beta_d) + (0.0,), dst=s.work)
-    cv2.max(s.work, clamp, dst=s.work)
-    cv2.exp(s.work, dst=s.t_direct)
-    cv2.multiply(s.d3, tuple(-b for b in preset.beta_b) + (0.0,), dst=s.work)
-    cv2.max(s.work, clamp, dst=s.work)
-    cv2.exp(s.work, dst=s.work)
-    # J T_D + B (1 - T_B) = J T_D + (B - B T_B); s.work becomes the backscatter.
-    cv2.multiply(s.work, tuple(-v for v in veil), dst=s.work)
-    cv2.add(s.work, veil, dst=s.work)
-    cv2.multiply(image, s.t_direct, dst=s.out, dtype=cv2.CV_32F)
-    return cv2.add(s.out, s.work, dst=s.out)
+def _form_dn(image: np.ndarray, d: np.ndarray, k: _Constants, dn: np.ndarray, work: np.ndarray
+             ) -> np.ndarray:
+    """The model on 8-bit radiance into ``dn`` (float32 ``(H, W, 3)``, digital numbers, >= 0).
+
+    ``work`` is a scratch buffer of the same shape; any row range of the arrays may be passed.
+    """
+    cv2.merge((d, d, d), dst=work)
+    cv2.multiply(work, k.neg_beta_d, dst=dn)
+    cv2.max(dn, k.clamp, dst=dn)
+    cv2.exp(dn, dst=dn)
+    cv2.multiply(work, k.neg_beta_b, dst=work)
+    cv2.max(work, k.clamp, dst=work)
+    cv2.exp(work, dst=work)
+    # J T_D + B (1 - T_B) = J T_D + (B - B T_B); work becomes the backscatter.
+    cv2.multiply(work, k.neg_veil, dst=work)
+    cv2.add(work, k.veil, dst=work)
+    cv2.multiply(image, dn, dst=dn, dtype=cv2.CV_32F)
+    return cv2.add(dn, work, dst=dn)
 
 
 def form_image(image: np.ndarray, range_m: np.ndarray, water: str | WaterPreset) -> np.ndarray:
@@ -125,7 +150,10 @@ def form_image(image: np.ndarray, range_m: np.ndarray, water: str | WaterPreset)
     """
     preset = water_preset(water)
     image, d = _check_inputs(image, range_m)
-    return _form_dn(image, d, preset, _Scratch(*d.shape)) * np.float32(1 / 255)
+    dn = np.empty(image.shape, np.float32)
+    _form_dn(image, d, _Constants(preset), dn, np.empty_like(dn))
+    dn *= np.float32(1 / 255)
+    return dn
 
 
 class WaterImageModel:
@@ -169,12 +197,22 @@ class WaterImageModel:
         self.motion_blur_angle_deg = float(motion_blur_angle_deg)
         self._kernel = _motion_kernel(self.motion_blur_px, self.motion_blur_angle_deg)
         self._noise_lut = _noise_table(self.noise_sigma, self.shot_noise)
+        self._constants = _Constants(self.preset)
         self._scratch: _Scratch | None = None
         self.reseed(seed)
 
     def reseed(self, seed: int | np.random.Generator | None) -> None:
         """Restart the noise from ``seed`` (a Generator is used as is)."""
         self._rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+        self._raw64 = type(self._rng.bit_generator) in _RAW64_BIT_GENERATORS
+
+    def _random_bytes(self, n: int) -> np.ndarray:
+        """``(n,)`` uint8 uniformly random, the bytes ``Generator.bytes(n)`` returns."""
+        if self._raw64 and n % 8 == 0:
+            # Generator.bytes draws 32-bit words, each 64-bit draw split low half first: whole
+            # 64-bit draws read little-endian are the same bytes in the same order.
+            return self._rng.bit_generator.random_raw(n // 8).view("<u8").view(np.uint8)
+        return np.frombuffer(self._rng.bytes(n), np.uint8)
 
     def apply(self, image: np.ndarray, range_m: np.ndarray) -> np.ndarray:
         """The camera frame for a clean render.
@@ -195,21 +233,43 @@ class WaterImageModel:
         s = self._scratch
         if s is None or s.shape != image.shape:
             s = self._scratch = _Scratch(*image.shape[:2])
-        out = _form_dn(image, d, self.preset, s)
-        if self.defocus_px > 0:
-            out = cv2.GaussianBlur(out, (0, 0), self.defocus_px, dst=s.blur, borderType=cv2.BORDER_REFLECT)
-        if self._kernel is not None:
-            out = cv2.filter2D(out, -1, self._kernel, dst=s.work, borderType=cv2.BORDER_REFLECT)
-        if self._noise_lut is None:
-            return cv2.convertScaleAbs(out)  # round, saturate; out >= 0, so "Abs" changes nothing
-        clean = cv2.convertScaleAbs(out, dst=s.clean)
-        # Noisy 8-bit value for every (clean value, random byte) pair: one table lookup per pixel.
-        h, w, _ = clean.shape
-        raw = np.frombuffer(self._rng.bytes(clean.size), np.uint8).reshape(h, w * 3)
-        # Interleave (random byte, clean value) pairs: read as little-endian uint16 they are the
-        # table index 256 * clean + random.
-        cv2.merge((raw, clean.reshape(h, w * 3)), dst=s.index)
-        return np.take(self._noise_lut, s.index.view("<u2").reshape(h, w, 3))
+        h, w, _ = image.shape
+        frame = np.empty(image.shape, np.uint8)
+        # All of the frame's random bytes at once: the stream does not depend on the strips.
+        raw = None if self._noise_lut is None else self._random_bytes(frame.size).reshape(h, w * 3)
+        if self.defocus_px > 0 or self._kernel is not None:
+            # The blurs need the whole frame.
+            out = _form_dn(image, d, self._constants, s.dn, s.work)
+            if self.defocus_px > 0:
+                out = cv2.GaussianBlur(out, (0, 0), self.defocus_px, dst=s.blur, borderType=cv2.BORDER_REFLECT)
+            if self._kernel is not None:
+                out = cv2.filter2D(out, -1, self._kernel, dst=s.work, borderType=cv2.BORDER_REFLECT)
+            for rows in s.strips:
+                self._quantise(out, rows, raw, s, frame)
+        else:
+            # Each strip goes from range to 8 bits while its buffers are in the cache.
+            for rows in s.strips:
+                _form_dn(image[rows], d[rows], self._constants, s.dn[rows], s.work[rows])
+                self._quantise(s.dn, rows, raw, s, frame)
+        return frame
+
+    def _quantise(self, out: np.ndarray, rows: slice, raw: np.ndarray | None, s: _Scratch,
+                  frame: np.ndarray) -> None:
+        """Rows ``rows`` of the float frame ``out`` (DN) to 8 bits in ``frame``, with the sensor
+        noise drawn by the bytes ``raw`` ``(H, 3 W)`` (None: no noise)."""
+        if raw is None:
+            cv2.convertScaleAbs(out[rows], dst=frame[rows])  # round, saturate; out >= 0, so "Abs" changes nothing
+            return
+        h, w3 = raw.shape
+        cv2.convertScaleAbs(out[rows], dst=s.clean[rows])
+        # Noisy 8-bit value for every (clean value, random byte) pair: one table lookup per
+        # pixel. Interleaved (random byte, clean value) pairs read as little-endian uint16 are
+        # the table index 256 * clean + random.
+        cv2.merge((raw[rows], s.clean.reshape(h, w3)[rows]), dst=s.index[rows])
+        # Every uint16 is a valid index, so "clip" never clips; unlike "raise" it writes into
+        # ``frame`` without an intermediate copy.
+        np.take(self._noise_lut, s.index.view("<u2").reshape(h, w3)[rows], out=frame.reshape(h, w3)[rows],
+                mode="clip")
 
 
 def _noise_table(read_sigma: float, shot: float) -> np.ndarray | None:
