@@ -21,6 +21,10 @@ import numpy as np  # noqa: E402
 
 __all__ = ["OffscreenCamera", "intrinsics", "ray_length_factor"]
 
+# Slack added to every bounding radius when culling, m: the frustum planes are computed in
+# float64 here and in float32 by OpenGL, and a millimetre covers any difference.
+_CULL_MARGIN_M = 1e-3
+
 
 def intrinsics(fovy_deg: float, width: int, height: int) -> tuple[float, float, float, float]:
     """``(fx, fy, cx, cy)`` in pixels for MuJoCo's pinhole camera."""
@@ -46,6 +50,11 @@ class OffscreenCamera(mujoco.Renderer):
         Image size, pixels (at most the model's offscreen buffer).
     shadows, reflections : bool, keyword-only
         Renderer effects, off by default.
+    cull : bool, keyword-only
+        Leave geoms and sites outside the view frustum out of the scene (default); the image is
+        the same either way. Ignored with shadows or reflections, where objects out of view
+        still cast shadows or show in mirrors. The bounding radii are read from the model when
+        the camera is made (the world never resizes geoms afterwards).
 
     Raises
     ------
@@ -54,7 +63,7 @@ class OffscreenCamera(mujoco.Renderer):
     """
 
     def __init__(self, model: "mujoco.MjModel", width: int, height: int, *, shadows: bool = False,
-                 reflections: bool = False) -> None:
+                 reflections: bool = False, cull: bool = True) -> None:
         try:
             super().__init__(model, height=height, width=width)
         except ValueError:
@@ -75,6 +84,20 @@ class OffscreenCamera(mujoco.Renderer):
         self._c = np.float32(self.near / (self.far - self.near))
         self._d = np.float32(self.far * self.near / (self.far - self.near))
         self._option = mujoco.MjvOption()
+        self._cameras: dict[int, mujoco.MjvCamera] = {}
+        hidden_geom = [g for g in range(mujoco.mjNGROUP) if not self._option.geomgroup[g]]
+        hidden_site = [g for g in range(mujoco.mjNGROUP) if not self._option.sitegroup[g]]
+        self._cull = bool(cull) and not shadows and not reflections and bool(hidden_geom) and bool(hidden_site)
+        if self._cull:
+            # Culled objects go to a group the scene option does not draw, for one update.
+            self._hidden_groups = (hidden_geom[0], hidden_site[0])
+            # geom_rbound is the radius about the geom's frame; 0 means unbounded (planes).
+            rbound = model.geom_rbound
+            self._geom_radius = np.where(rbound > 0, rbound + _CULL_MARGIN_M, np.inf)[:, None]
+            # A site's sizes add up to at least its bounding radius, whatever its type.
+            self._site_radius = (model.site_size.sum(axis=1) + _CULL_MARGIN_M)[:, None]
+            self._saved_groups = (model.geom_group.copy(), model.site_group.copy())
+            self._frusta: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}
         self._ray_key = None
         self._ray_numerator = None
         h, w = self.height, self.width
@@ -99,7 +122,7 @@ class OffscreenCamera(mujoco.Renderer):
         camera's own buffers, overwritten by the next capture: copy what you keep. (Fresh
         multi-megabyte arrays per frame cost more in page faults than the render itself.)
         """
-        self.update_scene(data, camera=camera_id, scene_option=self._option)
+        self._update_scene(data, camera_id)
         if self._gl_context:
             self._gl_context.make_current()
         mujoco.mjr_render(self._rect, self.scene, self._mjr_context)
@@ -107,6 +130,59 @@ class OffscreenCamera(mujoco.Renderer):
         # OpenGL rows start at the bottom.
         rgb = cv2.flip(self._rgb_gl, 0, dst=self._rgb)
         return rgb, (cv2.flip(self._z_gl, 0, dst=self._zbuf) if depth else None)
+
+    def _update_scene(self, data: "mujoco.MjData", camera_id: int) -> None:
+        camera = self._cameras.get(camera_id)
+        if camera is None:
+            if not 0 <= camera_id < self.model.ncam:
+                raise ValueError(f"camera id {camera_id} is out of range [0, {self.model.ncam})")
+            camera = self._cameras[camera_id] = mujoco.MjvCamera()
+            camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+            camera.fixedcamid = camera_id
+        frustum = self._frustum(camera_id) if self._cull else None
+        if frustum is None:
+            mujoco.mjv_updateScene(self.model, data, self._option, None, camera, mujoco.mjtCatBit.mjCAT_ALL,
+                                   self.scene)
+            return
+        # The frustum's planes in the world: outward normals (6, 3) and offsets (6,).
+        normals_cam, offsets_cam = frustum
+        rot = data.cam_xmat[camera_id].reshape(3, 3)
+        normals = normals_cam @ rot.T
+        offsets = offsets_cam - normals @ data.cam_xpos[camera_id]
+        geoms_out = ((data.geom_xpos @ normals.T + offsets) > self._geom_radius).any(axis=1)
+        sites_out = ((data.site_xpos @ normals.T + offsets) > self._site_radius).any(axis=1)
+        m = self.model
+        saved_geom, saved_site = self._saved_groups
+        np.copyto(saved_geom, m.geom_group)
+        np.copyto(saved_site, m.site_group)
+        try:
+            np.putmask(m.geom_group, geoms_out, self._hidden_groups[0])
+            np.putmask(m.site_group, sites_out, self._hidden_groups[1])
+            mujoco.mjv_updateScene(m, data, self._option, None, camera, mujoco.mjtCatBit.mjCAT_ALL, self.scene)
+        finally:
+            np.copyto(m.geom_group, saved_geom)
+            np.copyto(m.site_group, saved_site)
+
+    def _frustum(self, camera_id: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """Outward unit normals ``(6, 3)`` and offsets ``(6,)`` of the view frustum's planes in
+        the camera frame (a point ``p`` is outside a plane where ``n . p + offset > 0``), or None
+        for a camera that is not a pinhole given by ``fovy`` (those are not culled)."""
+        if camera_id not in self._frusta:
+            m = self.model
+            frustum = None
+            if m.cam_projection[camera_id] == mujoco.mjtProjection.mjPROJ_PERSPECTIVE and \
+                    not np.any(m.cam_sensorsize[camera_id]):
+                ty = math.tan(math.radians(float(m.cam_fovy[camera_id])) / 2)
+                tx = ty * self.width / self.height
+                nx, ny = math.hypot(1.0, tx), math.hypot(1.0, ty)
+                # Camera frame: x right, y up, looking along -z; depth = -z.
+                normals = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -1.0],
+                                    [1 / nx, 0.0, tx / nx], [-1 / nx, 0.0, tx / nx],
+                                    [0.0, 1 / ny, ty / ny], [0.0, -1 / ny, ty / ny]])
+                offsets = np.array([self.near, -self.far, 0.0, 0.0, 0.0, 0.0])
+                frustum = (normals, offsets)
+            self._frusta[camera_id] = frustum
+        return self._frusta[camera_id]
 
     def depth_from_buffer(self, zbuf: np.ndarray) -> np.ndarray:
         """Metres along the optical axis, a new ``(H, W)`` float32 array; ``+inf`` where nothing
