@@ -266,10 +266,10 @@ class WaterImageModel:
         # pixel. Interleaved (random byte, clean value) pairs read as little-endian uint16 are
         # the table index 256 * clean + random.
         cv2.merge((raw[rows], s.clean.reshape(h, w3)[rows]), dst=s.index[rows])
-        # Every uint16 is a valid index, so "clip" never clips; unlike "raise" it writes into
+        # Every uint16 is a valid index, so "wrap" never wraps; unlike "raise" it writes into
         # ``frame`` without an intermediate copy.
         np.take(self._noise_lut, s.index.view("<u2").reshape(h, w3)[rows], out=frame.reshape(h, w3)[rows],
-                mode="clip")
+                mode="wrap")
 
 
 def _noise_table(read_sigma: float, shot: float) -> np.ndarray | None:
