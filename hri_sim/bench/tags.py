@@ -42,7 +42,7 @@ from hri_sim.bench.photos import (
     degrade, random_scene, render_scene,
 )
 from hri_sim.tags.decode import Ellipse, fit_tag
-from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
+from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily, render_tag
 from hri_sim.tags.printing import card_half_side
 
 __all__ = [
@@ -338,6 +338,8 @@ class _Detectors:
         from hri_sim.tags import TagDetector
 
         self.fourier = TagDetector(family=family)
+        # The decoder's compiled kernels load (or compile) on first use: not part of a frame's time.
+        self.fourier.detect(render_tag(0, 48, family=family, margin=16))
         self.apriltag = Detector(families="tag36h11", nthreads=1, quad_decimate=1.0)
         self.aruco = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50),
                                              cv2.aruco.DetectorParameters())
@@ -442,8 +444,11 @@ def measure_tags(*, seed: int = 0, trials: int | None = None, quick: bool = Fals
                     wrong_v[i] += sc.wrong_value
                     # The decoder alone, started at the true centre and radius: what the pixels
                     # allow once the disc is found, which separates detection from decoding.
+                    o = det.fourier.options
                     seeded = fit_tag(family, fr.image.astype(np.float32) / 255.0,
-                                     Ellipse(fr.center[0], fr.center[1], fr.footprint / 2, fr.footprint / 2, 0.0))
+                                     Ellipse(fr.center[0], fr.center[1], fr.footprint / 2, fr.footprint / 2, 0.0),
+                                     z_vouch=o.z_vouch, z_vouch_small=o.z_vouch_small, llr_vouch=o.llr_vouch,
+                                     noise_inflation=o.noise_inflation)
                     got = seeded.bits if seeded is not None else ""
                     truth = format(fr.value, f"0{family.payload_bits}b")
                     s_bits[i] += len(got)

@@ -353,9 +353,21 @@ def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float
 
 def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             sigmas: tuple[float, ...] = (0.45, 0.9, 1.6),
-            z_vouch: float = 4.0, noise_inflation: float = 1.3,
+            z_vouch: float = 2.5, z_vouch_small: float = 3.5, llr_vouch: float = 12.0,
+            noise_inflation: float = 1.1,
             min_response: float = 0.12, refine_geometry: bool = True) -> FitResult | None:
     """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1]) and read its bits.
+
+    A bit is a choice between two amplitudes, 0 and 1. With the fitted amplitude ``a`` and its
+    standard error ``sd`` (inflated by ``noise_inflation``), the log-likelihood ratio of the
+    nearer value over the other is ``|a - 0.5| / sd²``; a bit is vouched when, under every blur
+    the pixels cannot rule out, the same value wins with a ratio of at least ``llr_vouch`` and
+    clears the midpoint by at least ``z_vouch`` standard errors. (A ratio alone would vouch for
+    a poorly determined amplitude that happens to land on 0 or 1; a margin alone ignores that a
+    well-determined amplitude near 0.8 is still far likelier to be 1 than 0.) On discs under
+    9 px radius the margin is ``z_vouch_small``: there a larger radius with a sharper blur can
+    explain the pixels almost as well as the truth while moving the low harmonics, and the
+    standard errors do not capture that swap.
 
     Returns ``None`` where the window leaves the image or the model is degenerate there.
     """
@@ -411,7 +423,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     amps = np.full(n, np.nan)
     amp_std = np.full(n, np.nan)
     scale = family.grey  # harmonic columns are in intensity units of an "on" bit at unit gain
-    decisions: list[list[tuple[int, float]]] = []
+    decisions: list[list[tuple[int, float, float]]] = []  # (bit, z, log-likelihood ratio)
     perspective = ell.a >= _PERSPECTIVE_RADIUS
     for f in plausible:
         _, sg, b, cov_u, _, s2f, _ = f
@@ -425,7 +437,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             j = 4 + k
             resp = _mtf(family, s_mid, k)
             if j >= len(b) or gs <= 0:
-                per_bit.append((-1, 0.0))
+                per_bit.append((-1, 0.0, 0.0))
                 continue
             est = b[j] / gs * scale
             var = (cov[j, j] / gs ** 2 + b[j] ** 2 * cov[3, 3] / gs ** 4
@@ -436,9 +448,9 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
                 amp_std[k] = sd
             z = (est - 0.5) / sd
             if resp < min_response or not (-0.6 < est < 1.6):
-                per_bit.append((-1, 0.0))
+                per_bit.append((-1, 0.0, 0.0))
             else:
-                per_bit.append((1 if z > 0 else 0, abs(z)))
+                per_bit.append((1 if z > 0 else 0, abs(z), abs(z) / sd))
         decisions.append(per_bit)
     bits: list[str] = []
     conf: list[float] = []
@@ -455,10 +467,12 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     impossible = (outside > np.maximum(_OUTSIDE, 2.5 * sd) if ell.a < _SMALL_DISC
                   else (outside > 0.45) & (sd < 0.15))
     consistent = bool(np.all(off <= _CONSISTENCY + 2.5 * sd) and not np.any(impossible))
+    z_min = z_vouch_small if ell.a < _SMALL_DISC else z_vouch
     for k in range(n if consistent else 0):
         vals = {d[k][0] for d in decisions}
         zmin = min(d[k][1] for d in decisions)
-        if len(vals) != 1 or -1 in vals or zmin < z_vouch:
+        llr = min(d[k][2] for d in decisions)
+        if len(vals) != 1 or -1 in vals or zmin < z_min or llr < llr_vouch:
             break
         bits.append(str(vals.pop()))
         conf.append(max(_phi(zmin), 1e-6))

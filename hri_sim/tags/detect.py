@@ -43,8 +43,16 @@ class DetectorOptions:
         units (0..255); at least 3.5 times the image's estimated pixel noise is used. Faint, hazy
         tags benefit from a lower value, at the price of more candidates to reject.
     z_vouch : float
-        Margin, in standard deviations of the fitted amplitude, by which a bit must clear the
-        on/off threshold to be vouched. Higher is safer and reads fewer bits.
+        Margin, in standard errors of the fitted amplitude, by which a bit must clear the on/off
+        midpoint 0.5 to be vouched. Higher is safer and reads fewer bits.
+    z_vouch_small : float
+        The same margin on discs under 9 px radius, where a larger radius with a sharper blur can
+        explain the pixels almost as well as the truth while moving the low harmonics.
+    llr_vouch : float
+        Least log-likelihood ratio of a bit's value over the other, ``|a - 0.5| / sd²`` for an
+        amplitude ``a`` with standard error ``sd``, to vouch for it (12: odds of e^12 ≈ 160 000
+        to 1 were the errors Gaussian). Both this and ``z_vouch`` must hold, under every blur
+        the pixels allow.
     noise_inflation : float
         Factor on the least-squares standard errors that accounts for correlated errors (JPEG
         blocks, a slightly wrong blur or centre) which the per-pixel residual underestimates.
@@ -69,7 +77,9 @@ class DetectorOptions:
     max_radius: float | None = None
     threshold_block: int = 7
     threshold_offset: float = 8.0
-    z_vouch: float = 3.5
+    z_vouch: float = 2.5
+    z_vouch_small: float = 3.5
+    llr_vouch: float = 12.0
     noise_inflation: float = 1.1
     min_contrast_snr: float = 12.0
     min_r2: float = 0.86
@@ -88,8 +98,8 @@ class DetectorOptions:
             bad("max_radius", self.max_radius, f"None or a number > min_radius={self.min_radius}")
         if not (isinstance(self.threshold_block, int) and self.threshold_block >= 3 and self.threshold_block % 2 == 1):
             bad("threshold_block", self.threshold_block, "an odd int >= 3")
-        for name in ("threshold_offset", "z_vouch", "noise_inflation", "min_contrast_snr", "decode_radius",
-                     "max_sigma"):
+        for name in ("threshold_offset", "z_vouch", "z_vouch_small", "llr_vouch", "noise_inflation",
+                     "min_contrast_snr", "decode_radius", "max_sigma"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0 and math.isfinite(v)):
                 bad(name, v, "a finite number > 0")
@@ -225,6 +235,7 @@ class TagDetector:
                 if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
                     continue
                 fit = fit_tag(self.family, level_float(dl), e_dl, z_vouch=o.z_vouch,
+                              z_vouch_small=o.z_vouch_small, llr_vouch=o.llr_vouch,
                               noise_inflation=o.noise_inflation)
                 if fit is None or not self._accept(fit):
                     continue
@@ -319,7 +330,6 @@ class TagDetector:
         ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
         ca, sa = np.cos(ang)[None, :], np.sin(ang)[None, :]
         c, s = np.cos(E[:, 4:5]), np.sin(E[:, 4:5])
-        imf = im.astype(np.float32)
         h, w = im.shape
 
         def ring(rho):
@@ -328,8 +338,10 @@ class TagDetector:
             y = np.minimum(np.maximum(E[:, 1:2] + u * s + v * c - 0.5, 0), h - 1.001)
             x0, y0 = x.astype(int), y.astype(int)
             fx, fy = x - x0, y - y0
-            return ((imf[y0, x0] * (1 - fx) + imf[y0, x0 + 1] * fx) * (1 - fy)
-                    + (imf[y0 + 1, x0] * (1 - fx) + imf[y0 + 1, x0 + 1] * fx) * fy)
+            # Gathered from the uint8 image (converting the whole frame per call costs more).
+            p00, p01 = im[y0, x0].astype(np.float32), im[y0, x0 + 1].astype(np.float32)
+            p10, p11 = im[y0 + 1, x0].astype(np.float32), im[y0 + 1, x0 + 1].astype(np.float32)
+            return (p00 * (1 - fx) + p01 * fx) * (1 - fy) + (p10 * (1 - fx) + p11 * fx) * fy
 
         rim = ring(0.9)
         sur = np.concatenate([ring(1.2), ring(1.35)], axis=1) if not lenient else ring(1.25)
