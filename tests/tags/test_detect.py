@@ -75,6 +75,29 @@ def test_graceful_order_prefix_shrinks_and_stays_correct():
         assert all(b <= a + 1 for a, b in zip(counts, counts[1:])), counts
 
 
+def test_stricter_vouching_reads_a_prefix_of_the_default_reading():
+    """Raising either vouching threshold can only shorten the reading, never change a bit."""
+    rng = np.random.default_rng(5)
+    strict_llr, strict_z = TagDetector(llr_vouch=60.0), TagDetector(z_vouch=4.5, z_vouch_small=5.0)
+    shorter = 0
+    for v in (210, 37, 99):
+        for size in (32, 24, 16):
+            big = _card(v, size * 4)
+            small = cv2.resize(big, (big.shape[1] // 4, big.shape[0] // 4), interpolation=cv2.INTER_AREA)
+            canvas = np.full((small.shape[0] + 20, small.shape[1] + 20), 128, np.uint8)
+            _paste(canvas, small, 10, 10)
+            img = _degrade(canvas, rng)
+            base = DET.detect(img)
+            base_bits = base[0].bits if base else ""
+            assert _truth(v).startswith(base_bits)
+            for det in (strict_llr, strict_z):
+                found = det.detect(img)
+                bits = found[0].bits if found else ""
+                assert base_bits.startswith(bits), (v, size, bits, base_bits)
+                shorter += len(bits) < len(base_bits)
+    assert shorter > 0  # the thresholds bind on some of these discs
+
+
 def test_several_tags_in_one_cluttered_frame():
     rng = np.random.default_rng(1)
     canvas = rng.integers(40, 220, (480, 640)).astype(np.uint8)
@@ -153,6 +176,10 @@ def test_bad_images_raise_value_error_naming_the_parameter(image, match):
 def test_bad_options_are_named():
     with pytest.raises(ValueError, match="z_vouch"):
         TagDetector(z_vouch=-1)
+    with pytest.raises(ValueError, match="llr_vouch"):
+        TagDetector(llr_vouch=float("nan"))
+    with pytest.raises(ValueError, match="z_vouch_small"):
+        TagDetector(z_vouch_small=0)
     with pytest.raises(TypeError, match="valid"):
         TagDetector(zvouch=3)
 
