@@ -9,6 +9,8 @@ principal point at the image centre, pixel ``(u, v)`` centred at ``(u + 0.5, v +
 """
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import math
 
 from hri_sim.world import gl
@@ -38,6 +40,22 @@ def ray_length_factor(fovy_deg: float, width: int, height: int) -> np.ndarray:
     x = (np.arange(width, dtype=np.float64) + 0.5 - cx) / fx
     y = (np.arange(height, dtype=np.float64) + 0.5 - cy) / fy
     return np.sqrt(1 + x[None, :] ** 2 + y[:, None] ** 2).astype(np.float32)
+
+
+def _current_context_query(gl_context):
+    """A function telling whether ``gl_context`` (an EGL context of mujoco.Renderer) is current
+    in the calling thread, or None where that cannot be asked (other backends)."""
+    handle = getattr(gl_context, "_context", None)
+    address = getattr(handle, "address", None)
+    name = ctypes.util.find_library("EGL")
+    if gl.gl_backend() != "egl" or address is None or name is None:
+        return None
+    # Straight from libEGL (the library PyOpenGL loaded for MuJoCo, so the same per-thread
+    # state): PyOpenGL's wrapper costs ten times the call.
+    get_current = ctypes.CDLL(name).eglGetCurrentContext
+    get_current.restype = ctypes.c_void_p
+    get_current.argtypes = []
+    return lambda: get_current() == address
 
 
 class OffscreenCamera(mujoco.Renderer):
@@ -83,6 +101,7 @@ class OffscreenCamera(mujoco.Renderer):
         # Reversed-Z depth buffer (MuJoCo >= 3.0, readDepthMap = ZEROFAR): z = d / (buffer + c).
         self._c = np.float32(self.near / (self.far - self.near))
         self._d = np.float32(self.far * self.near / (self.far - self.near))
+        self._current_context = _current_context_query(self._gl_context)
         self._option = mujoco.MjvOption()
         self._cameras: dict[int, mujoco.MjvCamera] = {}
         hidden_geom = [g for g in range(mujoco.mjNGROUP) if not self._option.geomgroup[g]]
@@ -107,10 +126,15 @@ class OffscreenCamera(mujoco.Renderer):
         self._zbuf = np.empty((h, w), np.float32)
         self._range = np.empty((h, w), np.float32)
 
+    def _make_current(self) -> None:
+        # eglMakeCurrent through PyOpenGL costs tens of microseconds in a busy process; asking
+        # libEGL which context is current well under one. Other backends always make it current.
+        if self._gl_context and (self._current_context is None or not self._current_context()):
+            self._gl_context.make_current()
+
     def upload_texture(self, texture_id: int) -> None:
         """Send the model's current ``tex_data`` of one texture to this renderer's GPU copy."""
-        if self._gl_context:
-            self._gl_context.make_current()
+        self._make_current()
         mujoco.mjr_uploadTexture(self.model, self._mjr_context, texture_id)
 
     def capture(self, data: "mujoco.MjData", camera_id: int, *, depth: bool
@@ -123,8 +147,7 @@ class OffscreenCamera(mujoco.Renderer):
         multi-megabyte arrays per frame cost more in page faults than the render itself.)
         """
         self._update_scene(data, camera_id)
-        if self._gl_context:
-            self._gl_context.make_current()
+        self._make_current()
         mujoco.mjr_render(self._rect, self.scene, self._mjr_context)
         mujoco.mjr_readPixels(self._rgb_gl, self._z_gl if depth else None, self._rect, self._mjr_context)
         # OpenGL rows start at the bottom.
