@@ -207,3 +207,87 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
         radial = cu * u0 + sv * v0
         J[p, 6] = -g_rho * radial * u0 / w2
         J[p, 7] = -g_rho * radial * v0 / w2
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def sample_rings(im, E, rhos, n_angles, out):
+    """Bilinear samples of ``im`` on rings: ``out[c, r, k]`` at normalised radius ``rhos[r]`` and
+    angle ``2 pi k / n_angles`` of candidate ellipse ``E[c] = (cx, cy, a, b, angle)``.
+
+    Pixel centres are at half-integers; samples are clamped to the image.
+    """
+    h, w = im.shape
+    for c in range(E.shape[0]):
+        cx, cy, a, b, ang = E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4]
+        co = math.cos(ang)
+        si = math.sin(ang)
+        for r in range(rhos.shape[0]):
+            rho = rhos[r]
+            for k in range(n_angles):
+                t = 2.0 * math.pi * k / n_angles
+                u = rho * a * math.cos(t)
+                v = rho * b * math.sin(t)
+                x = min(max(cx + u * co - v * si - 0.5, 0.0), w - 1.001)
+                y = min(max(cy + u * si + v * co - 0.5, 0.0), h - 1.001)
+                x0 = int(x)
+                y0 = int(y)
+                fx = x - x0
+                fy = y - y0
+                p00 = float(im[y0, x0])
+                p01 = float(im[y0, x0 + 1])
+                p10 = float(im[y0 + 1, x0])
+                p11 = float(im[y0 + 1, x0 + 1])
+                out[c, r, k] = (p00 * (1 - fx) + p01 * fx) * (1 - fy) + (p10 * (1 - fx) + p11 * fx) * fy
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def least_squares(X, y, p, beta, resid):
+    """Solve ``min |y - X[:, :p] beta|`` by the normal equations and a Cholesky factorisation.
+
+    Fills ``beta`` (p,) and ``resid`` (n,); returns the residual sum of squares, or -1.0 when the
+    normal matrix is not numerically positive definite (the caller then uses a pseudo-inverse).
+    """
+    n = X.shape[0]
+    G = np.zeros((p, p))
+    c = np.zeros(p)
+    for i in range(n):
+        yi = y[i]
+        for j in range(p):
+            xij = X[i, j]
+            c[j] += xij * yi
+            for k in range(j + 1):
+                G[j, k] += xij * X[i, k]
+    # Cholesky G = L L^T in place (lower triangle).
+    for j in range(p):
+        d = G[j, j]
+        for k in range(j):
+            d -= G[j, k] * G[j, k]
+        if not d > 1e-13 * (abs(G[j, j]) + 1e-300):
+            return -1.0
+        d = math.sqrt(d)
+        G[j, j] = d
+        for i in range(j + 1, p):
+            s = G[i, j]
+            for k in range(j):
+                s -= G[i, k] * G[j, k]
+            G[i, j] = s / d
+    # Forward then back substitution.
+    z = np.empty(p)
+    for j in range(p):
+        s = c[j]
+        for k in range(j):
+            s -= G[j, k] * z[k]
+        z[j] = s / G[j, j]
+    for j in range(p - 1, -1, -1):
+        s = z[j]
+        for k in range(j + 1, p):
+            s -= G[k, j] * beta[k]
+        beta[j] = s / G[j, j]
+    rss = 0.0
+    for i in range(n):
+        r = y[i]
+        for j in range(p):
+            r -= X[i, j] * beta[j]
+        resid[i] = r
+        rss += r * r
+    return rss

@@ -218,21 +218,21 @@ def _geometry_args(ell: Ellipse) -> tuple[float, ...]:
             float(ell.k2))
 
 
-def _solve(X: np.ndarray, y: np.ndarray):
-    xtx = X.T @ X
-    try:
-        inv = np.linalg.inv(xtx)
-    except np.linalg.LinAlgError:
-        inv = np.linalg.pinv(xtx)
-    beta = inv @ (X.T @ y)
-    resid = y - X @ beta
-    dof = max(len(y) - X.shape[1], 1)
-    s2 = float(resid @ resid) / dof
-    return beta, inv, resid, s2
+def _solve(X: np.ndarray, y: np.ndarray, p: int | None = None):
+    """Least squares of ``y`` on the first ``p`` columns of ``X``: ``(beta, resid, s2)``."""
+    p = X.shape[1] if p is None else p
+    beta = np.empty(p)
+    resid = np.empty(len(y))
+    rss = _kernels.least_squares(X, np.ascontiguousarray(y, float), p, beta, resid)
+    if rss < 0:  # numerically rank deficient: the minimum-norm solution
+        beta = np.linalg.pinv(X[:, :p]) @ y
+        resid = y - X[:, :p] @ beta
+        rss = float(resid @ resid)
+    return beta, resid, rss / max(len(y) - p, 1)
 
 
-def _rss(X: np.ndarray, y: np.ndarray) -> float:
-    resid = y - X @ _solve(X, y)[0]
+def _rss(X: np.ndarray, y: np.ndarray, p: int | None = None) -> float:
+    _, resid, _ = _solve(X, y, p)
     return float(resid @ resid)
 
 
@@ -262,7 +262,7 @@ def refine(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, *, iteratio
     free = np.arange(8 if perspective else 6)
     p = _params(ell, sigma)
     X, _ = _columns(family, xs, ys, ell, sigma)
-    beta, _, r, _ = _solve(X, y)
+    beta, r, _ = _solve(X, y)
     cost = float(r @ r)
     lam = 1e-3
     for _ in range(iterations):
@@ -287,7 +287,7 @@ def refine(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, *, iteratio
                 lam *= 10
                 continue
             X1, _ = _columns(family, xs, ys, e1, s1)
-            b1, _, r1, _ = _solve(X1, y)
+            b1, r1, _ = _solve(X1, y)
             c1 = float(r1 @ r1)
             if c1 < cost:
                 gain = (cost - c1) / cost
@@ -345,7 +345,7 @@ def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float
     X, _ = _columns(family, xs, ys, ell, sigma)
     s_mid = sigma / max(math.sqrt(ell.a * ell.b), 1e-6)
     kk = sum(_mtf(family, s_mid, k) >= min_response for k in range(family.payload_bits))
-    beta, _, resid, _ = _solve(X[:, :4 + kk], y)
+    beta, resid, _ = _solve(X, y, 4 + kk)
     ss_tot = float(((y - y.mean()) ** 2).sum())
     r2 = 1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else 0.0
     return r2, float(beta[0]), float(beta[3])
@@ -385,9 +385,8 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
 
     def linear(e: Ellipse, sg: float):
         X, rho = _columns(family, xs, ys, e, sg)
-        X = X[:, :resolvable(e, sg)]
-        beta, inv, resid, s2 = _solve(X, y)
-        return float(resid @ resid), sg, beta, inv, resid, s2, rho
+        beta, resid, s2 = _solve(X, y, resolvable(e, sg))
+        return float(resid @ resid), sg, beta, resid, s2, rho
 
     # The contour-based radius is good to about a pixel: search scale and blur coarsely first.
     # Geometry needs far fewer pixels than the bits: refine on a regular subsample of large discs.
@@ -398,7 +397,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         for sg in (sigmas if k == 1.0 else sigmas[1:2]):
             e = ell.resized(k)
             X, _ = _columns(family, sx, sy, e, sg)
-            coarse.append((_rss(X[:, :resolvable(e, sg)], sv), sg, k))
+            coarse.append((_rss(X, sv, resolvable(e, sg)), sg, k))
     _, sigma, k_best = min(coarse)
     ell = ell.resized(k_best)
     if refine_geometry:
@@ -410,9 +409,9 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     fits = [linear(ell, sigma * k) for k in (0.85, 1.0, 1.18)]
     best = min(fits, key=lambda f: f[0])
     rss_min = best[0]
-    tol = rss_min + _BLUR_MARGIN * best[5] * noise_inflation ** 2
+    tol = rss_min + _BLUR_MARGIN * best[4] * noise_inflation ** 2
     plausible = [f for f in fits if f[0] <= tol]
-    _, sigma, beta, inv, resid, s2, rho = best
+    _, sigma, beta, resid, s2, rho = best
     contrast = float(beta[3])  # grey level above black, image units
     noise = math.sqrt(s2)
     ss_tot = float(((y - y.mean()) ** 2).sum())
@@ -426,7 +425,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     decisions: list[list[tuple[int, float, float]]] = []  # (bit, z, log-likelihood ratio)
     perspective = ell.a >= _PERSPECTIVE_RADIUS
     for f in plausible:
-        _, sg, b, cov_u, _, s2f, _ = f
+        _, sg, b, _, s2f, _ = f
         # On the refinement's regular subsample, scaled to the whole window (covariance ~ 1/n).
         cov = (_joint_covariance(family, sx, sy, sv, ell, sg, b, perspective) * (len(sv) / len(y))
                * s2f * noise_inflation ** 2)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from hri_sim.tags import _kernels
 from hri_sim.tags.decode import Ellipse, FitResult, fit_tag, quick_fit
 from hri_sim.tags.detection import TagDetection
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
@@ -268,7 +269,9 @@ class TagDetector:
         hat = cv2.morphologyEx(im, cv2.MORPH_BLACKHAT, kernel)
         level = max(o.threshold_offset, 3.5 * self._noise)
         _, dark = cv2.threshold(hat, level, 255, cv2.THRESH_BINARY)
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(dark, connectivity=8)
+        # BBDT (block-based decision trees) labels these busy masks in about half the time of the
+        # default algorithm (measured on the benchmark's photos), with the same components.
+        n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(dark, 8, cv2.CV_32S, cv2.CCL_BBDT)
         if n <= 1:
             return []
         st = stats[1:]
@@ -283,9 +286,10 @@ class TagDetector:
         # A first, lenient ring test on the components' bounding boxes, all at once, so that only
         # the few plausible ones pay for a contour and an ellipse fit.
         sel = st[idx]
-        rough = [Ellipse(x + 0.5 * bw_ + 0.0, y + 0.5 * bh_, max(0.5 * max(bw_, bh_) - 0.6, 1.0),
-                         max(0.5 * min(bw_, bh_) - 0.6, 1.0), 0.0 if bw_ >= bh_ else math.pi / 2)
-                 for x, y, bw_, bh_ in sel[:, :4].tolist()]
+        sx, sy, sw, sh = (sel[:, j].astype(float) for j in range(4))
+        rough = np.stack([sx + 0.5 * sw, sy + 0.5 * sh, np.maximum(0.5 * np.maximum(sw, sh) - 0.6, 1.0),
+                          np.maximum(0.5 * np.minimum(sw, sh) - 0.6, 1.0),
+                          np.where(sw >= sh, 0.0, math.pi / 2)], axis=1)
         idx = idx[self._ring_test(im, rough, lenient=True)]
         cands = []
         for i in idx:
@@ -316,38 +320,28 @@ class TagDetector:
             return []
         return [c for c, k in zip(cands, self._ring_test(im, cands)) if k]
 
-    def _ring_test(self, im: np.ndarray, cands: list[Ellipse], *, lenient: bool = False) -> np.ndarray:
+    def _ring_test(self, im: np.ndarray, cands, *, lenient: bool = False) -> np.ndarray:
         """Vectorised ring test of every candidate at once (the paper's symmetry test, §3.2).
 
         A tag's rim is darker than its surround, its surround is uniform, and at each radius inside
         the disc the intensity is the same all round (rotational symmetry). Rings are sampled
         bilinearly at 16 angles; a candidate passes when the rim-to-surround contrast is clear of
         the noise and the angular spread at every ring is small against that contrast.
+        ``cands`` is a list of :class:`Ellipse` or an ``(n, 5)`` array of ``(cx, cy, a, b, angle)``.
         """
-        if not cands:
+        E = (cands if isinstance(cands, np.ndarray)
+             else np.array([[e.cx, e.cy, e.a, e.b, e.angle] for e in cands], float).reshape(-1, 5))
+        if len(E) == 0:
             return np.zeros(0, bool)
-        E = np.array([[e.cx, e.cy, e.a, e.b, e.angle] for e in cands])
-        ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
-        ca, sa = np.cos(ang)[None, :], np.sin(ang)[None, :]
-        c, s = np.cos(E[:, 4:5]), np.sin(E[:, 4:5])
-        h, w = im.shape
-
-        def ring(rho):
-            u, v = rho * E[:, 2:3] * ca, rho * E[:, 3:4] * sa
-            x = np.minimum(np.maximum(E[:, 0:1] + u * c - v * s - 0.5, 0), w - 1.001)
-            y = np.minimum(np.maximum(E[:, 1:2] + u * s + v * c - 0.5, 0), h - 1.001)
-            x0, y0 = x.astype(int), y.astype(int)
-            fx, fy = x - x0, y - y0
-            # Gathered from the uint8 image (converting the whole frame per call costs more).
-            p00, p01 = im[y0, x0].astype(np.float32), im[y0, x0 + 1].astype(np.float32)
-            p10, p11 = im[y0 + 1, x0].astype(np.float32), im[y0 + 1, x0 + 1].astype(np.float32)
-            return (p00 * (1 - fx) + p01 * fx) * (1 - fy) + (p10 * (1 - fx) + p11 * fx) * fy
-
-        rim = ring(0.9)
-        sur = np.concatenate([ring(1.2), ring(1.35)], axis=1) if not lenient else ring(1.25)
+        # Rim, then surround, then code-region radii (normalised).
+        rim_rho, sur_rho, code_rho = (0.9, (1.25,), (0.55,)) if lenient else (0.9, (1.2, 1.35), (0.3, 0.55, 0.75))
+        rhos = np.array((rim_rho, *sur_rho, *code_rho))
+        rings = np.empty((len(E), len(rhos), 16))
+        _kernels.sample_rings(np.ascontiguousarray(im), np.ascontiguousarray(E, float), rhos, 16, rings)
+        rim = rings[:, 0]
+        sur = rings[:, 1:1 + len(sur_rho)].reshape(len(E), -1)
         contrast = sur.mean(1) - rim.mean(1)
-        code = (0.3, 0.55, 0.75) if not lenient else (0.55,)
-        spread = np.maximum.reduce([ring(r).std(1) for r in code] + [rim.std(1), sur.std(1)])
+        spread = np.maximum(rings[:, 1 + len(sur_rho):].std(2).max(1), np.maximum(rim.std(1), sur.std(1)))
         # Sub-pixel errors of the first ellipse shift small discs' rings across steep gradients,
         # so the allowed spread grows as the disc shrinks.
         if lenient:  # bounding boxes of tilted discs are rough ellipses: allow twice the spread
