@@ -119,19 +119,6 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _interp_dot(tab, i, t, j, q, b):
-    """Bilinear interpolation of ``tab[:, :, :len(b)] @ b`` at blur index ``i + t``, radius ``j + q``."""
-    acc = 0.0
-    for k in range(b.shape[0]):
-        t00 = tab[i, j, k]
-        t01 = tab[i, j + 1, k]
-        t10 = tab[i + 1, j, k]
-        t11 = tab[i + 1, j + 1, k]
-        acc += ((t00 + (t01 - t00) * q) * (1.0 - t) + (t10 + (t11 - t10) * q) * t) * b[k]
-    return acc
-
-
-@njit(cache=True, fastmath=False, nogil=True)
 def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, beta, rho_max, s_lo, s_hi,
                    log_s0, s_scale, one_blur_spread, J):
     """Fill ``J`` (n, 8) with d(model)/d(cx, cy, a, b, angle, log sigma, k1, k2) at fixed ``beta``.
@@ -148,23 +135,29 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
     scale = a if a > 1.0 else 1.0
     r_step = (n_r - 1) / rho_max
     rho_cap = rho_max * 0.9999
-    coef = beta[3:]
+    n_coef = beta.shape[0] - 3
     # The plane terms are offsets over max(a, 1), so they move with a too.
     plane_a = 1.0 / (a * a) if a > 1.0 else 0.0
+    # First pass: each pixel's geometry and blur index (the one-blur test needs their spread).
     fs = np.empty(n)
+    geo = np.empty((n, 8))  # rho, cu, sv, dx, dy, u0, v0, w
     f_lo = 1e300
     f_hi = -1e300
     f_sum = 0.0
-    cus = np.empty(n)
-    svs = np.empty(n)
     for p in range(n):
-        r, u, v, _, _, _, _, w = _pixel_geometry(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective)
+        r, u, v, dx, dy, u0, v0, w = _pixel_geometry(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective)
         if r <= _TINY:
             cu, sv = 1.0, 0.0
         else:
             cu, sv = u / r, v / r
-        cus[p] = cu
-        svs[p] = sv
+        geo[p, 0] = r
+        geo[p, 1] = cu
+        geo[p, 2] = sv
+        geo[p, 3] = dx
+        geo[p, 4] = dy
+        geo[p, 5] = u0
+        geo[p, 6] = v0
+        geo[p, 7] = w
         r_dir = math.sqrt((a * cu) ** 2 + (b * sv) ** 2) / w
         f = _blur_index(sigma, r_dir, s_lo, s_hi, log_s0, s_scale)
         fs[p] = f
@@ -174,17 +167,27 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
     one_blur = n > 0 and f_hi - f_lo < one_blur_spread
     f_mean = f_sum / n if n > 0 else 0.0
     for p in range(n):
-        r, u, v, dx, dy, u0, v0, w = _pixel_geometry(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective)
-        cu = cus[p]
-        sv = svs[p]
+        r, cu, sv, dx, dy, u0, v0, w = (geo[p, 0], geo[p, 1], geo[p, 2], geo[p, 3], geo[p, 4], geo[p, 5],
+                                        geo[p, 6], geo[p, 7])
         fr = min(r, rho_cap) * r_step
         j = int(fr)
         q = fr - j
         f = f_mean if one_blur else fs[p]
         i = min(int(f), n_s - 2)
         t = f - i
-        g_rho = _interp_dot(d_rho, i, t, j, q, coef)
-        g_logs = _interp_dot(d_logs, i, t, j, q, coef)
+        # Bilinear interpolation of (d_rho, d_logs)[:, :, :n_coef] @ beta[3:] at (i + t, j + q).
+        g_rho = 0.0
+        g_logs = 0.0
+        w00 = (1.0 - t) * (1.0 - q)
+        w01 = (1.0 - t) * q
+        w10 = t * (1.0 - q)
+        w11 = t * q
+        for k in range(n_coef):
+            bk = beta[3 + k]
+            g_rho += (d_rho[i, j, k] * w00 + d_rho[i, j + 1, k] * w01 + d_rho[i + 1, j, k] * w10
+                      + d_rho[i + 1, j + 1, k] * w11) * bk
+            g_logs += (d_logs[i, j, k] * w00 + d_logs[i, j + 1, k] * w01 + d_logs[i + 1, j, k] * w10
+                       + d_logs[i + 1, j + 1, k] * w11) * bk
         w2 = w * w
         # d(u0, v0) / d(cx, cy, a, b, angle), then through the projective division.
         du0_0, du0_1, du0_2, du0_3, du0_4 = -c / a, -s / a, -u0 / a, 0.0, v0 * b / a
