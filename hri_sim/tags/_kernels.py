@@ -294,3 +294,140 @@ def least_squares(X, y, p, beta, resid):
         resid[i] = r
         rss += r * r
     return rss
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def ellipse_of(p):
+    """``(cx, cy, a, b, angle, k1, k2, sigma)`` of a parameter vector
+    ``(cx, cy, a, b, angle, log sigma, k1, k2)``: axes ordered ``a >= b``, angle in [-pi/2, pi/2)."""
+    a = abs(p[2])
+    b = abs(p[3])
+    ang = p[4]
+    k1 = p[6]
+    k2 = p[7]
+    if b > a:  # swapping the axes turns the canonical frame by 90 degrees
+        a, b, ang, k1, k2 = b, a, ang + math.pi / 2, k2, -k1
+    turns = math.floor((ang + math.pi / 2) / math.pi)
+    if turns % 2 != 0:  # a half turn flips both canonical axes
+        k1, k2 = -k1, -k2
+    ang -= turns * math.pi
+    return p[0], p[1], a, b, ang, k1, k2, math.exp(p[5])
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _damped_step(H, g, lam, step):
+    """Solve ``(H + lam diag(diag(H) + 1e-12)) step = g`` by Cholesky; False if not positive definite."""
+    m = g.shape[0]
+    L = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            L[i, j] = H[i, j]
+        L[i, i] += lam * (H[i, i] + 1e-12)
+    for j in range(m):
+        d = L[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, m):
+            s = L[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    z = np.empty(m)
+    for j in range(m):
+        s = g[j]
+        for k in range(j):
+            s -= L[j, k] * z[k]
+        z[j] = s / L[j, j]
+    for j in range(m - 1, -1, -1):
+        s = z[j]
+        for k in range(j + 1, m):
+            s -= L[k, j] * step[k]
+        step[j] = s / L[j, j]
+    for j in range(m):
+        if not math.isfinite(step[j]):
+            return False
+    return True
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_max, s_lo, s_hi, log_s0,
+                    s_scale, one_blur_spread, log_sigma_lo, log_sigma_hi, k_max):
+    """Levenberg–Marquardt on the first ``n_free`` entries of ``p`` (updated in place), with the
+    linear coefficients solved at every trial. See ``decode.refine``."""
+    n = xs.shape[0]
+    n_cols = 3 + table.shape[2]
+    X = np.empty((n, n_cols))
+    rho = np.empty(n)
+    beta = np.empty(n_cols)
+    r = np.empty(n)
+    J = np.empty((n, 8))
+    b1 = np.empty(n_cols)
+    r1 = np.empty(n)
+    cx, cy, a, b, ang, k1, k2, sg = ellipse_of(p)
+    design_matrix(table, xs, ys, cx, cy, a, b, ang, k1, k2, sg, rho_max, s_lo, s_hi, log_s0, s_scale,
+                  one_blur_spread, X, rho)
+    cost = least_squares(X, y, n_cols, beta, r)
+    if cost < 0:
+        return
+    lam = 1e-3
+    H = np.empty((n_free, n_free))
+    g = np.empty(n_free)
+    step = np.zeros(n_free)
+    cand = np.empty(8)
+    gain = 0.0
+    for _ in range(iterations):
+        cx, cy, a, b, ang, k1, k2, sg = ellipse_of(p)
+        model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, ang, k1, k2, sg, beta, rho_max, s_lo, s_hi,
+                       log_s0, s_scale, one_blur_spread, J)
+        for i in range(n_free):
+            acc = 0.0
+            for q in range(n):
+                acc += J[q, i] * r[q]
+            g[i] = acc
+            for j in range(i + 1):
+                acc = 0.0
+                for q in range(n):
+                    acc += J[q, i] * J[q, j]
+                H[i, j] = acc
+                H[j, i] = acc
+        improved = False
+        for _ in range(8):
+            if not _damped_step(H, g, lam, step):
+                break
+            for i in range(8):
+                cand[i] = p[i]
+            for i in range(n_free):
+                cand[i] += step[i]
+            cand[5] = min(max(cand[5], log_sigma_lo), log_sigma_hi)
+            cand[6] = min(max(cand[6], -k_max), k_max)
+            cand[7] = min(max(cand[7], -k_max), k_max)
+            cx, cy, a, b, ang, k1, k2, sg = ellipse_of(cand)
+            if b < 0.3 * a or a < 1.0:
+                lam *= 10
+                continue
+            design_matrix(table, xs, ys, cx, cy, a, b, ang, k1, k2, sg, rho_max, s_lo, s_hi, log_s0, s_scale,
+                          one_blur_spread, X, rho)
+            c1 = least_squares(X, y, n_cols, b1, r1)
+            if 0 <= c1 < cost:
+                gain = (cost - c1) / cost
+                for i in range(8):
+                    p[i] = cand[i]
+                for i in range(n_cols):
+                    beta[i] = b1[i]
+                for i in range(n):
+                    r[i] = r1[i]
+                cost = c1
+                lam = max(lam / 10, 1e-6)
+                improved = True
+                break
+            lam *= 10
+        small = True
+        for i in range(min(4, n_free)):
+            if abs(step[i]) >= 0.002:
+                small = False
+        if not improved or (small and gain < 1e-4):
+            break

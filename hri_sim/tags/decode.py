@@ -259,45 +259,12 @@ def refine(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, *, iteratio
     The contour an ellipse is first fitted to is good to about half a pixel, but a 2 % error in
     the radius already scrambles the high harmonics, so the geometry is refined on the pixels.
     """
-    free = np.arange(8 if perspective else 6)
     p = _params(ell, sigma)
-    X, _ = _columns(family, xs, ys, ell, sigma)
-    beta, r, _ = _solve(X, y)
-    cost = float(r @ r)
-    lam = 1e-3
-    for _ in range(iterations):
-        e0, s0 = _from_params(p)
-        J = _model_jacobian(family, xs, ys, e0, s0, beta)[:, free]
-        g = J.T @ r
-        H = J.T @ J
-        improved = False
-        for _ in range(8):
-            try:
-                step = np.linalg.solve(H + lam * np.diag(np.diag(H) + 1e-12), g)
-            except np.linalg.LinAlgError:
-                break
-            if not np.all(np.isfinite(step)):
-                break
-            cand = p.copy()
-            cand[free] += step
-            cand[5] = min(max(cand[5], math.log(0.2)), math.log(6.0))
-            cand[6:] = np.minimum(np.maximum(cand[6:], -0.5), 0.5)
-            e1, s1 = _from_params(cand)
-            if e1.b < 0.3 * e1.a or e1.a < 1.0:
-                lam *= 10
-                continue
-            X1, _ = _columns(family, xs, ys, e1, s1)
-            b1, r1, _ = _solve(X1, y)
-            c1 = float(r1 @ r1)
-            if c1 < cost:
-                gain = (cost - c1) / cost
-                p, X, beta, r, cost = cand, X1, b1, r1, c1
-                lam = max(lam / 10, 1e-6)
-                improved = True
-                break
-            lam *= 10
-        if not improved or (np.all(np.abs(step[:4]) < 0.002) and gain < 1e-4):
-            break
+    d_rho, d_logs = _derivative_tables(family)
+    _kernels.refine_geometry(basis_table(family), d_rho, d_logs, np.ascontiguousarray(xs, float),
+                             np.ascontiguousarray(ys, float), np.ascontiguousarray(y, float), p,
+                             8 if perspective else 6, int(iterations), *_TABLE_AXES, math.log(0.2), math.log(6.0),
+                             0.5)
     return _from_params(p)
 
 
