@@ -333,14 +333,13 @@ class _Detectors:
     ``TagDetection`` records for the Fourier detector, ``(x, y, id)`` for the square markers."""
 
     def __init__(self, family: TagFamily):
-        from pupil_apriltags import Detector
-
+        from hri_sim.bench.apriltag import apriltag_detector
         from hri_sim.tags import TagDetector
 
         self.fourier = TagDetector(family=family)
         # The decoder's compiled kernels load (or compile) on first use: not part of a frame's time.
         self.fourier.detect(render_tag(0, 48, family=family, margin=16))
-        self.apriltag = Detector(families="tag36h11", nthreads=1, quad_decimate=1.0)
+        self.apriltag = apriltag_detector(families="tag36h11", nthreads=1, quad_decimate=1.0)
         self.aruco = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50),
                                              cv2.aruco.DetectorParameters())
 

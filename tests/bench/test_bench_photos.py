@@ -132,9 +132,10 @@ def test_same_seed_same_frames_and_paired_scenes():
 def test_square_markers_decode_at_the_truth_through_the_chain():
     pytest.importorskip("pupil_apriltags")
     import cv2
-    from pupil_apriltags import Detector
 
-    april = Detector(families="tag36h11", nthreads=1, quad_decimate=1.0)
+    from hri_sim.bench.apriltag import apriltag_detector
+
+    april = apriltag_detector(families="tag36h11", nthreads=1, quad_decimate=1.0)
     aruco = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_4X4_50),
                                     cv2.aruco.DetectorParameters())
     for fr in make_bench_frames("apriltag", footprints=[48], trials=4, seed=2):
