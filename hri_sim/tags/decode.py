@@ -311,7 +311,7 @@ def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float
     xs, ys, y = px
     X, _ = _columns(family, xs, ys, ell, sigma)
     s_mid = sigma / max(math.sqrt(ell.a * ell.b), 1e-6)
-    kk = sum(_mtf(family, s_mid, k) >= min_response for k in range(family.payload_bits))
+    kk = _n_resolvable(family, s_mid, min_response)
     beta, resid, _ = _solve(X, y, 4 + kk)
     ss_tot = float(((y - y.mean()) ** 2).sum())
     r2 = 1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else 0.0
@@ -348,7 +348,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         # Harmonics the blur has all but removed cannot be estimated; leaving them in the design
         # would only make the resolvable ones ill-determined.
         s_mid = sg / max(math.sqrt(e.a * e.b), 1e-6)
-        return 4 + sum(_mtf(family, s_mid, k) >= min_response for k in range(n))
+        return 4 + _n_resolvable(family, s_mid, min_response)
 
     def linear(e: Ellipse, sg: float):
         X, rho = _columns(family, xs, ys, e, sg)
@@ -452,3 +452,20 @@ def _mtf(family: TagFamily, s: float, k: int) -> float:
     """Gaussian modulation transfer of harmonic ``k`` under a blur of ``s`` disc radii."""
     f = family.frequencies[k] / family.rim_inner  # cycles per disc radius
     return math.exp(-2.0 * math.pi ** 2 * s * s * f * f)
+
+
+@lru_cache(maxsize=8)
+def _code_frequencies(family: TagFamily) -> np.ndarray:
+    """Payload frequencies in cycles per disc radius (the code region is ``rim_inner`` of it)."""
+    f = np.asarray(family.frequencies, float) / family.rim_inner
+    f.setflags(write=False)
+    return f
+
+
+def _n_resolvable(family: TagFamily, s: float, min_response: float) -> int:
+    """How many harmonics, MSB first, keep a modulation transfer of at least ``min_response``
+    under a blur of ``s`` disc radii (the transfer falls with frequency, so they are a prefix)."""
+    if s <= 0:
+        return family.payload_bits
+    cutoff = math.sqrt(-math.log(min_response) / (2.0 * math.pi ** 2)) / s
+    return int(np.searchsorted(_code_frequencies(family), cutoff, side="right"))
