@@ -41,6 +41,8 @@ _CONSISTENCY = 0.3
 # payload can produce: the fit has found a wrong geometry or blur.
 _OUTSIDE = 0.35
 _SMALL_DISC = 9.0  # px radius
+# Starts (radius factor, blur factor) from which small discs are also refined.
+_SMALL_DISC_STARTS = ((1.1, 0.5), (0.9, 0.5), (1.1, 2.0), (0.9, 2.0))
 # Residual increase (in units of the noise variance) beyond which a blur is ruled out.
 _BLUR_MARGIN = 9.0
 # Normalised blur widths tabulated (Gaussian sigma in units of the disc radius).
@@ -320,8 +322,7 @@ def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float
 
 def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             sigmas: tuple[float, ...] = (0.45, 0.9, 1.6),
-            z_vouch: float = 2.5, z_vouch_small: float = 3.5, llr_vouch: float = 12.0,
-            noise_inflation: float = 1.1,
+            z_vouch: float = 2.5, llr_vouch: float = 12.0, noise_inflation: float = 1.1,
             min_response: float = 0.12, refine_geometry: bool = True) -> FitResult | None:
     """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1]) and read its bits.
 
@@ -332,9 +333,10 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     clears the midpoint by at least ``z_vouch`` standard errors. (A ratio alone would vouch for
     a poorly determined amplitude that happens to land on 0 or 1; a margin alone ignores that a
     well-determined amplitude near 0.8 is still far likelier to be 1 than 0.) On discs under
-    9 px radius the margin is ``z_vouch_small``: there a larger radius with a sharper blur can
-    explain the pixels almost as well as the truth while moving the low harmonics, and the
-    standard errors do not capture that swap.
+    9 px radius the likelihood can have more than one minimum in radius and blur (a larger disc
+    with a sharper blur explains the pixels almost as well while moving the low harmonics), which
+    no standard error captures: there the geometry is also refined from either side, and every
+    minimum the pixels cannot rule out votes as the blurs do.
 
     Returns ``None`` where the window leaves the image or the model is degenerate there.
     """
@@ -353,7 +355,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     def linear(e: Ellipse, sg: float):
         X, rho = _columns(family, xs, ys, e, sg)
         beta, resid, s2 = _solve(X, y, resolvable(e, sg))
-        return float(resid @ resid), sg, beta, resid, s2, rho
+        return float(resid @ resid), sg, beta, resid, s2, rho, e
 
     # The contour-based radius is good to about a pixel: search scale and blur coarsely first.
     # Geometry needs far fewer pixels than the bits: refine on a regular subsample of large discs.
@@ -367,18 +369,25 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             coarse.append((_rss(X, sv, resolvable(e, sg)), sg, k))
     _, sigma, k_best = min(coarse)
     ell = ell.resized(k_best)
+    modes = []
     if refine_geometry:
         ell, sigma = refine(family, sx, sy, sv, ell, sigma)
         if ell.a >= _PERSPECTIVE_RADIUS:
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=True)
-    # Blurs around the fitted one; those the pixels cannot rule out must all agree on a bit. A blur
-    # is ruled out when it raises the residual by more than a chi-square(1) margin of the noise.
-    fits = [linear(ell, sigma * k) for k in (0.85, 1.0, 1.18)]
+        if ell.a < _SMALL_DISC:
+            # A small disc's likelihood has more than one minimum in radius and blur (a larger,
+            # sharper disc can explain its pixels about as well and move the low harmonics): the
+            # refinement also starts from either side, and every minimum the pixels cannot rule
+            # out takes part in the vote below.
+            modes = [refine(family, sx, sy, sv, ell.resized(kr), sigma * ks) for kr, ks in _SMALL_DISC_STARTS]
+    # Blurs around each fitted geometry; those the pixels cannot rule out must all agree on a bit.
+    # One is ruled out when it raises the residual by more than a chi-square(1) margin of the noise.
+    fits = [linear(e, sg * k) for e, sg in [(ell, sigma), *modes] for k in (0.85, 1.0, 1.18)]
     best = min(fits, key=lambda f: f[0])
     rss_min = best[0]
     tol = rss_min + _BLUR_MARGIN * best[4] * noise_inflation ** 2
     plausible = [f for f in fits if f[0] <= tol]
-    _, sigma, beta, resid, s2, rho = best
+    _, sigma, beta, resid, s2, rho, ell = best
     contrast = float(beta[3])  # grey level above black, image units
     noise = math.sqrt(s2)
     ss_tot = float(((y - y.mean()) ** 2).sum())
@@ -392,12 +401,12 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     decisions: list[list[tuple[int, float, float]]] = []  # (bit, z, log-likelihood ratio)
     perspective = ell.a >= _PERSPECTIVE_RADIUS
     for f in plausible:
-        _, sg, b, _, s2f, _ = f
+        _, sg, b, _, s2f, _, ef = f
         # On the refinement's regular subsample, scaled to the whole window (covariance ~ 1/n).
-        cov = (_joint_covariance(family, sx, sy, sv, ell, sg, b, perspective) * (len(sv) / len(y))
+        cov = (_joint_covariance(family, sx, sy, sv, ef, sg, b, perspective) * (len(sv) / len(y))
                * s2f * noise_inflation ** 2)
         gs = b[3]
-        s_mid = sg / max(math.sqrt(ell.a * ell.b), 1e-6)
+        s_mid = sg / max(math.sqrt(ef.a * ef.b), 1e-6)
         per_bit = []
         for k in range(n):
             j = 4 + k
@@ -433,12 +442,11 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     impossible = (outside > np.maximum(_OUTSIDE, 2.5 * sd) if ell.a < _SMALL_DISC
                   else (outside > 0.45) & (sd < 0.15))
     consistent = bool(np.all(off <= _CONSISTENCY + 2.5 * sd) and not np.any(impossible))
-    z_min = z_vouch_small if ell.a < _SMALL_DISC else z_vouch
     for k in range(n if consistent else 0):
         vals = {d[k][0] for d in decisions}
         zmin = min(d[k][1] for d in decisions)
         llr = min(d[k][2] for d in decisions)
-        if len(vals) != 1 or -1 in vals or zmin < z_min or llr < llr_vouch:
+        if len(vals) != 1 or -1 in vals or zmin < z_vouch or llr < llr_vouch:
             break
         bits.append(str(vals.pop()))
         conf.append(max(_phi(zmin), 1e-6))

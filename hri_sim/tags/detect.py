@@ -46,9 +46,6 @@ class DetectorOptions:
     z_vouch : float
         Margin, in standard errors of the fitted amplitude, by which a bit must clear the on/off
         midpoint 0.5 to be vouched. Higher is safer and reads fewer bits.
-    z_vouch_small : float
-        The same margin on discs under 9 px radius, where a larger radius with a sharper blur can
-        explain the pixels almost as well as the truth while moving the low harmonics.
     llr_vouch : float
         Least log-likelihood ratio of a bit's value over the other, ``|a - 0.5| / sd²`` for an
         amplitude ``a`` with standard error ``sd``, to vouch for it (12: odds of e^12 ≈ 160 000
@@ -79,7 +76,6 @@ class DetectorOptions:
     threshold_block: int = 7
     threshold_offset: float = 8.0
     z_vouch: float = 2.5
-    z_vouch_small: float = 3.5
     llr_vouch: float = 12.0
     noise_inflation: float = 1.1
     min_contrast_snr: float = 12.0
@@ -99,7 +95,7 @@ class DetectorOptions:
             bad("max_radius", self.max_radius, f"None or a number > min_radius={self.min_radius}")
         if not (isinstance(self.threshold_block, int) and self.threshold_block >= 3 and self.threshold_block % 2 == 1):
             bad("threshold_block", self.threshold_block, "an odd int >= 3")
-        for name in ("threshold_offset", "z_vouch", "z_vouch_small", "llr_vouch", "noise_inflation",
+        for name in ("threshold_offset", "z_vouch", "llr_vouch", "noise_inflation",
                      "min_contrast_snr", "decode_radius", "max_sigma"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0 and math.isfinite(v)):
@@ -235,8 +231,7 @@ class TagDetector:
                 q = quick_fit(self.family, level_float(dl), e_dl)
                 if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
                     continue
-                fit = fit_tag(self.family, level_float(dl), e_dl, z_vouch=o.z_vouch,
-                              z_vouch_small=o.z_vouch_small, llr_vouch=o.llr_vouch,
+                fit = fit_tag(self.family, level_float(dl), e_dl, z_vouch=o.z_vouch, llr_vouch=o.llr_vouch,
                               noise_inflation=o.noise_inflation)
                 if fit is None or not self._accept(fit):
                     continue

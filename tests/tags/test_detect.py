@@ -78,7 +78,7 @@ def test_graceful_order_prefix_shrinks_and_stays_correct():
 def test_stricter_vouching_reads_a_prefix_of_the_default_reading():
     """Raising either vouching threshold can only shorten the reading, never change a bit."""
     rng = np.random.default_rng(5)
-    strict_llr, strict_z = TagDetector(llr_vouch=60.0), TagDetector(z_vouch=4.5, z_vouch_small=5.0)
+    strict_llr, strict_z = TagDetector(llr_vouch=60.0), TagDetector(z_vouch=4.5)
     shorter = 0
     for v in (210, 37, 99):
         for size in (32, 24, 16):
@@ -178,8 +178,6 @@ def test_bad_options_are_named():
         TagDetector(z_vouch=-1)
     with pytest.raises(ValueError, match="llr_vouch"):
         TagDetector(llr_vouch=float("nan"))
-    with pytest.raises(ValueError, match="z_vouch_small"):
-        TagDetector(z_vouch_small=0)
     with pytest.raises(TypeError, match="valid"):
         TagDetector(zvouch=3)
 

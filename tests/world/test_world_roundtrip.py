@@ -50,3 +50,16 @@ def test_prefix_shrinks_with_distance_and_turbidity_and_never_lies():
     assert clear[0] >= 7.5 and clear[-1] < 4            # full near, little at 8 m
     assert all(t <= c for t, c in zip(turbid, clear))   # turbid water never reads more
     assert turbid[1] < clear[1] - 2                     # and at 3 m clearly less
+
+
+@pytest.mark.parametrize("value, water, distance, seed", [(170, "III", 7.0, 302), (240, "1C", 7.75, 302)])
+def test_small_far_disc_with_a_swapped_minimum_vouches_nothing_wrong(detector, value, water, distance, seed):
+    """Two renders (a disc of 5–6 px radius) where the refinement from the contour alone settles
+    in a minimum with a larger radius, sharper blur and wrong low bits, which vouched a wrong
+    MSB with a 2.5-sigma margin; the refinement from other starts must find the better minimum."""
+    world = UnderwaterWorld(card_ahead_config(distance, value=value, water=water), seed=0)
+    world.reset(seed=seed)
+    d = read_card(world, detector)
+    world.close()
+    truth = format(value, f"0{DEFAULT_FAMILY.payload_bits}b")
+    assert d is None or truth.startswith(d.bits), (d.bits, truth)
