@@ -323,7 +323,8 @@ def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float
 def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             sigmas: tuple[float, ...] = (0.45, 0.9, 1.6),
             z_vouch: float = 2.5, llr_vouch: float = 12.0, noise_inflation: float = 1.1,
-            min_response: float = 0.12, refine_geometry: bool = True) -> FitResult | None:
+            min_response: float = 0.12, min_r2: float = 0.86,
+            refine_geometry: bool = True) -> FitResult | None:
     """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1]) and read its bits.
 
     A bit is a choice between two amplitudes, 0 and 1. With the fitted amplitude ``a`` and its
@@ -337,6 +338,10 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     with a sharper blur explains the pixels almost as well while moving the low harmonics), which
     no standard error captures: there the geometry is also refined from either side, and every
     minimum the pixels cannot rule out votes as the blurs do.
+
+    Where the model explains less than ``min_r2`` of the window's variance, something it does not
+    describe is in the pixels (an occluder, a wrong minimum of a tiny disc, not a tag) and no bit
+    is vouched; the amplitudes are still reported.
 
     Returns ``None`` where the window leaves the image or the model is degenerate there.
     """
@@ -441,7 +446,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # excursion beyond [0, 1] condemns the reading; on larger ones only a well-determined one.
     impossible = (outside > np.maximum(_OUTSIDE, 2.5 * sd) if ell.a < _SMALL_DISC
                   else (outside > 0.45) & (sd < 0.15))
-    consistent = bool(np.all(off <= _CONSISTENCY + 2.5 * sd) and not np.any(impossible))
+    consistent = bool(np.all(off <= _CONSISTENCY + 2.5 * sd) and not np.any(impossible)) and r2 >= min_r2
     for k in range(n if consistent else 0):
         vals = {d[k][0] for d in decisions}
         zmin = min(d[k][1] for d in decisions)

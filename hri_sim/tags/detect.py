@@ -232,7 +232,7 @@ class TagDetector:
                 if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
                     continue
                 fit = fit_tag(self.family, level_float(dl), e_dl, z_vouch=o.z_vouch, llr_vouch=o.llr_vouch,
-                              noise_inflation=o.noise_inflation)
+                              noise_inflation=o.noise_inflation, min_r2=o.min_r2)
                 if fit is None or not self._accept(fit):
                     continue
                 e = fit.ellipse.scaled(2 ** dl) if dl else fit.ellipse
