@@ -42,7 +42,7 @@ _CONSISTENCY = 0.3
 _OUTSIDE = 0.35
 _SMALL_DISC = 9.0  # px radius
 # Starts (radius factor, blur factor) from which small discs are also refined.
-_SMALL_DISC_STARTS = ((1.1, 0.5), (0.9, 0.5), (1.1, 2.0), (0.9, 2.0))
+_SMALL_DISC_STARTS = ((1.1, 0.5), (0.9, 0.5))
 # Residual increase (in units of the noise variance) beyond which a blur is ruled out.
 _BLUR_MARGIN = 9.0
 # Normalised blur widths tabulated (Gaussian sigma in units of the disc radius).
