@@ -42,9 +42,10 @@ def _pixel_geometry(x, y, cx, cy, a, b, c, s, k1, k2, projective):
 @njit(cache=True, fastmath=False, nogil=True)
 def _blur_index(sigma, r_dir, s_lo, s_hi, log_s0, s_scale):
     t = sigma / r_dir
-    if t < s_lo:
+    # Written so that NaN lands on the grid too: a table index must never leave it.
+    if not t > s_lo:
         t = s_lo
-    if t > s_hi:
+    if not t < s_hi:
         t = s_hi
     return (math.log(t) - log_s0) * s_scale
 
@@ -85,7 +86,7 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
         f_sum += f
         f_lo = min(f_lo, f)
         f_hi = max(f_hi, f)
-        fr = min(r, rho_cap) * r_step
+        fr = (r if r < rho_cap else rho_cap) * r_step  # NaN -> the last cell, never outside
         j = int(fr)
         jr[p] = j
         wr[p] = fr - j
@@ -169,7 +170,7 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
     for p in range(n):
         r, cu, sv, dx, dy, u0, v0, w = (geo[p, 0], geo[p, 1], geo[p, 2], geo[p, 3], geo[p, 4], geo[p, 5],
                                         geo[p, 6], geo[p, 7])
-        fr = min(r, rho_cap) * r_step
+        fr = (r if r < rho_cap else rho_cap) * r_step  # NaN -> the last cell, never outside
         j = int(fr)
         q = fr - j
         f = f_mean if one_blur else fs[p]
@@ -230,8 +231,13 @@ def sample_rings(im, E, rhos, n_angles, out):
                 t = 2.0 * math.pi * k / n_angles
                 u = rho * a * math.cos(t)
                 v = rho * b * math.sin(t)
-                x = min(max(cx + u * co - v * si - 0.5, 0.0), w - 1.001)
-                y = min(max(cy + u * si + v * co - 0.5, 0.0), h - 1.001)
+                x = cx + u * co - v * si - 0.5
+                y = cy + u * si + v * co - 0.5
+                # Clamped so that NaN lands inside the image too.
+                x = x if x > 0.0 else 0.0
+                x = x if x < w - 1.001 else w - 1.001
+                y = y if y > 0.0 else 0.0
+                y = y if y < h - 1.001 else h - 1.001
                 x0 = int(x)
                 y0 = int(y)
                 fx = x - x0

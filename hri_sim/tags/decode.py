@@ -346,10 +346,15 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     Returns ``None`` where the window leaves the image or the model is degenerate there.
     """
     n = family.payload_bits
+    if not all(math.isfinite(v) for v in (ell.cx, ell.cy, ell.a, ell.b, ell.angle, ell.k1, ell.k2)) or ell.a <= 0 \
+            or ell.b <= 0:
+        raise ValueError(f"fit_tag: ell must have finite fields and positive axes, got {ell!r}")
     px = _window_pixels(gray, ell, WINDOW)
     if px is None:
         return None
     xs, ys, y = px
+    if not np.isfinite(y).all():
+        raise ValueError("fit_tag: gray must be finite; the window around the ellipse holds NaN or inf")
 
     def resolvable(e: Ellipse, sg: float) -> int:
         # Harmonics the blur has all but removed cannot be estimated; leaving them in the design

@@ -50,3 +50,30 @@ def test_columns_are_the_family_profile_without_blur():
     assert np.allclose(X[:, 0], 1.0)
     assert np.allclose(X[:, 1], (xs - 20.0) / 12.0) and np.allclose(X[:, 2], 0.0)
     assert math.isclose(X[3, 1], 1.2, rel_tol=1e-9)
+
+
+def test_kernels_stay_on_their_tables_with_non_finite_geometry():
+    """NaN or infinite geometry gives NaN columns, never a read outside the tables (a crash)."""
+    xs = np.linspace(10.0, 30.0, 50)
+    ys = np.linspace(10.0, 30.0, 50)
+    for ell, sigma in [(Ellipse(math.nan, 20.0, 8.0, 8.0, 0.0), 1.0), (Ellipse(20.0, 20.0, 8.0, 8.0, 0.0), math.inf),
+                       (Ellipse(20.0, 20.0, math.inf, 8.0, 0.0), math.nan)]:
+        X, rho = _columns(DEFAULT_FAMILY, xs, ys, ell, sigma)
+        assert X.shape == (50, 3 + 1 + DEFAULT_FAMILY.payload_bits)
+        J = _model_jacobian(DEFAULT_FAMILY, xs, ys, ell, sigma, np.ones(X.shape[1]))
+        assert J.shape == (50, 8)
+
+
+def test_fit_tag_rejects_non_finite_input_by_name():
+    from hri_sim.tags import render_tag
+    from hri_sim.tags.decode import fit_tag
+
+    img = render_tag(77, 40, margin=12).astype(np.float32) / 255.0
+    ell = Ellipse(32.0, 32.0, 20.0, 20.0, 0.0)
+    assert fit_tag(DEFAULT_FAMILY, img, ell).bits == format(77, "08b")
+    bad = img.copy()
+    bad[30, 30] = np.nan
+    with pytest.raises(ValueError, match="gray must be finite"):
+        fit_tag(DEFAULT_FAMILY, bad, ell)
+    with pytest.raises(ValueError, match="ell must have finite fields"):
+        fit_tag(DEFAULT_FAMILY, img, Ellipse(math.nan, 32.0, 20.0, 20.0, 0.0))
