@@ -250,6 +250,42 @@ def sample_rings(im, E, rhos, n_angles, out):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _cholesky_solve(A, b, x, rel_tol):
+    """Solve ``A x = b`` for symmetric positive definite ``A`` (overwritten by its Cholesky
+    factor). False, with ``x`` undefined, when a pivot is not above ``rel_tol`` times its diagonal
+    entry (not numerically positive definite) or the solution is not finite."""
+    m = b.shape[0]
+    for j in range(m):
+        d = A[j, j]
+        for k in range(j):
+            d -= A[j, k] * A[j, k]
+        if not d > rel_tol * abs(A[j, j]):
+            return False
+        d = math.sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, m):
+            s = A[i, j]
+            for k in range(j):
+                s -= A[i, k] * A[j, k]
+            A[i, j] = s / d
+    z = np.empty(m)
+    for j in range(m):
+        s = b[j]
+        for k in range(j):
+            s -= A[j, k] * z[k]
+        z[j] = s / A[j, j]
+    for j in range(m - 1, -1, -1):
+        s = z[j]
+        for k in range(j + 1, m):
+            s -= A[k, j] * x[k]
+        x[j] = s / A[j, j]
+    for j in range(m):
+        if not math.isfinite(x[j]):
+            return False
+    return True
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def least_squares(X, y, p, beta, resid):
     """Solve ``min |y - X[:, :p] beta|`` by the normal equations and a Cholesky factorisation.
 
@@ -266,32 +302,8 @@ def least_squares(X, y, p, beta, resid):
             c[j] += xij * yi
             for k in range(j + 1):
                 G[j, k] += xij * X[i, k]
-    # Cholesky G = L L^T in place (lower triangle).
-    for j in range(p):
-        d = G[j, j]
-        for k in range(j):
-            d -= G[j, k] * G[j, k]
-        if not d > 1e-13 * (abs(G[j, j]) + 1e-300):
-            return -1.0
-        d = math.sqrt(d)
-        G[j, j] = d
-        for i in range(j + 1, p):
-            s = G[i, j]
-            for k in range(j):
-                s -= G[i, k] * G[j, k]
-            G[i, j] = s / d
-    # Forward then back substitution.
-    z = np.empty(p)
-    for j in range(p):
-        s = c[j]
-        for k in range(j):
-            s -= G[j, k] * z[k]
-        z[j] = s / G[j, j]
-    for j in range(p - 1, -1, -1):
-        s = z[j]
-        for k in range(j + 1, p):
-            s -= G[k, j] * beta[k]
-        beta[j] = s / G[j, j]
+    if not _cholesky_solve(G, c, beta, 1e-13):
+        return -1.0
     rss = 0.0
     for i in range(n):
         r = y[i]
@@ -329,34 +341,7 @@ def _damped_step(H, g, lam, step):
         for j in range(m):
             L[i, j] = H[i, j]
         L[i, i] += lam * (H[i, i] + 1e-12)
-    for j in range(m):
-        d = L[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:
-            return False
-        d = math.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, m):
-            s = L[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
-    z = np.empty(m)
-    for j in range(m):
-        s = g[j]
-        for k in range(j):
-            s -= L[j, k] * z[k]
-        z[j] = s / L[j, j]
-    for j in range(m - 1, -1, -1):
-        s = z[j]
-        for k in range(j + 1, m):
-            s -= L[k, j] * step[k]
-        step[j] = s / L[j, j]
-    for j in range(m):
-        if not math.isfinite(step[j]):
-            return False
-    return True
+    return _cholesky_solve(L, g, step, 0.0)
 
 
 @njit(cache=True, fastmath=False, nogil=True)
