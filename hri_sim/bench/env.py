@@ -8,6 +8,7 @@ reward). Targets from the issue: ≥ 300 steps/s with feature observations, ≥ 
 """
 from __future__ import annotations
 
+import os
 import time
 
 __all__ = ["run_env_bench", "ENV_BENCH_CASES"]
@@ -94,10 +95,34 @@ def run_env_bench(args=None, *, seed: int = 0, quick: bool = False, steps: int |
     n = steps if steps is not None else (40 if quick else 300)
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"steps must be an int >= 1, got {steps!r}")
+    # One process on one core, as each worker of a vector env runs: unpinned, the scheduler moves
+    # the process and the software rasteriser's threads between cores, and a step costs 15-25 %
+    # more and varies more from run to run (measured on the 2-core machine).
+    cpu = _pin_to_one_cpu()
+    try:
+        return _env_table(n, seed, cpu)
+    finally:
+        if cpu is not None:
+            os.sched_setaffinity(0, cpu[1])
+
+
+def _pin_to_one_cpu():
+    """Pin this process to the first CPU it may use: ``(cpu, previous affinity)``, or None where
+    the platform cannot."""
+    if not hasattr(os, "sched_setaffinity"):
+        return None
+    allowed = os.sched_getaffinity(0)
+    cpu = min(allowed)
+    os.sched_setaffinity(0, {cpu})
+    return cpu, allowed
+
+
+def _env_table(n: int, seed: int, cpu) -> str:
     from hri_sim.world.gl import gl_backend  # noqa: PLC0415
 
+    where = f"pinned to CPU {cpu[0]}" if cpu is not None else "not pinned (no sched_setaffinity)"
     rows = ["### Environments", "",
-            f"One process, scripted policy, {n} steps per row (resets excluded), seed {seed}.", "",
+            f"One process {where}, scripted policy, {n} steps per row (resets excluded), seed {seed}.", "",
             "| env / observation | steps/s | ms/step | physics | render | detect | rest | reset s | target |",
             "|---|---|---|---|---|---|---|---|---|"]
     for label, env_id, kwargs, target in ENV_BENCH_CASES:
