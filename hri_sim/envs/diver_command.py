@@ -17,7 +17,7 @@ import numpy as np
 from hri_sim.envs.base import Score, UnderwaterEnv, _check_positive
 from hri_sim.envs.sensing import TAG_FEATURES, Feature, SensedFrame
 
-__all__ = ["DiverCommandEnv", "COMMAND_FEATURES", "DEFAULT_SCENARIO", "scenario_path"]
+__all__ = ["DiverCommandEnv", "COMMAND_FEATURES", "DEFAULT_SCENARIO", "scenario_path", "scenarios_dir"]
 
 #: The scenario the env runs unless told otherwise (in the repository's ``envs/``).
 DEFAULT_SCENARIO = "imperative_close"
@@ -39,12 +39,20 @@ _STILL_MAX = 0.3
 _STILL = ("hover", "take_picture", "stop")
 
 
+def scenarios_dir() -> Path:
+    """The shipped scenarios: the repository's ``envs/`` folder, installed as ``hri_sim.scenarios``."""
+    from importlib import resources  # noqa: PLC0415
+
+    return Path(str(resources.files("hri_sim.scenarios")))
+
+
 def scenario_path(name: str | Path) -> Path:
-    """A scenario file: a path, or a bare name of a file in the repository's ``envs/``."""
+    """A scenario file: a path, or a bare name of a shipped scenario (``envs/``, installed as
+    ``hri_sim.scenarios``)."""
     p = Path(name)
     if p.is_file():
         return p
-    envs = Path(__file__).resolve().parents[2] / "envs"
+    envs = scenarios_dir()
     for candidate in (envs / p, envs / f"{p}.toml"):
         if candidate.is_file():
             return candidate

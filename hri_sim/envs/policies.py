@@ -28,8 +28,10 @@ POLICY_KINDS = ("scripted", "linear", "random")
 
 
 def policies_dir() -> Path:
-    """The repository's ``policies/`` folder (beside the package)."""
-    return Path(__file__).resolve().parents[2] / "policies"
+    """The shipped policies: the repository's ``policies/`` folder, installed as ``hri_sim.policies``."""
+    from importlib import resources  # noqa: PLC0415
+
+    return Path(str(resources.files("hri_sim.policies")))
 
 
 def policy_slug(env_id: str) -> str:
