@@ -422,3 +422,25 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
                 small = False
         if not improved or (small and gain < 1e-4):
             break
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, xs, ys, vals):
+    """Pixel centres and values of ``gray[y0:y1, x0:x1]`` whose normalised radius is below
+    ``window``, in raster order, into ``xs``, ``ys``, ``vals`` (each at least the box's size);
+    returns how many."""
+    c = math.cos(angle)
+    s = math.sin(angle)
+    projective = k1 != 0.0 or k2 != 0.0
+    m = 0
+    for yi in range(y0, y1):
+        y = yi + 0.5
+        for xi in range(x0, x1):
+            x = xi + 0.5
+            r = _pixel_geometry(x, y, cx, cy, a, b, c, s, k1, k2, projective)[0]
+            if r < window:
+                xs[m] = x
+                ys[m] = y
+                vals[m] = gray[yi, xi]
+                m += 1
+    return m

@@ -176,26 +176,12 @@ def _window_pixels(gray: np.ndarray, ell: Ellipse, window: float):
     y0, y1 = max(int(math.floor(ell.cy - reach)), 0), min(int(math.ceil(ell.cy + reach)), h)
     if x1 - x0 < 3 or y1 - y0 < 3:
         return None
-    ys, xs = np.mgrid[y0:y1, x0:x1]
-    xs = xs.ravel() + 0.5
-    ys = ys.ravel() + 0.5
-    rho = _rho(xs, ys, ell)
-    sel = rho < window
-    if sel.sum() < 12:
+    size = (x1 - x0) * (y1 - y0)
+    xs, ys, vals = np.empty(size), np.empty(size), np.empty(size)
+    m = _kernels.window_pixels(gray, x0, x1, y0, y1, *_geometry_args(ell), float(window), xs, ys, vals)
+    if m < 12:
         return None
-    return xs[sel], ys[sel], gray[y0:y1, x0:x1].ravel()[sel].astype(float)
-
-
-def _rho(xs, ys, ell: Ellipse) -> np.ndarray:
-    """Canonical radius of each pixel centre (1 at the disc's outer edge)."""
-    dx, dy = xs - ell.cx, ys - ell.cy
-    c, s = math.cos(ell.angle), math.sin(ell.angle)
-    u = (dx * c + dy * s) / ell.a
-    v = (-dx * s + dy * c) / ell.b
-    if ell.k1 != 0.0 or ell.k2 != 0.0:
-        w = np.maximum(1.0 + ell.k1 * u + ell.k2 * v, 0.2)
-        u, v = u / w, v / w
-    return np.hypot(u, v)
+    return xs[:m], ys[:m], vals[:m]
 
 
 def _columns(family: TagFamily, xs, ys, ell: Ellipse, sigma: float) -> tuple[np.ndarray, np.ndarray]:
