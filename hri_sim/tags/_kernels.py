@@ -444,3 +444,28 @@ def window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, xs,
                 vals[m] = gray[yi, xi]
                 m += 1
     return m
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def row_extremes(labels, label, x0, y0, x1, y1, out):
+    """The leftmost and rightmost pixel of ``label`` in each row of ``labels[y0:y1, x0:x1]``, as
+    ``(x, y)`` pixel indices into ``out`` (at least ``2 (y1 - y0)`` rows); returns how many. Their
+    convex hull is the convex hull of the whole component."""
+    m = 0
+    for yi in range(y0, y1):
+        lo = -1
+        hi = -1
+        for xi in range(x0, x1):
+            if labels[yi, xi] == label:
+                if lo < 0:
+                    lo = xi
+                hi = xi
+        if lo >= 0:
+            out[m, 0] = lo
+            out[m, 1] = yi
+            m += 1
+            if hi != lo:
+                out[m, 0] = hi
+                out[m, 1] = yi
+                m += 1
+    return m

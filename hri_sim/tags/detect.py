@@ -287,19 +287,15 @@ class TagDetector:
                           np.where(sw >= sh, 0.0, math.pi / 2)], axis=1)
         idx = idx[self._ring_test(im, rough, lenient=True)]
         cands = []
+        extremes = np.empty((2 * h, 2), np.int32)
         for i in idx:
             x, y, bw_i, bh_i = (int(v) for v in st[i, :4])
-            pad = 1
-            x0, y0 = max(x - pad, 0), max(y - pad, 0)
-            x1, y1 = min(x + bw_i + pad, w), min(y + bh_i + pad, h)
-            roi = (labels[y0:y1, x0:x1] == i + 1).astype(np.uint8)
-            cnts, _ = cv2.findContours(roi, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-            if not cnts:
+            # The hull of the component is the hull of its pixels' row extremes (one compiled pass
+            # over its box; tracing its whole outline costs more).
+            m = _kernels.row_extremes(labels, i + 1, x, y, x + bw_i, y + bh_i, extremes)
+            if m < 6:
                 continue
-            cnt = max(cnts, key=len)
-            if len(cnt) < 6:
-                continue
-            hull = cv2.convexHull(cnt)
+            hull = cv2.convexHull(extremes[:m])
             if len(hull) < 5:
                 continue
             (ex, ey), (d1, d2), ang = cv2.fitEllipse(hull)
@@ -310,7 +306,7 @@ class TagDetector:
             # fitEllipse works on pixel indices; pixel centres are at +0.5. The hull runs through
             # the outermost dark pixels, which the blurred rim darkens a little beyond its edge.
             shrink = 0.6
-            cands.append(Ellipse(ex + x0 + 0.5, ey + y0 + 0.5, max(a - shrink, 1.0), max(b - shrink, 1.0), theta))
+            cands.append(Ellipse(ex + 0.5, ey + 0.5, max(a - shrink, 1.0), max(b - shrink, 1.0), theta))
         if not cands:
             return []
         return [c for c, k in zip(cands, self._ring_test(im, cands)) if k]
