@@ -469,3 +469,50 @@ def row_extremes(labels, label, x0, y0, x1, y1, out):
                 out[m, 1] = yi
                 m += 1
     return m
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
+    """Ring statistics of candidate ellipses ``E[c] = (cx, cy, a, b, angle)``.
+
+    ``rhos`` lists the normalised radii: the rim first, then ``n_sur`` surround radii, then the
+    code-region radii. Fills ``contrast[c]`` (mean of the surround samples minus mean of the rim)
+    and ``spread[c]`` (the largest standard deviation round a ring: each code ring, the rim, and
+    the surround samples taken together).
+    """
+    n_r = rhos.shape[0]
+    rings = np.empty((n_r, n_angles))
+    one = np.empty((1, 5))
+    for c in range(E.shape[0]):
+        for j in range(5):
+            one[0, j] = E[c, j]
+        sample_rings(im, one, rhos, n_angles, rings.reshape((1, n_r, n_angles)))
+        rim_mean = 0.0
+        for k in range(n_angles):
+            rim_mean += rings[0, k]
+        rim_mean /= n_angles
+        rim_var = 0.0
+        for k in range(n_angles):
+            rim_var += (rings[0, k] - rim_mean) ** 2
+        worst = rim_var / n_angles
+        sur_mean = 0.0
+        for r in range(1, 1 + n_sur):
+            for k in range(n_angles):
+                sur_mean += rings[r, k]
+        sur_mean /= n_sur * n_angles
+        sur_var = 0.0
+        for r in range(1, 1 + n_sur):
+            for k in range(n_angles):
+                sur_var += (rings[r, k] - sur_mean) ** 2
+        worst = max(worst, sur_var / (n_sur * n_angles))
+        for r in range(1 + n_sur, n_r):
+            m = 0.0
+            for k in range(n_angles):
+                m += rings[r, k]
+            m /= n_angles
+            v = 0.0
+            for k in range(n_angles):
+                v += (rings[r, k] - m) ** 2
+            worst = max(worst, v / n_angles)
+        contrast[c] = sur_mean - rim_mean
+        spread[c] = math.sqrt(worst)

@@ -327,12 +327,9 @@ class TagDetector:
         # Rim, then surround, then code-region radii (normalised).
         rim_rho, sur_rho, code_rho = (0.9, (1.25,), (0.55,)) if lenient else (0.9, (1.2, 1.35), (0.3, 0.55, 0.75))
         rhos = np.array((rim_rho, *sur_rho, *code_rho))
-        rings = np.empty((len(E), len(rhos), 16))
-        _kernels.sample_rings(np.ascontiguousarray(im), np.ascontiguousarray(E, float), rhos, 16, rings)
-        rim = rings[:, 0]
-        sur = rings[:, 1:1 + len(sur_rho)].reshape(len(E), -1)
-        contrast = sur.mean(1) - rim.mean(1)
-        spread = np.maximum(rings[:, 1 + len(sur_rho):].std(2).max(1), np.maximum(rim.std(1), sur.std(1)))
+        contrast, spread = np.empty(len(E)), np.empty(len(E))
+        _kernels.ring_scores(np.ascontiguousarray(im), np.ascontiguousarray(E, float), rhos, len(sur_rho), 16,
+                             contrast, spread)
         # Sub-pixel errors of the first ellipse shift small discs' rings across steep gradients,
         # so the allowed spread grows as the disc shrinks.
         if lenient:  # bounding boxes of tilted discs are rough ellipses: allow twice the spread
