@@ -310,7 +310,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             sigmas: tuple[float, ...] = (0.45, 0.9, 1.6),
             z_vouch: float = 2.5, llr_vouch: float = 12.0, noise_inflation: float = 1.1,
             min_response: float = 0.12, min_r2: float = 0.86,
-            refine_geometry: bool = True) -> FitResult | None:
+            refine_geometry: bool = True, prescreen=None) -> FitResult | None:
     """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1]) and read its bits.
 
     A bit is a choice between two amplitudes, 0 and 1. With the fitted amplitude ``a`` and its
@@ -328,6 +328,10 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     Where the model explains less than ``min_r2`` of the window's variance, something it does not
     describe is in the pixels (an occluder, a wrong minimum of a tiny disc, not a tag) and no bit
     is vouched; the amplitudes are still reported.
+
+    ``prescreen``, if given, is called as ``prescreen(black, contrast, sigma)`` (image units, px)
+    on the refined geometry, before the costlier checks; where it returns False the fit stops and
+    ``None`` is returned (the detector passes the tests it would apply to the result anyway).
 
     Returns ``None`` where the window leaves the image or the model is degenerate there.
     """
@@ -370,6 +374,11 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         ell, sigma = refine(family, sx, sy, sv, ell, sigma)
         if ell.a >= _PERSPECTIVE_RADIUS:
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=True)
+    if prescreen is not None:
+        b0 = _solve(_columns(family, sx, sy, ell, sigma)[0], sv, resolvable(ell, sigma))[0]
+        if not prescreen(float(b0[0]), float(b0[3]), float(sigma)):
+            return None
+    if refine_geometry:
         if ell.a < _SMALL_DISC:
             # A small disc's likelihood has more than one minimum in radius and blur (a larger,
             # sharper disc can explain its pixels about as well and move the low harmonics): the

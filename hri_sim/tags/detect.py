@@ -232,7 +232,7 @@ class TagDetector:
                 if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
                     continue
                 fit = fit_tag(self.family, level_float(dl), e_dl, z_vouch=o.z_vouch, llr_vouch=o.llr_vouch,
-                              noise_inflation=o.noise_inflation, min_r2=o.min_r2)
+                              noise_inflation=o.noise_inflation, min_r2=o.min_r2, prescreen=self._prescreen)
                 if fit is None or not self._accept(fit):
                     continue
                 e = fit.ellipse.scaled(2 ** dl) if dl else fit.ellipse
@@ -246,6 +246,12 @@ class TagDetector:
         # The rim's black and the surround's grey must both lie inside the image's range (with
         # room for noise and clipping): a fit that needs a darker-than-black rim is not a tag.
         return contrast > 0.02 and black > -0.2 and black + contrast < 1.1
+
+    def _prescreen(self, black: float, contrast: float, sigma: float) -> bool:
+        # What _accept will ask of the blur and the levels, asked before the decoder's costlier
+        # checks (on a tag-free photo most fits fail here), with room for their small changes.
+        return sigma <= 1.2 * self.options.max_sigma and contrast > 0.0 and black > -0.25 \
+            and black + contrast < 1.15
 
     def _accept(self, fit: FitResult) -> bool:
         o = self.options
