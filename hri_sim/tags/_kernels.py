@@ -425,10 +425,10 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, xs, ys, vals):
-    """Pixel centres and values of ``gray[y0:y1, x0:x1]`` whose normalised radius is below
-    ``window``, in raster order, into ``xs``, ``ys``, ``vals`` (each at least the box's size);
-    returns how many."""
+def window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, scale, xs, ys, vals):
+    """Pixel centres and values (times ``scale``) of ``gray[y0:y1, x0:x1]`` whose normalised
+    radius is below ``window``, in raster order, into ``xs``, ``ys``, ``vals`` (each at least the
+    box's size); returns how many."""
     c = math.cos(angle)
     s = math.sin(angle)
     projective = k1 != 0.0 or k2 != 0.0
@@ -441,7 +441,7 @@ def window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, xs,
             if r < window:
                 xs[m] = x
                 ys[m] = y
-                vals[m] = gray[yi, xi]
+                vals[m] = gray[yi, xi] * scale
                 m += 1
     return m
 
@@ -516,3 +516,38 @@ def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
             worst = max(worst, v / n_angles)
         contrast[c] = sur_mean - rim_mean
         spread[c] = math.sqrt(worst)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def quick_fit(table, gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, sigma, window, scale, p, rho_max, s_lo,
+              s_hi, log_s0, s_scale, one_blur_spread, out):
+    """One linear fit of the first ``p`` model columns over the window (see ``decode.quick_fit``):
+    ``out = (r2, black, contrast)``; returns False where the window has under 12 pixels or the
+    fit is degenerate."""
+    size = (x1 - x0) * (y1 - y0)
+    xs = np.empty(size)
+    ys = np.empty(size)
+    vals = np.empty(size)
+    m = window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, scale, xs, ys, vals)
+    if m < 12:
+        return False
+    X = np.empty((m, 3 + table.shape[2]))
+    rho = np.empty(m)
+    design_matrix(table, xs[:m], ys[:m], cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_lo, s_hi, log_s0,
+                  s_scale, one_blur_spread, X, rho)
+    beta = np.empty(p)
+    resid = np.empty(m)
+    rss = least_squares(X, vals[:m], p, beta, resid)
+    if rss < 0:
+        return False
+    mean = 0.0
+    for i in range(m):
+        mean += vals[i]
+    mean /= m
+    ss = 0.0
+    for i in range(m):
+        ss += (vals[i] - mean) ** 2
+    out[0] = 1.0 - rss / ss if ss > 0 else 0.0
+    out[1] = beta[0]
+    out[2] = beta[3]
+    return True

@@ -168,17 +168,28 @@ def _model_jacobian(family: TagFamily, xs, ys, ell: Ellipse, sigma: float, beta:
     return J
 
 
-def _window_pixels(gray: np.ndarray, ell: Ellipse, window: float):
-    """Pixel centres (x, y) and values inside ``window`` times the ellipse, or None."""
+def _window_box(gray: np.ndarray, ell: Ellipse, window: float):
+    """``(x0, x1, y0, y1)`` of the pixels that can lie within ``window`` times the ellipse, or None."""
     h, w = gray.shape
     reach = ell.a * window + 1.0
     x0, x1 = max(int(math.floor(ell.cx - reach)), 0), min(int(math.ceil(ell.cx + reach)), w)
     y0, y1 = max(int(math.floor(ell.cy - reach)), 0), min(int(math.ceil(ell.cy + reach)), h)
     if x1 - x0 < 3 or y1 - y0 < 3:
         return None
+    return x0, x1, y0, y1
+
+
+def _window_pixels(gray: np.ndarray, ell: Ellipse, window: float):
+    """Pixel centres (x, y) and values (uint8 read as /255) inside ``window`` times the ellipse,
+    or None."""
+    box = _window_box(gray, ell, window)
+    if box is None:
+        return None
+    x0, x1, y0, y1 = box
     size = (x1 - x0) * (y1 - y0)
     xs, ys, vals = np.empty(size), np.empty(size), np.empty(size)
-    m = _kernels.window_pixels(gray, x0, x1, y0, y1, *_geometry_args(ell), float(window), xs, ys, vals)
+    scale = 1.0 / 255.0 if gray.dtype == np.uint8 else 1.0
+    m = _kernels.window_pixels(gray, x0, x1, y0, y1, *_geometry_args(ell), float(window), scale, xs, ys, vals)
     if m < 12:
         return None
     return xs[:m], ys[:m], vals[:m]
@@ -292,18 +303,19 @@ def _phi(z: float) -> float:
 def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float = 0.6,
               min_response: float = 0.12) -> tuple[float, float, float] | None:
     """One linear fit at the given geometry and one blur, with the harmonics that blur leaves:
-    ``(r2, black, contrast)``, cheap enough to screen every candidate."""
-    px = _window_pixels(gray, ell, WINDOW)
-    if px is None:
+    ``(r2, black, contrast)``, cheap enough to screen every candidate (one compiled pass; a
+    degenerate fit gives None, where the full fit would fall back to a pseudo-inverse)."""
+    box = _window_box(gray, ell, WINDOW)
+    if box is None:
         return None
-    xs, ys, y = px
-    X, _ = _columns(family, xs, ys, ell, sigma)
     s_mid = sigma / max(math.sqrt(ell.a * ell.b), 1e-6)
-    kk = _n_resolvable(family, s_mid, min_response)
-    beta, resid, _ = _solve(X, y, 4 + kk)
-    ss_tot = float(((y - y.mean()) ** 2).sum())
-    r2 = 1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else 0.0
-    return r2, float(beta[0]), float(beta[3])
+    p = 4 + _n_resolvable(family, s_mid, min_response)
+    out = np.empty(3)
+    scale = 1.0 / 255.0 if gray.dtype == np.uint8 else 1.0
+    if not _kernels.quick_fit(basis_table(family), gray, *box, *_geometry_args(ell), float(sigma), WINDOW, scale, p,
+                              *_TABLE_AXES, out):
+        return None
+    return float(out[0]), float(out[1]), float(out[2])
 
 
 def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
@@ -311,7 +323,8 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             z_vouch: float = 2.5, llr_vouch: float = 12.0, noise_inflation: float = 1.1,
             min_response: float = 0.12, min_r2: float = 0.86,
             refine_geometry: bool = True, prescreen=None) -> FitResult | None:
-    """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1]) and read its bits.
+    """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1], or uint8 read as
+    /255) and read its bits.
 
     A bit is a choice between two amplitudes, 0 and 1. With the fitted amplitude ``a`` and its
     standard error ``sd`` (inflated by ``noise_inflation``), the log-likelihood ratio of the

@@ -206,12 +206,6 @@ class TagDetector:
         levels = [img8]
         while min(levels[-1].shape) >= 2 * o.threshold_block and 2 ** len(levels) * 12 <= max_r * 1.01:
             levels.append(cv2.pyrDown(levels[-1]))
-        floats: dict[int, np.ndarray] = {}
-
-        def level_float(lv: int) -> np.ndarray:
-            if lv not in floats:
-                floats[lv] = levels[lv].astype(np.float32) / 255.0
-            return floats[lv]
 
         self._noise = _noise_sigma(img8)
         results: list[tuple[Ellipse, FitResult]] = []
@@ -228,10 +222,10 @@ class TagDetector:
                 while full.a / 2 ** dl > o.decode_radius and dl + 1 < len(levels):
                     dl += 1
                 e_dl = full.scaled(1 / 2 ** dl) if dl else full
-                q = quick_fit(self.family, level_float(dl), e_dl)
+                q = quick_fit(self.family, levels[dl], e_dl)
                 if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
                     continue
-                fit = fit_tag(self.family, level_float(dl), e_dl, z_vouch=o.z_vouch, llr_vouch=o.llr_vouch,
+                fit = fit_tag(self.family, levels[dl], e_dl, z_vouch=o.z_vouch, llr_vouch=o.llr_vouch,
                               noise_inflation=o.noise_inflation, min_r2=o.min_r2, prescreen=self._prescreen)
                 if fit is None or not self._accept(fit):
                     continue
