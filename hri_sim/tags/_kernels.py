@@ -14,7 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["design_matrix", "model_jacobian"]
+__all__ = ["design_matrix", "model_jacobian", "least_squares", "refine_geometry", "ellipse_of", "window_pixels",
+           "quick_fit", "ring_scores", "row_extremes"]
 
 _TINY = 1e-9
 
@@ -214,39 +215,35 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def sample_rings(im, E, rhos, n_angles, out):
-    """Bilinear samples of ``im`` on rings: ``out[c, r, k]`` at normalised radius ``rhos[r]`` and
-    angle ``2 pi k / n_angles`` of candidate ellipse ``E[c] = (cx, cy, a, b, angle)``.
-
-    Pixel centres are at half-integers; samples are clamped to the image.
-    """
+def _sample_rings(im, cx, cy, a, b, ang, rhos, n_angles, out):
+    """Bilinear samples of ``im`` on rings of one ellipse: ``out[r, k]`` at normalised radius
+    ``rhos[r]`` and angle ``2 pi k / n_angles``. Pixel centres are at half-integers; samples are
+    clamped to the image."""
     h, w = im.shape
-    for c in range(E.shape[0]):
-        cx, cy, a, b, ang = E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4]
-        co = math.cos(ang)
-        si = math.sin(ang)
-        for r in range(rhos.shape[0]):
-            rho = rhos[r]
-            for k in range(n_angles):
-                t = 2.0 * math.pi * k / n_angles
-                u = rho * a * math.cos(t)
-                v = rho * b * math.sin(t)
-                x = cx + u * co - v * si - 0.5
-                y = cy + u * si + v * co - 0.5
-                # Clamped so that NaN lands inside the image too.
-                x = x if x > 0.0 else 0.0
-                x = x if x < w - 1.001 else w - 1.001
-                y = y if y > 0.0 else 0.0
-                y = y if y < h - 1.001 else h - 1.001
-                x0 = int(x)
-                y0 = int(y)
-                fx = x - x0
-                fy = y - y0
-                p00 = float(im[y0, x0])
-                p01 = float(im[y0, x0 + 1])
-                p10 = float(im[y0 + 1, x0])
-                p11 = float(im[y0 + 1, x0 + 1])
-                out[c, r, k] = (p00 * (1 - fx) + p01 * fx) * (1 - fy) + (p10 * (1 - fx) + p11 * fx) * fy
+    co = math.cos(ang)
+    si = math.sin(ang)
+    for r in range(rhos.shape[0]):
+        rho = rhos[r]
+        for k in range(n_angles):
+            t = 2.0 * math.pi * k / n_angles
+            u = rho * a * math.cos(t)
+            v = rho * b * math.sin(t)
+            x = cx + u * co - v * si - 0.5
+            y = cy + u * si + v * co - 0.5
+            # Clamped so that NaN lands inside the image too.
+            x = x if x > 0.0 else 0.0
+            x = x if x < w - 1.001 else w - 1.001
+            y = y if y > 0.0 else 0.0
+            y = y if y < h - 1.001 else h - 1.001
+            x0 = int(x)
+            y0 = int(y)
+            fx = x - x0
+            fy = y - y0
+            p00 = float(im[y0, x0])
+            p01 = float(im[y0, x0 + 1])
+            p10 = float(im[y0 + 1, x0])
+            p11 = float(im[y0 + 1, x0 + 1])
+            out[r, k] = (p00 * (1 - fx) + p01 * fx) * (1 - fy) + (p10 * (1 - fx) + p11 * fx) * fy
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -482,11 +479,8 @@ def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
     """
     n_r = rhos.shape[0]
     rings = np.empty((n_r, n_angles))
-    one = np.empty((1, 5))
     for c in range(E.shape[0]):
-        for j in range(5):
-            one[0, j] = E[c, j]
-        sample_rings(im, one, rhos, n_angles, rings.reshape((1, n_r, n_angles)))
+        _sample_rings(im, E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4], rhos, n_angles, rings)
         rim_mean = 0.0
         for k in range(n_angles):
             rim_mean += rings[0, k]

@@ -240,14 +240,10 @@ def _params(ell: Ellipse, sigma: float) -> np.ndarray:
 
 
 def _from_params(p: np.ndarray) -> tuple[Ellipse, float]:
-    a, b, ang, k1, k2 = abs(p[2]), abs(p[3]), float(p[4]), float(p[6]), float(p[7])
-    if b > a:  # swapping the axes turns the canonical frame by 90 degrees
-        a, b, ang, k1, k2 = b, a, ang + math.pi / 2, k2, -k1
-    turns = math.floor((ang + math.pi / 2) / math.pi)
-    if turns % 2:  # a half turn flips both canonical axes
-        k1, k2 = -k1, -k2
-    ang -= turns * math.pi
-    return Ellipse(float(p[0]), float(p[1]), float(a), float(b), ang, k1, k2), float(math.exp(p[5]))
+    """The ellipse and blur of a parameter vector (axes ordered, angle wrapped; see
+    :func:`hri_sim.tags._kernels.ellipse_of`, which the compiled refinement uses too)."""
+    cx, cy, a, b, ang, k1, k2, sigma = _kernels.ellipse_of(np.ascontiguousarray(p, dtype=float))
+    return Ellipse(float(cx), float(cy), float(a), float(b), float(ang), float(k1), float(k2)), float(sigma)
 
 
 def refine(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, *, iterations: int = 8,
