@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from hri_sim._checks import check_number
 from hri_sim.control.loops import InnerLoops, LoopGains, Setpoint, wrap_angle
 from hri_sim.language.program import (
     PARAMETERS, GoToDepth, Imperative, Repeat, ScaleParameter, SetParameter,
@@ -165,10 +166,7 @@ class ControllerConfig:
         for f in fields(self):
             if f.name == "loops":
                 continue
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ValueError(f"ControllerConfig: {f.name} must be a finite number > 0, got {v!r}")
-            object.__setattr__(self, f.name, float(v))
+            object.__setattr__(self, f.name, check_number(f.name, getattr(self, f.name), owner="ControllerConfig: "))
         if self.safety_distance >= self.station_distance:
             raise ValueError(f"ControllerConfig: safety_distance must be < station_distance="
                              f"{self.station_distance:g} m, got {self.safety_distance:g}")

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hri_sim._checks import check_number
+
 __all__ = ["LoopGains", "Setpoint", "InnerLoops", "wrap_angle"]
 
 
@@ -66,9 +68,7 @@ class LoopGains:
     def __post_init__(self) -> None:
         for name in ("yaw_kp", "yaw_kd", "depth_kp", "heave_speed", "heave_kp", "depth_ki", "depth_i_limit",
                      "max_heave_speed", "speed_kp", "max_speed"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"LoopGains: {name} must be a finite number >= 0, got {v!r}")
+            check_number(name, getattr(self, name), inclusive=True, owner="LoopGains: ")
         for name in ("max_speed", "max_heave_speed"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"LoopGains: {name} must be > 0 m/s, got {getattr(self, name)!r}")

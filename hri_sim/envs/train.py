@@ -13,13 +13,13 @@ controller's (atanh) actions on the scaled features over a few recorded episodes
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from hri_sim._checks import check_count, check_number
 from hri_sim.envs.policies import LinearPolicy, RandomPolicy, ScriptedPolicy, evaluate, run_episode
 
 __all__ = ["CemConfig", "TrainResult", "train_cem", "imitation_start", "save_artifacts", "summarise",
@@ -72,22 +72,15 @@ class CemConfig:
 
     def __post_init__(self) -> None:
         for name in ("iterations", "population", "elite", "episodes"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be an int >= 1, got {v!r}")
+            check_count(name, getattr(self, name))
         if self.init not in INIT_MODES:
             raise ValueError(f"init must be one of {', '.join(INIT_MODES)}, got {self.init!r}")
-        if isinstance(self.imitation_episodes, bool) or not isinstance(self.imitation_episodes, int) \
-                or self.imitation_episodes < 1:
-            raise ValueError(f"imitation_episodes must be an int >= 1, got {self.imitation_episodes!r}")
+        check_count("imitation_episodes", self.imitation_episodes)
         if self.elite > self.population:
             raise ValueError(f"elite must be <= population={self.population}, got {self.elite}")
         for name in ("init_std", "min_std"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ValueError(f"seed must be an int >= 0, got {self.seed!r}")
+            check_number(name, getattr(self, name))
+        check_count("seed", self.seed, at_least=0)
 
     @property
     def total_episodes(self) -> int:

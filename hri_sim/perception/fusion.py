@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hri_sim._checks import check_number
+
 __all__ = ["FusionConfig", "BitFusion", "frame_evidence"]
 
 
@@ -60,9 +62,7 @@ class FusionConfig:
 
     def __post_init__(self) -> None:
         for name in ("max_frame_llr", "bit_threshold", "max_llr", "contradiction_llr"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a finite number > 0 (nats), got {v!r}")
+            check_number(name, getattr(self, name), unit=" (nats)")
         if self.max_llr <= self.bit_threshold:
             raise ValueError(f"max_llr must be > bit_threshold, got max_llr={self.max_llr} "
                              f"and bit_threshold={self.bit_threshold}")

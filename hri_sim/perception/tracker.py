@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
+from hri_sim._checks import check_count, check_number
 from hri_sim.perception.fusion import BitFusion, FusionConfig, frame_evidence
 from hri_sim.perception.geometry import check_intrinsics, range_bearing
 from hri_sim.tags.detection import TagDetection
@@ -110,17 +111,11 @@ class TrackerConfig:
                     "scale_accel_std", "init_velocity_std_px", "init_scale_rate_std",
                     "coast_time", "gap_time")
         for name in positive:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ValueError(f"TrackerConfig: {name} must be a finite number > 0, got {v!r}")
+            check_number(name, getattr(self, name), owner="TrackerConfig: ")
         for name in ("radius_std_frac", "hold_time"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"TrackerConfig: {name} must be a finite number >= 0, got {v!r}")
+            check_number(name, getattr(self, name), inclusive=True, owner="TrackerConfig: ")
         for name in ("confirm_hits", "hold_frames"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"TrackerConfig: {name} must be an int >= 1, got {v!r}")
+            check_count(name, getattr(self, name), owner="TrackerConfig: ")
         if self.gap_time > self.coast_time:
             raise ValueError(f"TrackerConfig: gap_time must be <= coast_time (a deleted track cannot "
                              f"come back), got gap_time={self.gap_time} and coast_time={self.coast_time}")

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from hri_sim._checks import check_number
 from hri_sim.tags import _kernels
 from hri_sim.tags.decode import Ellipse, FitResult, fit_tag, quick_fit
 from hri_sim.tags.detection import TagDetection
@@ -97,9 +98,7 @@ class DetectorOptions:
             bad("threshold_block", self.threshold_block, "an odd int >= 3")
         for name in ("threshold_offset", "z_vouch", "llr_vouch", "noise_inflation",
                      "min_contrast_snr", "decode_radius", "max_sigma"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and v > 0 and math.isfinite(v)):
-                bad(name, v, "a finite number > 0")
+            check_number(name, getattr(self, name), owner="TagDetector: ")
         for name in ("min_r2", "max_surround_resid", "min_quick_r2"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0 <= v <= 1.5):

@@ -30,6 +30,7 @@ from statistics import NormalDist
 import cv2
 import numpy as np
 
+from hri_sim._checks import check_number
 from hri_sim.water.presets import WaterPreset, water_preset
 
 __all__ = ["WaterImageModel", "form_image"]
@@ -185,9 +186,7 @@ class WaterImageModel:
         self.preset = water_preset(water)
         for name, value in (("noise_sigma", noise_sigma), ("shot_noise", shot_noise),
                             ("defocus_px", defocus_px), ("motion_blur_px", motion_blur_px)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                    math.isfinite(value) and value >= 0):
-                raise ValueError(f"WaterImageModel: {name} must be a finite number >= 0, got {value!r}")
+            check_number(name, value, inclusive=True, owner="WaterImageModel: ")
         if not isinstance(motion_blur_angle_deg, (int, float)) or not math.isfinite(motion_blur_angle_deg):
             raise ValueError(f"WaterImageModel: motion_blur_angle_deg must be finite, got {motion_blur_angle_deg!r}")
         self.noise_sigma = float(noise_sigma)

@@ -1,0 +1,31 @@
+"""The numeric-option checks every stage's configuration shares."""
+import math
+
+import pytest
+
+from hri_sim._checks import check_count, check_number
+from hri_sim.tags import TagDetector
+
+
+def test_check_number_bounds_and_message():
+    assert check_number("gain", 2) == 2.0 and isinstance(check_number("gain", 2), float)
+    assert check_number("gain", 0, inclusive=True) == 0.0
+    for bad in (0, -1.0, math.nan, math.inf, True, "1", None):
+        with pytest.raises(ValueError) as err:
+            check_number("gain", bad, owner="Loops: ", unit=" (1/s)")
+        assert str(err.value) == f"Loops: gain must be a finite number > 0 (1/s), got {bad!r}"
+    with pytest.raises(ValueError, match=r"^gain must be a finite number >= 0, got -0.5$"):
+        check_number("gain", -0.5, inclusive=True)
+
+
+def test_check_count_bounds_and_message():
+    assert check_count("frames", 3) == 3
+    assert check_count("seed", 0, at_least=0) == 0
+    for bad in (0, 2.0, True, None):
+        with pytest.raises(ValueError, match=rf"^frames must be an int >= 1, got {bad!r}$"):
+            check_count("frames", bad)
+
+
+def test_detector_options_reject_booleans_like_every_other_stage():
+    with pytest.raises(ValueError, match="TagDetector: z_vouch must be a finite number > 0, got True"):
+        TagDetector(z_vouch=True)
