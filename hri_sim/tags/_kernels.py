@@ -14,10 +14,22 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["design_matrix", "model_jacobian", "least_squares", "refine_geometry", "ellipse_of", "window_pixels",
-           "quick_fit", "ring_scores", "row_extremes"]
+__all__ = ["design_matrix", "model_jacobian", "least_squares", "joint_gram", "spd_inverse", "refine_geometry",
+           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "row_extremes"]
 
 _TINY = 1e-9
+# Sums of products may be reassociated (and so vectorised); nothing else is relaxed, so NaN and
+# infinity keep their meaning everywhere.
+_REASSOC = {"reassoc", "contract"}
+
+
+@njit(cache=True, fastmath=_REASSOC, nogil=True)
+def _dot(u, v, n):
+    """``sum(u[:n] * v[:n])`` (contiguous rows), vectorised."""
+    acc = 0.0
+    for i in range(n):
+        acc += u[i] * v[i]
+    return acc
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -42,8 +54,9 @@ def _pixel_geometry(x, y, cx, cy, a, b, c, s, k1, k2, projective):
 
 @njit(cache=True, fastmath=False, nogil=True)
 def _blur_index(sigma, r_dir, s_lo, s_hi, log_s0, s_scale):
-    t = sigma / r_dir
-    # Written so that NaN lands on the grid too: a table index must never leave it.
+    # Written so that NaN (and a radial scale of 0, or NaN, which no pixel set leaves) lands on
+    # the grid too: a table index must never leave it.
+    t = sigma / r_dir if r_dir > 0.0 else s_hi
     if not t > s_lo:
         t = s_lo
     if not t < s_hi:
@@ -59,7 +72,7 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
     ``table`` is (S, R, C): blurred columns per normalised blur (log-spaced) and radius. Each
     pixel's column values are interpolated bilinearly in (log blur, radius); when the blur index
     spreads less than ``one_blur_spread`` grid steps over the window, one blur (the mean index)
-    serves every pixel, as for a nearly round disc.
+    serves every pixel (at the window's mean radial scale), as for a nearly round disc.
     """
     n = xs.shape[0]
     n_s, n_r, n_c = table.shape
@@ -69,12 +82,12 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
     scale = a if a > 1.0 else 1.0
     r_step = (n_r - 1) / rho_max
     rho_cap = rho_max * 0.9999
-    fs = np.empty(n)
+    r_dirs = np.empty(n)
     jr = np.empty(n, np.int64)
     wr = np.empty(n)
-    f_lo = 1e300
-    f_hi = -1e300
-    f_sum = 0.0
+    rd_lo = 1e300
+    rd_hi = 0.0
+    rd_sum = 0.0
     for p in range(n):
         r, u, v, dx, dy, _, _, w = _pixel_geometry(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective)
         rho[p] = r
@@ -82,11 +95,10 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
             r_dir = math.sqrt((a * u / r) ** 2 + (b * v / r) ** 2) / w
         else:
             r_dir = math.sqrt(a * b) / w
-        f = _blur_index(sigma, r_dir, s_lo, s_hi, log_s0, s_scale)
-        fs[p] = f
-        f_sum += f
-        f_lo = min(f_lo, f)
-        f_hi = max(f_hi, f)
+        r_dirs[p] = r_dir
+        rd_sum += r_dir
+        rd_lo = min(rd_lo, r_dir)
+        rd_hi = max(rd_hi, r_dir)
         fr = (r if r < rho_cap else rho_cap) * r_step  # NaN -> the last cell, never outside
         j = int(fr)
         jr[p] = j
@@ -94,20 +106,32 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
         X[p, 0] = 1.0
         X[p, 1] = dx / scale
         X[p, 2] = dy / scale
-    if n > 0 and f_hi - f_lo < one_blur_spread:
-        f = f_sum / n
+    # The blur index falls as the radial scale r_dir grows, so its spread over the window comes
+    # from the extremes of r_dir alone.
+    spread = (_blur_index(sigma, rd_lo, s_lo, s_hi, log_s0, s_scale)
+              - _blur_index(sigma, rd_hi, s_lo, s_hi, log_s0, s_scale))
+    if n > 0 and spread < one_blur_spread:
+        # One blur, at the window's mean radial scale, serves every pixel: the table is first
+        # interpolated to it along the rows the pixels use, then each pixel along the radius.
+        f = _blur_index(sigma, rd_sum / n, s_lo, s_hi, log_s0, s_scale)
         i = min(int(f), n_s - 2)
         t = f - i
+        j_hi = 0
+        for p in range(n):
+            j_hi = max(j_hi, jr[p] + 1)
+        line = np.empty((j_hi + 1, n_c))
+        for j in range(j_hi + 1):
+            for k in range(n_c):
+                line[j, k] = table[i, j, k] + (table[i + 1, j, k] - table[i, j, k]) * t
         for p in range(n):
             j = jr[p]
             q = wr[p]
             for k in range(n_c):
-                lo = table[i, j, k] + (table[i + 1, j, k] - table[i, j, k]) * t
-                hi = table[i, j + 1, k] + (table[i + 1, j + 1, k] - table[i, j + 1, k]) * t
-                X[p, 3 + k] = lo + (hi - lo) * q
+                lo = line[j, k]
+                X[p, 3 + k] = lo + (line[j + 1, k] - lo) * q
     else:
         for p in range(n):
-            f = fs[p]
+            f = _blur_index(sigma, r_dirs[p], s_lo, s_hi, log_s0, s_scale)
             i = min(int(f), n_s - 2)
             t = f - i
             j = jr[p]
@@ -140,12 +164,12 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
     n_coef = beta.shape[0] - 3
     # The plane terms are offsets over max(a, 1), so they move with a too.
     plane_a = 1.0 / (a * a) if a > 1.0 else 0.0
-    # First pass: each pixel's geometry and blur index (the one-blur test needs their spread).
-    fs = np.empty(n)
+    # First pass: each pixel's geometry and radial scale (the one-blur test needs their spread).
+    r_dirs = np.empty(n)
     geo = np.empty((n, 8))  # rho, cu, sv, dx, dy, u0, v0, w
-    f_lo = 1e300
-    f_hi = -1e300
-    f_sum = 0.0
+    rd_lo = 1e300
+    rd_hi = 0.0
+    rd_sum = 0.0
     for p in range(n):
         r, u, v, dx, dy, u0, v0, w = _pixel_geometry(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective)
         if r <= _TINY:
@@ -161,35 +185,61 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
         geo[p, 6] = v0
         geo[p, 7] = w
         r_dir = math.sqrt((a * cu) ** 2 + (b * sv) ** 2) / w
-        f = _blur_index(sigma, r_dir, s_lo, s_hi, log_s0, s_scale)
-        fs[p] = f
-        f_sum += f
-        f_lo = min(f_lo, f)
-        f_hi = max(f_hi, f)
-    one_blur = n > 0 and f_hi - f_lo < one_blur_spread
-    f_mean = f_sum / n if n > 0 else 0.0
+        r_dirs[p] = r_dir
+        rd_sum += r_dir
+        rd_lo = min(rd_lo, r_dir)
+        rd_hi = max(rd_hi, r_dir)
+    spread = (_blur_index(sigma, rd_lo, s_lo, s_hi, log_s0, s_scale)
+              - _blur_index(sigma, rd_hi, s_lo, s_hi, log_s0, s_scale))
+    one_blur = n > 0 and spread < one_blur_spread
+    f_mean = _blur_index(sigma, rd_sum / n, s_lo, s_hi, log_s0, s_scale) if n > 0 else 0.0
+    # With one blur for the whole window, the tables' derivatives weighted by beta are one line in
+    # radius: made once, each pixel interpolates it instead of every column (far fewer products).
+    line_rho = np.empty(n_r)
+    line_logs = np.empty(n_r)
+    if one_blur:
+        i = min(int(f_mean), n_s - 2)
+        t = f_mean - i
+        j_hi = 0
+        for p in range(n):
+            r = geo[p, 0]
+            j = int((r if r < rho_cap else rho_cap) * r_step)
+            j_hi = max(j_hi, j + 1)
+        for j in range(j_hi + 1):
+            acc_rho = 0.0
+            acc_logs = 0.0
+            for k in range(n_coef):
+                bk = beta[3 + k]
+                acc_rho += (d_rho[i, j, k] * (1.0 - t) + d_rho[i + 1, j, k] * t) * bk
+                acc_logs += (d_logs[i, j, k] * (1.0 - t) + d_logs[i + 1, j, k] * t) * bk
+            line_rho[j] = acc_rho
+            line_logs[j] = acc_logs
     for p in range(n):
         r, cu, sv, dx, dy, u0, v0, w = (geo[p, 0], geo[p, 1], geo[p, 2], geo[p, 3], geo[p, 4], geo[p, 5],
                                         geo[p, 6], geo[p, 7])
         fr = (r if r < rho_cap else rho_cap) * r_step  # NaN -> the last cell, never outside
         j = int(fr)
         q = fr - j
-        f = f_mean if one_blur else fs[p]
-        i = min(int(f), n_s - 2)
-        t = f - i
-        # Bilinear interpolation of (d_rho, d_logs)[:, :, :n_coef] @ beta[3:] at (i + t, j + q).
-        g_rho = 0.0
-        g_logs = 0.0
-        w00 = (1.0 - t) * (1.0 - q)
-        w01 = (1.0 - t) * q
-        w10 = t * (1.0 - q)
-        w11 = t * q
-        for k in range(n_coef):
-            bk = beta[3 + k]
-            g_rho += (d_rho[i, j, k] * w00 + d_rho[i, j + 1, k] * w01 + d_rho[i + 1, j, k] * w10
-                      + d_rho[i + 1, j + 1, k] * w11) * bk
-            g_logs += (d_logs[i, j, k] * w00 + d_logs[i, j + 1, k] * w01 + d_logs[i + 1, j, k] * w10
-                       + d_logs[i + 1, j + 1, k] * w11) * bk
+        if one_blur:
+            g_rho = line_rho[j] * (1.0 - q) + line_rho[j + 1] * q
+            g_logs = line_logs[j] * (1.0 - q) + line_logs[j + 1] * q
+        else:
+            f = _blur_index(sigma, r_dirs[p], s_lo, s_hi, log_s0, s_scale)
+            i = min(int(f), n_s - 2)
+            t = f - i
+            # Bilinear interpolation of (d_rho, d_logs)[:, :, :n_coef] @ beta[3:] at (i + t, j + q).
+            g_rho = 0.0
+            g_logs = 0.0
+            w00 = (1.0 - t) * (1.0 - q)
+            w01 = (1.0 - t) * q
+            w10 = t * (1.0 - q)
+            w11 = t * q
+            for k in range(n_coef):
+                bk = beta[3 + k]
+                g_rho += (d_rho[i, j, k] * w00 + d_rho[i, j + 1, k] * w01 + d_rho[i + 1, j, k] * w10
+                          + d_rho[i + 1, j + 1, k] * w11) * bk
+                g_logs += (d_logs[i, j, k] * w00 + d_logs[i, j + 1, k] * w01 + d_logs[i + 1, j, k] * w10
+                           + d_logs[i + 1, j + 1, k] * w11) * bk
         w2 = w * w
         # d(u0, v0) / d(cx, cy, a, b, angle), then through the projective division.
         du0_0, du0_1, du0_2, du0_3, du0_4 = -c / a, -s / a, -u0 / a, 0.0, v0 * b / a
@@ -290,25 +340,98 @@ def least_squares(X, y, p, beta, resid):
     normal matrix is not numerically positive definite (the caller then uses a pseudo-inverse).
     """
     n = X.shape[0]
-    G = np.zeros((p, p))
-    c = np.zeros(p)
+    # The columns are copied out once so that every entry of the normal matrix is one contiguous
+    # (vectorised) dot product.
+    Xt = np.empty((p, n))
     for i in range(n):
-        yi = y[i]
         for j in range(p):
-            xij = X[i, j]
-            c[j] += xij * yi
-            for k in range(j + 1):
-                G[j, k] += xij * X[i, k]
+            Xt[j, i] = X[i, j]
+    G = np.empty((p, p))
+    c = np.empty(p)
+    for j in range(p):
+        c[j] = _dot(Xt[j], y, n)
+        for k in range(j + 1):
+            G[j, k] = _dot(Xt[j], Xt[k], n)
     if not _cholesky_solve(G, c, beta, 1e-13):
         return -1.0
-    rss = 0.0
     for i in range(n):
-        r = y[i]
+        resid[i] = y[i]
+    for j in range(p):
+        bj = beta[j]
+        row = Xt[j]
+        for i in range(n):
+            resid[i] -= row[i] * bj
+    return _dot(resid, resid, n)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def joint_gram(X, p, J, m, G):
+    """Fill ``G`` (p + m, p + m) with ``A^T A`` for ``A = [X[:, :p], J[:, :m]]``, without forming A."""
+    n = X.shape[0]
+    At = np.empty((p + m, n))
+    for i in range(n):
         for j in range(p):
-            r -= X[i, j] * beta[j]
-        resid[i] = r
-        rss += r * r
-    return rss
+            At[j, i] = X[i, j]
+        for j in range(m):
+            At[p + j, i] = J[i, j]
+    for j in range(p + m):
+        for k in range(j + 1):
+            v = _dot(At[j], At[k], n)
+            G[j, k] = v
+            G[k, j] = v
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def spd_inverse(G, out):
+    """Inverse of the symmetric positive definite ``G`` into ``out``, by Cholesky on ``G`` scaled
+    to a unit diagonal (its columns are in pixels, radians and intensities); False, with ``out``
+    undefined, when ``G`` is not numerically positive definite."""
+    m = G.shape[0]
+    d = np.empty(m)
+    for j in range(m):
+        if not G[j, j] > 0.0:
+            return False
+        d[j] = 1.0 / math.sqrt(G[j, j])
+    A = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            A[i, j] = G[i, j] * d[i] * d[j]
+    # Cholesky factor in the lower triangle of A.
+    for j in range(m):
+        v = A[j, j]
+        for k in range(j):
+            v -= A[j, k] * A[j, k]
+        if not v > 1e-13:
+            return False
+        v = math.sqrt(v)
+        A[j, j] = v
+        for i in range(j + 1, m):
+            t = A[i, j]
+            for k in range(j):
+                t -= A[i, k] * A[j, k]
+            A[i, j] = t / v
+    # L^-1 (lower triangular), then inv(A) = L^-T L^-1, then undo the scaling.
+    Li = np.zeros((m, m))
+    for j in range(m):
+        Li[j, j] = 1.0 / A[j, j]
+        for i in range(j + 1, m):
+            t = 0.0
+            for k in range(j, i):
+                t -= A[i, k] * Li[k, j]
+            Li[i, j] = t / A[i, i]
+    for i in range(m):
+        for j in range(i + 1):
+            t = 0.0
+            for k in range(i, m):
+                t += Li[k, i] * Li[k, j]
+            v = t * d[i] * d[j]
+            out[i, j] = v
+            out[j, i] = v
+    for i in range(m):
+        for j in range(m):
+            if not math.isfinite(out[i, j]):
+                return False
+    return True
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -353,6 +476,7 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
     beta = np.empty(n_cols)
     r = np.empty(n)
     J = np.empty((n, 8))
+    Jt = np.empty((8, n))
     b1 = np.empty(n_cols)
     r1 = np.empty(n)
     cx, cy, a, b, ang, k1, k2, sg = ellipse_of(p)
@@ -371,15 +495,14 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
         cx, cy, a, b, ang, k1, k2, sg = ellipse_of(p)
         model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, ang, k1, k2, sg, beta, rho_max, s_lo, s_hi,
                        log_s0, s_scale, one_blur_spread, J)
+        # Gauss-Newton normal equations, each entry one contiguous dot product.
+        for q in range(n):
+            for i in range(n_free):
+                Jt[i, q] = J[q, i]
         for i in range(n_free):
-            acc = 0.0
-            for q in range(n):
-                acc += J[q, i] * r[q]
-            g[i] = acc
+            g[i] = _dot(Jt[i], r, n)
             for j in range(i + 1):
-                acc = 0.0
-                for q in range(n):
-                    acc += J[q, i] * J[q, j]
+                acc = _dot(Jt[i], Jt[j], n)
                 H[i, j] = acc
                 H[j, i] = acc
         improved = False

@@ -14,6 +14,7 @@ an MSB-first prefix.
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -274,21 +275,22 @@ def _joint_covariance(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, 
     bit's standard error; conditioning on the fitted geometry alone would not.
     """
     X, _ = _columns(family, xs, ys, ell, sigma)
-    X = X[:, :len(beta)]
     J = _model_jacobian(family, xs, ys, ell, sigma, beta)
-    if not perspective:
-        J = J[:, :6]
-    A = np.concatenate([X, J], axis=1)
-    # Scale columns before inverting: the geometric ones are in pixels, radians and log units.
-    norms = np.sqrt((A * A).sum(0))
-    norms[norms == 0] = 1.0
-    An = A / norms
-    try:
-        inv = np.linalg.inv(An.T @ An)
-    except np.linalg.LinAlgError:
-        inv = np.linalg.pinv(An.T @ An)
-    inv = inv / np.outer(norms, norms)
-    p = len(beta)
+    p, m = len(beta), 8 if perspective else 6
+    G = np.empty((p + m, p + m))
+    _kernels.joint_gram(X, p, J, m, G)
+    inv = np.empty_like(G)
+    if not _kernels.spd_inverse(G, inv):
+        # Not numerically positive definite: the plain inverse of the scaled matrix, whose huge
+        # entries then leave the ill-determined amplitudes unvouched.
+        norms = np.sqrt(np.maximum(np.diag(G), 0.0))
+        norms[norms == 0] = 1.0
+        Gn = G / np.outer(norms, norms)
+        try:
+            inv = np.linalg.inv(Gn)
+        except np.linalg.LinAlgError:
+            inv = np.linalg.pinv(Gn)
+        inv = inv / np.outer(norms, norms)
     return inv[:p, :p]
 
 
@@ -476,12 +478,20 @@ def _mtf(family: TagFamily, s: float, k: int) -> float:
     return math.exp(-2.0 * math.pi ** 2 * s * s * f * f)
 
 
-@lru_cache(maxsize=8)
-def _code_frequencies(family: TagFamily) -> np.ndarray:
+# Payload frequencies in cycles per disc radius, by family (asked a dozen times per fit: a dict
+# on the object's identity costs less than hashing the frozen dataclass).
+_CODE_FREQUENCIES: dict[int, tuple[TagFamily, tuple[float, ...]]] = {}
+
+
+def _code_frequencies(family: TagFamily) -> tuple[float, ...]:
     """Payload frequencies in cycles per disc radius (the code region is ``rim_inner`` of it)."""
-    f = np.asarray(family.frequencies, float) / family.rim_inner
-    f.setflags(write=False)
-    return f
+    hit = _CODE_FREQUENCIES.get(id(family))
+    if hit is None or hit[0] is not family:
+        hit = (family, tuple(float(f) / family.rim_inner for f in family.frequencies))
+        if len(_CODE_FREQUENCIES) >= 16:  # it keeps its families alive: stay small
+            _CODE_FREQUENCIES.clear()
+        _CODE_FREQUENCIES[id(family)] = hit
+    return hit[1]
 
 
 def _n_resolvable(family: TagFamily, s: float, min_response: float) -> int:
@@ -490,4 +500,4 @@ def _n_resolvable(family: TagFamily, s: float, min_response: float) -> int:
     if s <= 0:
         return family.payload_bits
     cutoff = math.sqrt(-math.log(min_response) / (2.0 * math.pi ** 2)) / s
-    return int(np.searchsorted(_code_frequencies(family), cutoff, side="right"))
+    return bisect.bisect_right(_code_frequencies(family), cutoff)

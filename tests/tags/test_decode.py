@@ -77,3 +77,58 @@ def test_fit_tag_rejects_non_finite_input_by_name():
         fit_tag(DEFAULT_FAMILY, bad, ell)
     with pytest.raises(ValueError, match="ell must have finite fields"):
         fit_tag(DEFAULT_FAMILY, img, Ellipse(math.nan, 32.0, 20.0, 20.0, 0.0))
+
+
+def test_compiled_least_squares_gram_and_inverse_match_numpy():
+    from hri_sim.tags import _kernels
+
+    rng = np.random.default_rng(5)
+    X = rng.normal(size=(377, 12))
+    y = X @ rng.normal(size=12) + 0.1 * rng.normal(size=377)
+    for p in (5, 12):
+        beta, resid = np.empty(p), np.empty(377)
+        rss = _kernels.least_squares(X, y, p, beta, resid)
+        ref = np.linalg.lstsq(X[:, :p], y, rcond=None)[0]
+        assert np.allclose(beta, ref, atol=1e-10)
+        assert np.allclose(resid, y - X[:, :p] @ ref, atol=1e-10)
+        assert math.isclose(rss, float(resid @ resid), rel_tol=1e-12)
+    J = rng.normal(size=(377, 8)) * np.array([1e3, 1e3, 1, 1, 1e-2, 1, 1, 1])  # badly scaled columns
+    G = np.empty((18, 18))
+    _kernels.joint_gram(X, 10, J, 8, G)
+    A = np.concatenate([X[:, :10], J], axis=1)
+    assert np.allclose(G, A.T @ A, rtol=1e-12)
+    inv = np.empty_like(G)
+    assert _kernels.spd_inverse(G, inv)
+    assert np.allclose(inv @ G, np.eye(18), atol=1e-8)
+    # Not positive definite (two equal columns): refused, so that the caller falls back.
+    X2 = X.copy()
+    X2[:, 1] = X2[:, 0]
+    _kernels.joint_gram(X2, 10, J, 8, G)
+    assert not _kernels.spd_inverse(G, inv)
+
+
+def test_one_blur_columns_match_the_per_pixel_blur():
+    """A nearly round disc takes the one-blur path (one table slice, one line of derivatives);
+    forced onto the per-pixel path (a spread threshold of 0) it gives the same columns and
+    Jacobian up to the disc's ellipticity."""
+    ell = Ellipse(30.0, 30.0, 10.0, 9.8, 0.2)
+    rng = np.random.default_rng(8)
+    xs = 30.0 + rng.uniform(-12, 12, 300)
+    ys = 30.0 + rng.uniform(-12, 12, 300)
+    X1, _ = _columns(DEFAULT_FAMILY, xs, ys, ell, 0.8)
+    beta = rng.normal(size=X1.shape[1])
+    from hri_sim.tags import _kernels
+    from hri_sim.tags.decode import _TABLE_AXES, _derivative_tables, _geometry_args, basis_table
+
+    axes = _TABLE_AXES[:-1]
+    Xp, rho = np.empty_like(X1), np.empty(300)
+    _kernels.design_matrix(basis_table(DEFAULT_FAMILY), xs, ys, *_geometry_args(ell), 0.8, *axes, 0.0, Xp, rho)
+    # One blur for all differs from each pixel's own by the disc's 2 % ellipticity: a few 1e-3
+    # on the rim's steep edge, far less elsewhere.
+    assert np.allclose(X1, Xp, atol=6e-3)
+    assert np.abs(X1 - Xp).mean() < 2e-4
+    J1, Jp = np.empty((300, 8)), np.empty((300, 8))
+    d_rho, d_logs = _derivative_tables(DEFAULT_FAMILY)
+    _kernels.model_jacobian(d_rho, d_logs, xs, ys, *_geometry_args(ell), 0.8, beta, *_TABLE_AXES, J1)
+    _kernels.model_jacobian(d_rho, d_logs, xs, ys, *_geometry_args(ell), 0.8, beta, *axes, 0.0, Jp)
+    assert np.allclose(J1, Jp, atol=2e-2 * np.abs(Jp).max())
