@@ -5,7 +5,13 @@ import numpy as np
 import pytest
 
 from hri_sim.tags import DEFAULT_FAMILY
-from hri_sim.tags.decode import Ellipse, _columns, _from_params, _model_jacobian, _params
+from hri_sim.tags.decode import (
+    Ellipse,
+    _columns,
+    _from_params,
+    _model_jacobian,
+    _params,
+)
 
 
 @pytest.mark.parametrize("ell, sigma", [
@@ -118,7 +124,12 @@ def test_one_blur_columns_match_the_per_pixel_blur():
     X1, _ = _columns(DEFAULT_FAMILY, xs, ys, ell, 0.8)
     beta = rng.normal(size=X1.shape[1])
     from hri_sim.tags import _kernels
-    from hri_sim.tags.decode import _TABLE_AXES, _derivative_tables, _geometry_args, basis_table
+    from hri_sim.tags.decode import (
+        _TABLE_AXES,
+        _derivative_tables,
+        _geometry_args,
+        basis_table,
+    )
 
     axes = _TABLE_AXES[:-1]
     Xp, rho = np.empty_like(X1), np.empty(300)
