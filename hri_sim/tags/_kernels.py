@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["design_matrix", "model_jacobian", "least_squares", "joint_gram", "spd_inverse", "refine_geometry",
-           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "row_extremes"]
+           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "component_boxes", "row_extremes"]
 
 _TINY = 1e-9
 # Sums of products may be reassociated (and so vectorised); nothing else is relaxed, so NaN and
@@ -563,6 +563,31 @@ def window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, sca
                 ys[m] = y
                 vals[m] = gray[yi, xi] * scale
                 m += 1
+    return m
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def component_boxes(stats, r_lo, r_hi, idx, rough):
+    """Components of ``stats`` (OpenCV's ``x, y, w, h, area`` rows, background first) whose box
+    could hold a disc of radius ``r_lo..r_hi``, about as wide as high and well filled: their
+    indices into ``stats[1:]`` in ``idx`` and a rough ellipse ``(cx, cy, a, b, angle)`` of each box
+    in ``rough``; returns how many."""
+    m = 0
+    for i in range(1, stats.shape[0]):
+        bw = float(stats[i, 2])
+        bh = float(stats[i, 3])
+        area = float(stats[i, 4])
+        big = max(bw, bh)
+        small = min(bw, bh)
+        if (big >= 2 * r_lo - 1 and big <= 2 * r_hi + 2 and small >= 0.45 * big and area >= 0.15 * bw * bh
+                and area >= 6):
+            idx[m] = i - 1
+            rough[m, 0] = stats[i, 0] + 0.5 * bw
+            rough[m, 1] = stats[i, 1] + 0.5 * bh
+            rough[m, 2] = max(0.5 * big - 0.6, 1.0)
+            rough[m, 3] = max(0.5 * small - 0.6, 1.0)
+            rough[m, 4] = 0.0 if bw >= bh else math.pi / 2
+            m += 1
     return m
 
 

@@ -113,8 +113,14 @@ def _noise_sigma(img8: np.ndarray) -> float:
     """
     lap = cv2.Laplacian(img8[::3, ::3], cv2.CV_16S, ksize=1)
     # The median from a histogram of |Laplacian| (integers): np.median sorts, which costs more.
-    hist = np.bincount(np.minimum(np.abs(lap.ravel()), 1023), minlength=1024)
-    median = int(np.searchsorted(np.cumsum(hist), (lap.size + 1) // 2))
+    # OpenCV's 8-bit histogram of the saturated |Laplacian| is cheapest; its median is exact
+    # unless it reaches the saturation, where the full histogram is taken.
+    half = (lap.size + 1) // 2
+    hist = cv2.calcHist([cv2.convertScaleAbs(lap)], [0], None, [256], [0, 256]).ravel()
+    median = int(np.searchsorted(np.cumsum(hist), half))
+    if median >= 255:
+        hist = np.bincount(np.minimum(np.abs(lap.ravel()), 1023), minlength=1024)
+        median = int(np.searchsorted(np.cumsum(hist), half))
     return float(median / 0.6745 / math.sqrt(20.0))
 
 
@@ -269,26 +275,20 @@ class TagDetector:
         if n <= 1:
             return []
         st = stats[1:]
-        bw, bh, area = st[:, 2].astype(float), st[:, 3].astype(float), st[:, 4].astype(float)
-        big = np.maximum(bw, bh)
-        small = np.minimum(bw, bh)
-        keep = ((big >= 2 * r_lo - 1) & (big <= 2 * r_hi + 2) & (small >= 0.45 * big)
-                & (area >= 0.15 * bw * bh) & (area >= 6))
-        idx = np.nonzero(keep)[0]
-        if idx.size == 0:
+        # Boxes that could hold a disc of the searched radii (compiled: a busy photo has
+        # thousands of specks, which whole-array filters would each pass over several times).
+        idx = np.empty(n - 1, np.int64)
+        rough = np.empty((n - 1, 5))
+        m = _kernels.component_boxes(stats, float(r_lo), float(r_hi), idx, rough)
+        if m == 0:
             return []
+        idx, rough = idx[:m], rough[:m]
         # A first, lenient ring test on the components' bounding boxes, all at once, so that only
         # the few plausible ones pay for a contour and an ellipse fit.
-        sel = st[idx]
-        sx, sy, sw, sh = (sel[:, j].astype(float) for j in range(4))
-        rough = np.stack([sx + 0.5 * sw, sy + 0.5 * sh, np.maximum(0.5 * np.maximum(sw, sh) - 0.6, 1.0),
-                          np.maximum(0.5 * np.minimum(sw, sh) - 0.6, 1.0),
-                          np.where(sw >= sh, 0.0, math.pi / 2)], axis=1)
         idx = idx[self._ring_test(im, rough, lenient=True)]
         cands = []
         extremes = np.empty((2 * h, 2), np.int32)
-        for i in idx:
-            x, y, bw_i, bh_i = (int(v) for v in st[i, :4])
+        for i, (x, y, bw_i, bh_i) in zip(idx.tolist(), st[idx, :4].tolist()):
             # The hull of the component is the hull of its pixels' row extremes (one compiled pass
             # over its box; tracing its whole outline costs more).
             m = _kernels.row_extremes(labels, i + 1, x, y, x + bw_i, y + bh_i, extremes)
