@@ -545,17 +545,17 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, scale, xs, ys, vals):
-    """Pixel centres and values (times ``scale``) of ``gray[y0:y1, x0:x1]`` whose normalised
-    radius is below ``window``, in raster order, into ``xs``, ``ys``, ``vals`` (each at least the
-    box's size); returns how many."""
+def window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, scale, stride, xs, ys, vals):
+    """Pixel centres and values (times ``scale``) of ``gray[y0:y1:stride, x0:x1:stride]`` whose
+    normalised radius is below ``window``, in raster order, into ``xs``, ``ys``, ``vals`` (each at
+    least the box's size); returns how many."""
     c = math.cos(angle)
     s = math.sin(angle)
     projective = k1 != 0.0 or k2 != 0.0
     m = 0
-    for yi in range(y0, y1):
+    for yi in range(y0, y1, stride):
         y = yi + 0.5
-        for xi in range(x0, x1):
+        for xi in range(x0, x1, stride):
             x = xi + 0.5
             r = _pixel_geometry(x, y, cx, cy, a, b, c, s, k1, k2, projective)[0]
             if r < window:
@@ -661,16 +661,16 @@ def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def quick_fit(table, gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, sigma, window, scale, p, rho_max, s_lo,
-              s_hi, log_s0, s_scale, one_blur_spread, out):
-    """One linear fit of the first ``p`` model columns over the window (see ``decode.quick_fit``):
-    ``out = (r2, black, contrast)``; returns False where the window has under 12 pixels or the
-    fit is degenerate."""
+def quick_fit(table, gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, sigma, window, scale, stride, p, rho_max,
+              s_lo, s_hi, log_s0, s_scale, one_blur_spread, out):
+    """One linear fit of the first ``p`` model columns over the window's pixels on a grid of
+    ``stride`` (see ``decode.quick_fit``): ``out = (r2, black, contrast)``; returns False where
+    the window has under 12 such pixels or the fit is degenerate."""
     size = (x1 - x0) * (y1 - y0)
     xs = np.empty(size)
     ys = np.empty(size)
     vals = np.empty(size)
-    m = window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, scale, xs, ys, vals)
+    m = window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, scale, stride, xs, ys, vals)
     if m < 12:
         return False
     X = np.empty((m, 3 + table.shape[2]))

@@ -33,6 +33,8 @@ WINDOW = 1.3
 # Discs at least this large (px) also get the perspective terms refined; on smaller ones they
 # are not determined by the pixels and would only trade against the centre.
 _PERSPECTIVE_RADIUS = 12.0
+# Pixels a candidate's quick screening fit works on at least (a regular grid of larger windows).
+_QUICK_PIXELS = 300
 # Pixels the geometry refinement works on at most (a regular subsample of larger windows).
 _REFINE_PIXELS = 600
 # How far (in units of one bit, beyond 2.5 standard errors) a resolvable amplitude may lie from
@@ -190,7 +192,7 @@ def _window_pixels(gray: np.ndarray, ell: Ellipse, window: float):
     size = (x1 - x0) * (y1 - y0)
     xs, ys, vals = np.empty(size), np.empty(size), np.empty(size)
     scale = 1.0 / 255.0 if gray.dtype == np.uint8 else 1.0
-    m = _kernels.window_pixels(gray, x0, x1, y0, y1, *_geometry_args(ell), float(window), scale, xs, ys, vals)
+    m = _kernels.window_pixels(gray, x0, x1, y0, y1, *_geometry_args(ell), float(window), scale, 1, xs, ys, vals)
     if m < 12:
         return None
     return xs[:m], ys[:m], vals[:m]
@@ -301,17 +303,20 @@ def _phi(z: float) -> float:
 def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float = 0.6,
               min_response: float = 0.12) -> tuple[float, float, float] | None:
     """One linear fit at the given geometry and one blur, with the harmonics that blur leaves:
-    ``(r2, black, contrast)``, cheap enough to screen every candidate (one compiled pass; a
-    degenerate fit gives None, where the full fit would fall back to a pseudo-inverse)."""
+    ``(r2, black, contrast)``, cheap enough to screen every candidate (one compiled pass over
+    a regular grid of at least ``_QUICK_PIXELS`` of the window's pixels; a degenerate fit gives
+    None, where the full fit would fall back to a pseudo-inverse)."""
     box = _window_box(gray, ell, WINDOW)
     if box is None:
         return None
+    # The window holds about pi WINDOW² a b pixels.
+    stride = max(1, int(math.sqrt(math.pi * WINDOW ** 2 * ell.a * ell.b / _QUICK_PIXELS)))
     s_mid = sigma / max(math.sqrt(ell.a * ell.b), 1e-6)
     p = 4 + _n_resolvable(family, s_mid, min_response)
     out = np.empty(3)
     scale = 1.0 / 255.0 if gray.dtype == np.uint8 else 1.0
-    if not _kernels.quick_fit(basis_table(family), gray, *box, *_geometry_args(ell), float(sigma), WINDOW, scale, p,
-                              *_TABLE_AXES, out):
+    if not _kernels.quick_fit(basis_table(family), gray, *box, *_geometry_args(ell), float(sigma), WINDOW, scale, stride,
+                              p, *_TABLE_AXES, out):
         return None
     return float(out[0]), float(out[1]), float(out[2])
 
