@@ -265,19 +265,18 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _sample_rings(im, cx, cy, a, b, ang, rhos, n_angles, out):
+def _sample_rings(im, cx, cy, a, b, ang, rhos, cos_t, sin_t, out):
     """Bilinear samples of ``im`` on rings of one ellipse: ``out[r, k]`` at normalised radius
-    ``rhos[r]`` and angle ``2 pi k / n_angles``. Pixel centres are at half-integers; samples are
-    clamped to the image."""
+    ``rhos[r]`` and the angle whose cosine and sine are ``cos_t[k]``, ``sin_t[k]``. Pixel centres
+    are at half-integers; samples are clamped to the image."""
     h, w = im.shape
     co = math.cos(ang)
     si = math.sin(ang)
     for r in range(rhos.shape[0]):
         rho = rhos[r]
-        for k in range(n_angles):
-            t = 2.0 * math.pi * k / n_angles
-            u = rho * a * math.cos(t)
-            v = rho * b * math.sin(t)
+        for k in range(cos_t.shape[0]):
+            u = rho * a * cos_t[k]
+            v = rho * b * sin_t[k]
             x = cx + u * co - v * si - 0.5
             y = cy + u * si + v * co - 0.5
             # Clamped so that NaN lands inside the image too.
@@ -627,8 +626,14 @@ def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
     """
     n_r = rhos.shape[0]
     rings = np.empty((n_r, n_angles))
+    cos_t = np.empty(n_angles)
+    sin_t = np.empty(n_angles)
+    for k in range(n_angles):
+        t = 2.0 * math.pi * k / n_angles
+        cos_t[k] = math.cos(t)
+        sin_t[k] = math.sin(t)
     for c in range(E.shape[0]):
-        _sample_rings(im, E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4], rhos, n_angles, rings)
+        _sample_rings(im, E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4], rhos, cos_t, sin_t, rings)
         rim_mean = 0.0
         for k in range(n_angles):
             rim_mean += rings[0, k]

@@ -305,10 +305,11 @@ class TagDetector:
             # fitEllipse works on pixel indices; pixel centres are at +0.5. The hull runs through
             # the outermost dark pixels, which the blurred rim darkens a little beyond its edge.
             shrink = 0.6
-            cands.append(Ellipse(ex + 0.5, ey + 0.5, max(a - shrink, 1.0), max(b - shrink, 1.0), theta))
+            cands.append((ex + 0.5, ey + 0.5, max(a - shrink, 1.0), max(b - shrink, 1.0), theta))
         if not cands:
             return []
-        return [c for c, k in zip(cands, self._ring_test(im, cands)) if k]
+        arr = np.array(cands, float)
+        return [Ellipse(*c) for c, k in zip(cands, self._ring_test(im, arr)) if k]
 
     def _ring_test(self, im: np.ndarray, cands, *, lenient: bool = False) -> np.ndarray:
         """Vectorised ring test of every candidate at once (the paper's symmetry test, §3.2).
