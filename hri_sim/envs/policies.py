@@ -57,10 +57,16 @@ class Policy:
     """Base: ``reset(env)`` at the start of an episode, then ``act(obs)`` every step."""
 
     name = "policy"
+    _env = None
 
     def reset(self, env) -> None:
         """Bind to ``env`` (its feature layout, control period, action space) for a new episode."""
         self._env = env.unwrapped
+
+    def _check_reset(self) -> None:
+        if self._env is None:
+            raise RuntimeError(f"{type(self).__name__}.act: call reset(env) at the start of each episode, "
+                               "before the first act")
 
     def act(self, obs) -> np.ndarray:
         raise NotImplementedError
@@ -133,6 +139,7 @@ class LinearPolicy(Policy):
         self._low, self._span = low, high - low
 
     def act(self, obs) -> np.ndarray:
+        self._check_reset()
         x = 2.0 * (_features_of(obs) - self._low) / self._span - 1.0
         return np.tanh(self.weights @ x + self.bias).astype(np.float32)
 
@@ -204,6 +211,7 @@ class ScriptedPolicy(Policy):
         return t, state, target
 
     def act(self, obs) -> np.ndarray:
+        self._check_reset()
         f = _features_of(obs)
         t, state, target = self._inputs(f)
         self._steps += 1

@@ -135,3 +135,13 @@ def test_every_shipped_policy_file_loads_and_fits_its_env():
             assert card.is_file() and env_id in card.read_text()
             assert path.with_name(path.stem + "_curve.png").is_file()
         env.close()
+
+
+def test_policies_acting_before_reset_say_so():
+    from hri_sim.envs.policies import ScriptedPolicy
+    from hri_sim.envs.sensing import TAG_FEATURES
+
+    obs = np.zeros(len(TAG_FEATURES), np.float32)
+    for pol in (ScriptedPolicy(), LinearPolicy(np.zeros((4, 3)), np.zeros(4), feature_names=("a", "b", "c"))):
+        with pytest.raises(RuntimeError, match=r"call reset\(env\)"):
+            pol.act(obs)
