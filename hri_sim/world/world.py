@@ -5,7 +5,8 @@ robot moves only by forces: its thrusters (first-order lag and saturation in the
 the ellipsoid fluid model (drag, lift, added mass, and the current as the medium's velocity) and
 buoyancy with a righting moment. The diver and the card are kinematic: their pose is a function
 of simulated time (:mod:`hri_sim.world.diver`), written into the model whenever the scene is
-observed, which is exact because they exert no forces. Static tag markers
+observed, which is exact because they exert no forces (between observations the physics step
+lets the diver's limbs sleep). Static tag markers
 (:class:`~hri_sim.world.config.TagMarker`) are copies of the card fixed in the arena, their
 pattern written once when the world is built. Renderers are created on first use, in the
 calling thread (an EGL context works only in the thread that made it).
