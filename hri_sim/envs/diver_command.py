@@ -224,7 +224,7 @@ class DiverCommandEnv(UnderwaterEnv):
                 ctl.acknowledge(t)
                 handle(interp.feed(tok, t))
         handle(interp.poll(t))
-        state = world.robot_state()
+        state = frame.robot  # sensed at time t
         self._positions.append((t, state.position.copy()))
         out = ctl.update(t, state, target, sentence_open=interp.in_sentence)
         if out.light != self._light:

@@ -81,6 +81,9 @@ class SensedFrame:
         Detections in the frame.
     tracks : tuple of Track
         Every live track after this frame.
+    robot : RobotState or None
+        The robot's state at the frame's time, which the features were built from (the
+        environments score the step with it rather than asking the world again).
     """
 
     image: np.ndarray
@@ -89,6 +92,7 @@ class SensedFrame:
     accepted: tuple
     n_detections: int
     tracks: tuple = ()
+    robot: object = None
 
 
 class RobotSenses:
@@ -136,10 +140,12 @@ class RobotSenses:
             self._last_primary = primary
             if primary.detected:
                 self._last_seen = t
-        return SensedFrame(image=image, features=self._features(t, primary), primary=primary,
-                           accepted=frame.accepted, n_detections=len(detections), tracks=frame.tracks)
+        state = world.robot_state()
+        return SensedFrame(image=image, features=self._features(t, primary, state), primary=primary,
+                           accepted=frame.accepted, n_detections=len(detections), tracks=frame.tracks,
+                           robot=state)
 
-    def _features(self, t: float, primary) -> np.ndarray:
+    def _features(self, t: float, primary, s) -> np.ndarray:
         f = np.zeros(len(TAG_FEATURES), np.float64)
         known = self._last_primary
         f[0] = 1.0 if primary is not None else 0.0
@@ -153,7 +159,6 @@ class RobotSenses:
         else:
             f[3] = MAX_RANGE
         f[7] = MAX_UNSEEN if self._last_seen is None else t - self._last_seen
-        s = self.world.robot_state()
         f[8] = s.depth
         f[9:12] = s.rpy
         f[12:15] = s.velocity_body

@@ -177,22 +177,22 @@ class TagApproachEnv(UnderwaterEnv):
 
     def _after_reset(self, frame: SensedFrame) -> None:
         self._bits_potential = self._bit_potential(frame)
-        self._approach_potential = self._distance_potential()
+        self._approach_potential = self._distance_potential(frame.robot.position)
 
     def _bit_potential(self, frame: SensedFrame) -> int:
         p = frame.primary
         return 0 if p is None else _correct_prefix(p.fused_bits, self._value, self._n_bits)[0]
 
-    def _distance_potential(self) -> float:
-        d = float(np.linalg.norm(self.world.card_position() - self.world.robot_state().position))
+    def _distance_potential(self, robot_position: np.ndarray) -> float:
+        d = float(np.linalg.norm(self.world.card_position() - robot_position))
         return max(d - self.standoff, 0.0)
 
     def _score(self, frame: SensedFrame, action: np.ndarray) -> Score:
         w = self.weights
         world = self.world
-        state = world.robot_state()
+        state = frame.robot  # sensed after this step's physics, nothing has moved since
         bits = self._bit_potential(frame)
-        approach = self._distance_potential()
+        approach = self._distance_potential(state.position)
         terms = {
             "reward_bits": w["bit_reward"] * (bits - self._bits_potential),
             "reward_approach": w["approach_weight"] * (self._approach_potential - approach),

@@ -120,6 +120,7 @@ class UnderwaterWorld:
             self._write_texture(tex, card_texture(mk.value))
         self.cameras = tuple(m.camera(i).name for i in range(m.ncam))
         self._script = DiverScript(self.config)
+        self._pose_time, self._pose = None, None  # the diver's pose at one time (see _diver_pose)
         self._water = WaterImageModel(
             self.config.water, noise_sigma=self.config.noise_sigma, shot_noise=self.config.shot_noise,
             defocus_px=self.config.defocus_px, motion_blur_px=self.config.motion_blur_px, seed=seed)
@@ -255,23 +256,31 @@ class UnderwaterWorld:
 
     def card_position(self) -> np.ndarray:
         """Centre of the card, world frame, m (ground truth)."""
-        return self._script.pose(self.time).card_position.copy()
+        return self._diver_pose().card_position.copy()
 
     def card_normal(self) -> np.ndarray:
         """Unit normal of the card's face, world frame."""
-        return self._script.pose(self.time).card_rotation[:, 2].copy()
+        return self._diver_pose().card_rotation[:, 2].copy()
 
     def diver_position(self) -> np.ndarray:
         """Centre of the diver's torso, world frame, m."""
-        return self._script.place(self.time)[0]
+        return self._diver_pose().position.copy()
 
     # ------------------------------------------------------------------ diver and card
+    def _diver_pose(self):
+        """The script's pose at the current time, computed once per time: a step syncs the scene
+        and asks for the card and the diver again (the script is a pure function of time)."""
+        t = self.time
+        if t != self._pose_time:
+            self._pose, self._pose_time = self._script.pose(t), t
+        return self._pose
+
     def _sync(self) -> None:
         """Write the diver's and the card's pose for the current time into the model."""
         t = self.time
         if t == self._synced_time:
             return
-        pose = self._script.pose(t)
+        pose = self._diver_pose()
         d = self.data
         d.mocap_pos[self._diver_mocap] = pose.position
         d.mocap_quat[self._diver_mocap] = [math.cos(pose.yaw / 2), 0.0, 0.0, math.sin(pose.yaw / 2)]
