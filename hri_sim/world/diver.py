@@ -127,6 +127,7 @@ class DiverScript:
                 keys.append((max(arrive, show.t_end), pos, yaw))
             busy_until = show.t_end
         self._keys = keys
+        self._held_cache: dict = {}  # see _held
 
     # ------------------------------------------------------------------ where and what
     def show_at(self, t: float) -> CardShow | None:
@@ -155,28 +156,41 @@ class DiverScript:
         pos, yaw = self.place(t)
         r_diver = rot_z(yaw)
         show = self.show_at(t)
-        if show is not None:
-            offset = np.array(show.offset)
-            turn, tilt = math.radians(show.turn_deg), math.radians(show.tilt_deg)
-        else:
-            offset, turn, tilt = np.array([0.25, -0.1, -0.05]), 0.0, 0.0
-        # Card frame in the diver's frame: face normal along the diver's +x, up along +z, then
-        # turned about the diver's z and tipped about the card's own x (top edge away: -tilt).
-        base = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # columns: y_d, z_d, x_d
-        r_card_d = rot_z(turn) @ base @ _rot_x(-tilt)
+        offset, r_card_d, right_arm = self._held(show)
         card_pos = pos + r_diver @ offset
-        joints = self._limbs(t, offset, r_card_d if show is not None else None)
+        joints = self._limbs(t, right_arm)
         return DiverPose(position=pos, yaw=yaw, show=show, card_position=card_pos,
                          card_rotation=r_diver @ r_card_d, joints=joints)
 
+    def _held(self, show: CardShow | None) -> tuple[np.ndarray, np.ndarray, tuple | None]:
+        """The card's offset and frame in the diver's frame and the right arm holding it (None
+        while the card is stowed). They depend on the show's offset, turn and tilt only, so are
+        computed once per show (the arm's inverse kinematics is most of the cost of a pose)."""
+        key = None if show is None else (tuple(show.offset), show.turn_deg, show.tilt_deg)
+        held = self._held_cache.get(key)
+        if held is None:
+            if show is not None:
+                offset = np.array(show.offset)
+                turn, tilt = math.radians(show.turn_deg), math.radians(show.tilt_deg)
+            else:
+                offset, turn, tilt = np.array([0.25, -0.1, -0.05]), 0.0, 0.0
+            # Card frame in the diver's frame: face normal along the diver's +x, up along +z, then
+            # turned about the diver's z and tipped about the card's own x (top edge away: -tilt).
+            base = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # columns: y_d, z_d, x_d
+            r_card_d = rot_z(turn) @ base @ _rot_x(-tilt)
+            arm = None
+            if show is not None:
+                grip = offset + r_card_d @ np.array([0.0, _GRIP_Y * self.card_radius * _card_scale(), _GRIP_Z])
+                arm = _two_link(SHOULDER_R, grip, _ELBOW_HINT_R)
+            held = self._held_cache[key] = (offset, r_card_d, arm)
+        return held
+
     # ------------------------------------------------------------------ limbs
-    def _limbs(self, t: float, card_offset: np.ndarray, r_card_d: np.ndarray | None) -> dict:
+    def _limbs(self, t: float, right_arm: tuple | None) -> dict:
         w = 2 * math.pi * self.config.diver_kick_hz * t
         joints: dict = {}
-        if r_card_d is not None:
-            grip = card_offset + r_card_d @ np.array(
-                [0.0, _GRIP_Y * self.card_radius * _card_scale(), _GRIP_Z])
-            joints["shoulder_r"], joints["elbow_r"] = _two_link(SHOULDER_R, grip, _ELBOW_HINT_R)
+        if right_arm is not None:
+            joints["shoulder_r"], joints["elbow_r"] = right_arm[0].copy(), right_arm[1]
         else:
             joints["shoulder_r"], joints["elbow_r"] = _rest_arm(0.15 + 0.05 * math.sin(0.7 * w), side=-1)
         joints["shoulder_l"], joints["elbow_l"] = _rest_arm(0.12 + 0.05 * math.sin(0.7 * w + 1.0), side=1)
