@@ -321,6 +321,7 @@ class TagTracker:
         self.intrinsics = check_intrinsics(intrinsics)
         self.config = config
         self._fusion_config = config.fusion
+        self._motion_key = None  # (dt, config) of the cached _motion
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -367,11 +368,10 @@ class TagTracker:
             Live tracks, values accepted in this frame and the primary track.
         """
         t = self._check_time(t)
-        dets = self._check_detections(detections)
+        dets, evidence = self._check_detections(detections)
         cfg = self.config
         if self._t is not None:
-            dt = t - self._t
-            f, q = self._transition(dt), self._process_noise(dt)
+            f, q = self._motion(t - self._t)
             for s in self._states:
                 s.kf.predict(F=f, Q=q)
         self._t = t
@@ -384,8 +384,7 @@ class TagTracker:
         for i, j in pairs:
             s, det = self._states[i], dets[j]
             s.kf.update(self._measurement(det), R=self._measurement_noise(det.radius))
-            s.fusion.add(frame_evidence(det.bits, det.confidence, self.family.payload_bits,
-                                        max_frame_llr=cfg.max_frame_llr))
+            s.fusion.add(evidence[j])
             s.hits += 1
             s.misses = 0
             s.last_seen = t
@@ -406,7 +405,7 @@ class TagTracker:
 
         for j, det in enumerate(dets):
             if j not in matched_dets:
-                self._states.append(self._birth(t, det))
+                self._states.append(self._birth(t, det, evidence[j]))
 
         accepted = []
         for s in self._states:
@@ -428,11 +427,13 @@ class TagTracker:
             raise ValueError(f"t must increase from frame to frame, got {t} after {self._t}")
         return t
 
-    def _check_detections(self, detections) -> list[TagDetection]:
+    def _check_detections(self, detections) -> tuple[list[TagDetection], list[np.ndarray]]:
+        """The detections as a list, and each one's bit evidence (computing it checks the bits)."""
         if isinstance(detections, (str, bytes)) or not hasattr(detections, "__iter__"):
             raise ValueError(f"detections must be a sequence of TagDetection, got {type(detections).__name__}")
         dets = list(detections)
         n = self.family.payload_bits
+        evidence = []
         for i, d in enumerate(dets):
             if not isinstance(d, TagDetection):
                 raise ValueError(f"detections[{i}] must be a TagDetection, got {type(d).__name__}")
@@ -441,10 +442,18 @@ class TagTracker:
             if not math.isfinite(float(d.radius)) or d.radius <= 0:
                 raise ValueError(f"detections[{i}].radius must be a finite number of pixels > 0, got {d.radius!r}")
             try:
-                frame_evidence(d.bits, d.confidence, n)
+                evidence.append(frame_evidence(d.bits, d.confidence, n, max_frame_llr=self.config.max_frame_llr))
             except ValueError as err:
                 raise ValueError(f"detections[{i}]: {err} (family {self.family.name!r})") from None
-        return dets
+        return dets, evidence
+
+    def _motion(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Transition and process noise for a step of ``dt``; frames mostly come at one period,
+        so the last pair is kept (the filter reads them and never writes them)."""
+        if self._motion_key is None or self._motion_key[0] != dt or self._motion_key[1] is not self.config:
+            self._motion_pair = (self._transition(dt), self._process_noise(dt))
+            self._motion_key = (dt, self.config)
+        return self._motion_pair
 
     def _transition(self, dt: float) -> np.ndarray:
         f = np.eye(6)
@@ -468,7 +477,7 @@ class TagTracker:
         """``(x, y, log radius)`` of a detection as a (3, 1) column."""
         return np.array([[float(det.center[0])], [float(det.center[1])], [math.log(float(det.radius))]])
 
-    def _birth(self, t: float, det: TagDetection) -> _TrackState:
+    def _birth(self, t: float, det: TagDetection, evidence: np.ndarray) -> _TrackState:
         cfg = self.config
         kf = KalmanFilter(dim_x=6, dim_z=3)
         kf.H = np.hstack([np.eye(3), np.zeros((3, 3))])
@@ -478,8 +487,7 @@ class TagTracker:
                         cfg.init_velocity_std_px ** 2, cfg.init_scale_rate_std ** 2])
         s = _TrackState(self._next_id, t, det, kf, BitFusion(self.family.payload_bits, self._fusion_config))
         self._next_id += 1
-        s.fusion.add(frame_evidence(det.bits, det.confidence, self.family.payload_bits,
-                                    max_frame_llr=cfg.max_frame_llr))
+        s.fusion.add(evidence)
         s.hits = 1
         s.detection = det
         return s
