@@ -4,9 +4,10 @@
 robot moves only by forces: its thrusters (first-order lag and saturation in the actuators),
 the ellipsoid fluid model (drag, lift, added mass, and the current as the medium's velocity) and
 buoyancy with a righting moment. The diver and the card are kinematic: their pose is a function
-of simulated time (:mod:`hri_sim.world.diver`), written into the model whenever the scene is
-observed, which is exact because they exert no forces (between observations the physics step
-lets the diver's limbs sleep). Static tag markers
+of simulated time (:mod:`hri_sim.world.diver`), written whenever the scene is observed into
+:attr:`UnderwaterWorld.view_data`, the copy of the state the cameras render: they exert no
+forces and touch nothing, so the physics (:attr:`UnderwaterWorld.data`) leaves them at their
+start pose and lets their limbs sleep, and the robot's motion is the same. Static tag markers
 (:class:`~hri_sim.world.config.TagMarker`) are copies of the card fixed in the arena, their
 pattern written once when the world is built. Renderers are created on first use, in the
 calling thread (an EGL context works only in the thread that made it).
@@ -81,7 +82,12 @@ class UnderwaterWorld:
             raise ValueError(f"config must be a WorldConfig, got {type(config).__name__}")
         built = build_model(self.config)
         self.model = built.model
+        #: The physics state. The diver and the card stay at their start pose here: they are
+        #: kinematic and touch nothing, and so their limbs sleep through the physics step.
         self.data = mujoco.MjData(self.model)
+        #: What the cameras render: the robot's pose from :attr:`data` with the diver and the card
+        #: posed for the observed time (updated when a frame or a camera pose is asked for).
+        self.view_data = mujoco.MjData(self.model)
         #: The composed MJCF the model was compiled from (for inspection).
         self.xml = built.xml
         m = self.model
@@ -96,10 +102,7 @@ class UnderwaterWorld:
         self._diver_joints = {}
         for j in _DIVER_JOINTS:
             jid = name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"diver/{j}")
-            self._diver_joints[j] = (int(m.jnt_qposadr[jid]), int(m.jnt_dofadr[jid]), int(m.jnt_type[jid]))
-        self._diver_dofs = np.array(sorted(
-            d for (_, vadr, typ) in self._diver_joints.values()
-            for d in range(vadr, vadr + (3 if typ == mujoco.mjtJoint.mjJNT_BALL else 1))))
+            self._diver_joints[j] = (int(m.jnt_qposadr[jid]), int(m.jnt_type[jid]))
         self._thrusters = np.array([i for i in range(m.nu) if m.actuator(i).name.startswith("robot/thruster")])
         self.thruster_names = tuple(m.actuator(int(i)).name for i in self._thrusters)
         self._light = name2id(m, mujoco.mjtObj.mjOBJ_LIGHT, "robot/ack")
@@ -276,20 +279,22 @@ class UnderwaterWorld:
         return self._pose
 
     def _sync(self) -> None:
-        """Write the diver's and the card's pose for the current time into the model."""
+        """Bring :attr:`view_data` to the current time: the robot as simulated, the diver and the
+        card as the script has them."""
         t = self.time
         if t == self._synced_time:
             return
         pose = self._diver_pose()
-        d = self.data
+        d = self.view_data
+        d.time = t
+        d.qpos[:] = self.data.qpos  # the robot; the diver's joints are written below
         d.mocap_pos[self._diver_mocap] = pose.position
         d.mocap_quat[self._diver_mocap] = [math.cos(pose.yaw / 2), 0.0, 0.0, math.sin(pose.yaw / 2)]
-        for name, (qadr, _, typ) in self._diver_joints.items():
+        for name, (qadr, typ) in self._diver_joints.items():
             if typ == mujoco.mjtJoint.mjJNT_BALL:
                 d.qpos[qadr:qadr + 4] = pose.joints[name]
             else:
                 d.qpos[qadr] = pose.joints[name]
-        d.qvel[self._diver_dofs] = 0.0
         d.mocap_pos[self._card_mocap] = pose.card_position
         d.mocap_quat[self._card_mocap] = mat_to_quat(pose.card_rotation)
         hidden = pose.show is None
@@ -300,8 +305,8 @@ class UnderwaterWorld:
         if value != self._shown:
             self._write_texture(self._tex, card_texture(value))
             self._shown = value
-        mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_camlight(self.model, self.data)
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_camlight(self.model, d)
         self._synced_time = t
 
     def _write_texture(self, texture_id: int, tex: np.ndarray) -> None:
@@ -365,7 +370,7 @@ class UnderwaterWorld:
     def _capture(self, camera: str, depth: bool):
         cid = self.camera_id(camera)
         self._sync()
-        return cid, self._renderer().capture(self.data, cid, depth=depth)
+        return cid, self._renderer().capture(self.view_data, cid, depth=depth)
 
     def render(self, camera: str = "robot", *, water: bool = True) -> np.ndarray:
         """One frame from ``camera``: ``(H, W, 3)`` uint8 RGB.
@@ -396,7 +401,7 @@ class UnderwaterWorld:
         """Camera position (3,) and rotation (3, 3) in the world; columns x right, y up, -z view."""
         cid = self.camera_id(camera)
         self._sync()
-        return self.data.cam_xpos[cid].copy(), self.data.cam_xmat[cid].reshape(3, 3).copy()
+        return self.view_data.cam_xpos[cid].copy(), self.view_data.cam_xmat[cid].reshape(3, 3).copy()
 
     def project(self, point, camera: str = "robot") -> tuple[np.ndarray, float]:
         """Pixel ``(x, y)`` (pinhole, as :meth:`camera_intrinsics` states) and depth in metres

@@ -19,7 +19,7 @@ def world():
 
 
 def test_culled_frames_equal_unculled_frames(world):
-    model, data = world.model, world.data
+    model, data = world.model, world.view_data  # the state the world renders, synced below
     culled = OffscreenCamera(model, 64, 48)
     full = OffscreenCamera(model, 64, 48, cull=False)
     groups = (model.geom_group.copy(), model.site_group.copy())
