@@ -223,12 +223,12 @@ def build_model(config: WorldConfig, *, asset_dir: str | Path | None = None) -> 
 def _let_kinematic_trees_sleep(model: "mujoco.MjModel") -> None:
     """Let MuJoCo skip the diver's limbs in the physics step while they are at rest.
 
-    The diver's joints exist only to pose the limbs for rendering: the world writes them (at
-    zero velocity) whenever the scene is observed, and they touch nothing, so integrating them
-    at every physics step changes nothing but costs two thirds of the step. With sleeping
-    enabled a tree at rest drops out of the step after a few substeps, and writing its pose
-    wakes it (MuJoCo notices the change), so the rendered diver is the same. The robot's tree is
-    never put to sleep: it moves by forces alone, and its trajectory is unchanged to the bit.
+    The diver's joints exist only to pose the limbs for rendering (the world poses them in the
+    state its cameras render, not in the physics state), and they touch nothing, yet integrating
+    them cost two thirds of the physics step. With sleeping enabled a tree at rest drops out of
+    the step after a few substeps (changing its pose would wake it; in a current the drag keeps
+    the arms swinging in the physics state, which nothing sees). The robot's tree is never put
+    to sleep: it moves by forces alone, and its trajectory is unchanged to the bit.
     """
     model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
     robot = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "robot/base")
