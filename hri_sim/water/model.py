@@ -98,7 +98,7 @@ class _Scratch:
         self.work = np.empty(shape, np.float32)    # range, then backscatter; the motion blur
         self.blur = np.empty(shape, np.float32)
         self.clean = np.empty(shape, np.uint8)
-        self.index = np.empty((height, width * 3, 2), np.uint8)
+        self.index = np.empty((height, width * 3), np.uint16)
         strips = max(1, -(-height * width // _STRIP_PIXELS))
         rows = -(-height // strips)
         #: Row slices of the strips, top to bottom.
@@ -262,13 +262,15 @@ class WaterImageModel:
         h, w3 = raw.shape
         cv2.convertScaleAbs(out[rows], dst=s.clean[rows])
         # Noisy 8-bit value for every (clean value, random byte) pair: one table lookup per
-        # pixel. Interleaved (random byte, clean value) pairs read as little-endian uint16 are
-        # the table index 256 * clean + random.
-        cv2.merge((raw[rows], s.clean.reshape(h, w3)[rows]), dst=s.index[rows])
+        # pixel at index 256 * clean + random. (Built by shift and or rather than by merging the
+        # bytes into uint16 pairs: the lookup reading what the merge just wrote costs twice as
+        # much, at 96x96 some 20 us more.)
+        index = s.index[rows]
+        np.left_shift(s.clean.reshape(h, w3)[rows], 8, out=index, dtype=np.uint16)
+        np.bitwise_or(index, raw[rows], out=index)
         # Every uint16 is a valid index, so "wrap" never wraps; unlike "raise" it writes into
         # ``frame`` without an intermediate copy.
-        np.take(self._noise_lut, s.index.view("<u2").reshape(h, w3)[rows], out=frame.reshape(h, w3)[rows],
-                mode="wrap")
+        np.take(self._noise_lut, index, out=frame.reshape(h, w3)[rows], mode="wrap")
 
 
 def _noise_table(read_sigma: float, shot: float) -> np.ndarray | None:
