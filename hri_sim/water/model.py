@@ -111,7 +111,9 @@ def _form_dn(image: np.ndarray, d: np.ndarray, k: _Constants, dn: np.ndarray, wo
 
     ``work`` is a scratch buffer of the same shape; any row range of the arrays may be passed.
     """
-    cv2.merge((d, d, d), dst=work)
+    # The range in all three channels. (cv2.merge gives the same array, but reading its output
+    # costs several times as much: at 96x96 the two multiplies below took 40 us instead of 8.)
+    cv2.cvtColor(d, cv2.COLOR_GRAY2BGR, dst=work)
     cv2.multiply(work, k.neg_beta_d, dst=dn)
     cv2.max(dn, k.clamp, dst=dn)
     cv2.exp(dn, dst=dn)
