@@ -296,11 +296,11 @@ def _sample_rings(im, cx, cy, a, b, ang, rhos, cos_t, sin_t, out):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _cholesky_solve(A, b, x, rel_tol):
-    """Solve ``A x = b`` for symmetric positive definite ``A`` (overwritten by its Cholesky
-    factor). False, with ``x`` undefined, when a pivot is not above ``rel_tol`` times its diagonal
-    entry (not numerically positive definite) or the solution is not finite."""
-    m = b.shape[0]
+def _cholesky(A, rel_tol):
+    """Cholesky factor of the symmetric ``A`` in place, in its lower triangle (only that triangle is
+    read). False when a pivot is not above ``rel_tol`` times its diagonal entry (not numerically
+    positive definite)."""
+    m = A.shape[0]
     for j in range(m):
         d = A[j, j]
         for k in range(j):
@@ -314,6 +314,17 @@ def _cholesky_solve(A, b, x, rel_tol):
             for k in range(j):
                 s -= A[i, k] * A[j, k]
             A[i, j] = s / d
+    return True
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _cholesky_solve(A, b, x, rel_tol):
+    """Solve ``A x = b`` for symmetric positive definite ``A`` (overwritten by its Cholesky
+    factor). False, with ``x`` undefined, when a pivot is not above ``rel_tol`` times its diagonal
+    entry (not numerically positive definite) or the solution is not finite."""
+    m = b.shape[0]
+    if not _cholesky(A, rel_tol):
+        return False
     z = np.empty(m)
     for j in range(m):
         s = b[j]
@@ -395,20 +406,8 @@ def spd_inverse(G, out):
     for i in range(m):
         for j in range(m):
             A[i, j] = G[i, j] * d[i] * d[j]
-    # Cholesky factor in the lower triangle of A.
-    for j in range(m):
-        v = A[j, j]
-        for k in range(j):
-            v -= A[j, k] * A[j, k]
-        if not v > 1e-13:
-            return False
-        v = math.sqrt(v)
-        A[j, j] = v
-        for i in range(j + 1, m):
-            t = A[i, j]
-            for k in range(j):
-                t -= A[i, k] * A[j, k]
-            A[i, j] = t / v
+    if not _cholesky(A, 1e-13):
+        return False
     # L^-1 (lower triangular), then inv(A) = L^-T L^-1, then undo the scaling.
     Li = np.zeros((m, m))
     for j in range(m):
