@@ -65,26 +65,54 @@ def _blur_index(sigma, r_dir, s_lo, s_hi, log_s0, s_scale):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _frame(angle, a, k1, k2, n_r, rho_max):
+    """What every pixel of a window shares: ``(cos, sin)`` of the angle, whether the perspective
+    terms are on, the plane terms' scale ``max(a, 1)``, and the radius table's step and cap."""
+    return (math.cos(angle), math.sin(angle), k1 != 0.0 or k2 != 0.0, a if a > 1.0 else 1.0,
+            (n_r - 1) / rho_max, rho_max * 0.9999)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _radius_cell(r, r_step, rho_cap):
+    """Cell and fraction of normalised radius ``r`` in a radius table; NaN lands in the last
+    cell, never outside."""
+    fr = (r if r < rho_cap else rho_cap) * r_step
+    j = int(fr)
+    return j, fr - j
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _one_blur(sigma, rd_lo, rd_hi, rd_sum, n, n_s, s_lo, s_hi, log_s0, s_scale, one_blur_spread):
+    """Whether one blur serves the whole window, and its cell and fraction in the blur table.
+
+    The blur index falls as the radial scale r_dir grows, so its spread over the window comes from
+    the extremes of r_dir alone; the one blur is taken at the window's mean radial scale."""
+    spread = (_blur_index(sigma, rd_lo, s_lo, s_hi, log_s0, s_scale)
+              - _blur_index(sigma, rd_hi, s_lo, s_hi, log_s0, s_scale))
+    if not (n > 0 and spread < one_blur_spread):
+        return False, 0, 0.0
+    f = _blur_index(sigma, rd_sum / n, s_lo, s_hi, log_s0, s_scale)
+    i = min(int(f), n_s - 2)
+    return True, i, f - i
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_lo, s_hi, log_s0, s_scale,
                   one_blur_spread, X, rho):
     """Fill ``X`` (n, 3 + C) with ``[1, dx/scale, dy/scale, table columns]`` and ``rho`` (n,).
 
     ``table`` is (S, R, C): blurred columns per normalised blur (log-spaced) and radius. Each
     pixel's column values are interpolated bilinearly in (log blur, radius); when the blur index
-    spreads less than ``one_blur_spread`` grid steps over the window, one blur (the mean index)
-    serves every pixel (at the window's mean radial scale), as for a nearly round disc.
+    spreads less than ``one_blur_spread`` grid steps over the window, one blur (at the window's
+    mean radial scale) serves every pixel, as for a nearly round disc.
     """
     n = xs.shape[0]
     n_s, n_r, n_c = table.shape
-    c = math.cos(angle)
-    s = math.sin(angle)
-    projective = k1 != 0.0 or k2 != 0.0
-    scale = a if a > 1.0 else 1.0
-    r_step = (n_r - 1) / rho_max
-    rho_cap = rho_max * 0.9999
+    c, s, projective, scale, r_step, rho_cap = _frame(angle, a, k1, k2, n_r, rho_max)
     r_dirs = np.empty(n)
     jr = np.empty(n, np.int64)
     wr = np.empty(n)
+    j_hi = 0
     rd_lo = 1e300
     rd_hi = 0.0
     rd_sum = 0.0
@@ -99,26 +127,16 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
         rd_sum += r_dir
         rd_lo = min(rd_lo, r_dir)
         rd_hi = max(rd_hi, r_dir)
-        fr = (r if r < rho_cap else rho_cap) * r_step  # NaN -> the last cell, never outside
-        j = int(fr)
-        jr[p] = j
-        wr[p] = fr - j
+        jr[p], wr[p] = _radius_cell(r, r_step, rho_cap)
+        j_hi = max(j_hi, jr[p] + 1)
         X[p, 0] = 1.0
         X[p, 1] = dx / scale
         X[p, 2] = dy / scale
-    # The blur index falls as the radial scale r_dir grows, so its spread over the window comes
-    # from the extremes of r_dir alone.
-    spread = (_blur_index(sigma, rd_lo, s_lo, s_hi, log_s0, s_scale)
-              - _blur_index(sigma, rd_hi, s_lo, s_hi, log_s0, s_scale))
-    if n > 0 and spread < one_blur_spread:
-        # One blur, at the window's mean radial scale, serves every pixel: the table is first
-        # interpolated to it along the rows the pixels use, then each pixel along the radius.
-        f = _blur_index(sigma, rd_sum / n, s_lo, s_hi, log_s0, s_scale)
-        i = min(int(f), n_s - 2)
-        t = f - i
-        j_hi = 0
-        for p in range(n):
-            j_hi = max(j_hi, jr[p] + 1)
+    one_blur, i, t = _one_blur(sigma, rd_lo, rd_hi, rd_sum, n, n_s, s_lo, s_hi, log_s0, s_scale,
+                               one_blur_spread)
+    if one_blur:
+        # The table is first interpolated to the one blur along the rows the pixels use, then
+        # each pixel along the radius.
         line = np.empty((j_hi + 1, n_c))
         for j in range(j_hi + 1):
             for k in range(n_c):
@@ -155,18 +173,16 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
     """
     n = xs.shape[0]
     n_s, n_r, _ = d_rho.shape
-    c = math.cos(angle)
-    s = math.sin(angle)
-    projective = k1 != 0.0 or k2 != 0.0
-    scale = a if a > 1.0 else 1.0
-    r_step = (n_r - 1) / rho_max
-    rho_cap = rho_max * 0.9999
+    c, s, projective, scale, r_step, rho_cap = _frame(angle, a, k1, k2, n_r, rho_max)
     n_coef = beta.shape[0] - 3
     # The plane terms are offsets over max(a, 1), so they move with a too.
     plane_a = 1.0 / (a * a) if a > 1.0 else 0.0
     # First pass: each pixel's geometry and radial scale (the one-blur test needs their spread).
     r_dirs = np.empty(n)
-    geo = np.empty((n, 8))  # rho, cu, sv, dx, dy, u0, v0, w
+    geo = np.empty((n, 7))  # cu, sv, dx, dy, u0, v0, w
+    jr = np.empty(n, np.int64)
+    wr = np.empty(n)
+    j_hi = 0
     rd_lo = 1e300
     rd_hi = 0.0
     rd_sum = 0.0
@@ -176,35 +192,27 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
             cu, sv = 1.0, 0.0
         else:
             cu, sv = u / r, v / r
-        geo[p, 0] = r
-        geo[p, 1] = cu
-        geo[p, 2] = sv
-        geo[p, 3] = dx
-        geo[p, 4] = dy
-        geo[p, 5] = u0
-        geo[p, 6] = v0
-        geo[p, 7] = w
+        geo[p, 0] = cu
+        geo[p, 1] = sv
+        geo[p, 2] = dx
+        geo[p, 3] = dy
+        geo[p, 4] = u0
+        geo[p, 5] = v0
+        geo[p, 6] = w
+        jr[p], wr[p] = _radius_cell(r, r_step, rho_cap)
+        j_hi = max(j_hi, jr[p] + 1)
         r_dir = math.sqrt((a * cu) ** 2 + (b * sv) ** 2) / w
         r_dirs[p] = r_dir
         rd_sum += r_dir
         rd_lo = min(rd_lo, r_dir)
         rd_hi = max(rd_hi, r_dir)
-    spread = (_blur_index(sigma, rd_lo, s_lo, s_hi, log_s0, s_scale)
-              - _blur_index(sigma, rd_hi, s_lo, s_hi, log_s0, s_scale))
-    one_blur = n > 0 and spread < one_blur_spread
-    f_mean = _blur_index(sigma, rd_sum / n, s_lo, s_hi, log_s0, s_scale) if n > 0 else 0.0
+    one_blur, i, t = _one_blur(sigma, rd_lo, rd_hi, rd_sum, n, n_s, s_lo, s_hi, log_s0, s_scale,
+                               one_blur_spread)
     # With one blur for the whole window, the tables' derivatives weighted by beta are one line in
     # radius: made once, each pixel interpolates it instead of every column (far fewer products).
     line_rho = np.empty(n_r)
     line_logs = np.empty(n_r)
     if one_blur:
-        i = min(int(f_mean), n_s - 2)
-        t = f_mean - i
-        j_hi = 0
-        for p in range(n):
-            r = geo[p, 0]
-            j = int((r if r < rho_cap else rho_cap) * r_step)
-            j_hi = max(j_hi, j + 1)
         for j in range(j_hi + 1):
             acc_rho = 0.0
             acc_logs = 0.0
@@ -215,11 +223,9 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
             line_rho[j] = acc_rho
             line_logs[j] = acc_logs
     for p in range(n):
-        r, cu, sv, dx, dy, u0, v0, w = (geo[p, 0], geo[p, 1], geo[p, 2], geo[p, 3], geo[p, 4], geo[p, 5],
-                                        geo[p, 6], geo[p, 7])
-        fr = (r if r < rho_cap else rho_cap) * r_step  # NaN -> the last cell, never outside
-        j = int(fr)
-        q = fr - j
+        cu, sv, dx, dy, u0, v0, w = geo[p, 0], geo[p, 1], geo[p, 2], geo[p, 3], geo[p, 4], geo[p, 5], geo[p, 6]
+        j = jr[p]
+        q = wr[p]
         if one_blur:
             g_rho = line_rho[j] * (1.0 - q) + line_rho[j + 1] * q
             g_logs = line_logs[j] * (1.0 - q) + line_logs[j + 1] * q
