@@ -63,20 +63,6 @@ def mat_to_quat(r: np.ndarray) -> np.ndarray:
     return q
 
 
-def _cross(a, b) -> np.ndarray:
-    """``np.cross`` of two 3-vectors, the same arithmetic (hence bit for bit the same result)
-    without its axis handling, which costs some 15 us a call; the diver is posed every frame."""
-    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
-    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
-def _norm(v: np.ndarray) -> float:
-    """Euclidean length of a 3-vector: what ``np.linalg.norm`` computes (``sqrt(v.dot(v))``),
-    without its dispatch."""
-    return math.sqrt(v.dot(v))
-
-
 def _smoothstep(x: float) -> float:
     x = min(max(x, 0.0), 1.0)
     return x * x * (3 - 2 * x)
@@ -221,7 +207,7 @@ def _two_link(shoulder: np.ndarray, target: np.ndarray, hint: np.ndarray) -> tup
     axis. Out-of-reach targets are approached with the arm straight along the line to them.
     """
     v = target - shoulder
-    dist = _norm(v)
+    dist = float(np.linalg.norm(v))
     dist_c = min(max(dist, abs(UPPER_ARM - FOREARM) + 1e-3), UPPER_ARM + FOREARM - 1e-4)
     v_hat = v / max(dist, 1e-9)
     # Angle between upper arm and the shoulder-target line, and the elbow's bend.
@@ -229,21 +215,21 @@ def _two_link(shoulder: np.ndarray, target: np.ndarray, hint: np.ndarray) -> tup
     cos_e = (UPPER_ARM ** 2 + FOREARM ** 2 - dist_c ** 2) / (2 * UPPER_ARM * FOREARM)
     alpha = math.acos(min(max(cos_a, -1.0), 1.0))
     bend = math.pi - math.acos(min(max(cos_e, -1.0), 1.0))
-    h = hint / _norm(hint)
+    h = hint / np.linalg.norm(hint)
     perp = h - (h @ v_hat) * v_hat
-    if _norm(perp) < 1e-6:
-        perp = _cross(v_hat, [0.0, 1.0, 0.0])
-    perp /= _norm(perp)
+    if np.linalg.norm(perp) < 1e-6:
+        perp = np.cross(v_hat, [0.0, 1.0, 0.0])
+    perp /= np.linalg.norm(perp)
     u1 = math.cos(alpha) * v_hat + math.sin(alpha) * perp
     elbow = shoulder + UPPER_ARM * u1
     u2 = target - elbow
-    u2 /= max(_norm(u2), 1e-9)
-    axis = _cross(u1, u2)
-    if _norm(axis) < 1e-6:
-        axis = _cross(u1, perp)
-    axis /= _norm(axis)
+    u2 /= max(np.linalg.norm(u2), 1e-9)
+    axis = np.cross(u1, u2)
+    if np.linalg.norm(axis) < 1e-6:
+        axis = np.cross(u1, perp)
+    axis /= np.linalg.norm(axis)
     z1 = -u1
-    x1 = _cross(axis, z1)
+    x1 = np.cross(axis, z1)
     r = np.column_stack([x1, axis, z1])
     # Rotating u1 about `axis` by +bend gives u2 (right-hand rule), i.e. the hinge angle is +bend.
     return mat_to_quat(r), bend
