@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["design_matrix", "model_jacobian", "least_squares", "joint_gram", "spd_inverse", "refine_geometry",
+__all__ = ["design_matrix", "model_jacobian", "least_squares", "joint_gram", "reading_rss", "spd_inverse", "refine_geometry",
            "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "component_boxes", "row_extremes"]
 
 _TINY = 1e-9
@@ -328,24 +328,30 @@ def _cholesky_solve(A, b, x, rel_tol):
     """Solve ``A x = b`` for symmetric positive definite ``A`` (overwritten by its Cholesky
     factor). False, with ``x`` undefined, when a pivot is not above ``rel_tol`` times its diagonal
     entry (not numerically positive definite) or the solution is not finite."""
-    m = b.shape[0]
     if not _cholesky(A, rel_tol):
         return False
+    _cholesky_substitute(A, b, x)
+    for j in range(b.shape[0]):
+        if not math.isfinite(x[j]):
+            return False
+    return True
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _cholesky_substitute(L, b, x):
+    """Solve ``L L^T x = b`` for the Cholesky factor ``L`` (lower triangle of ``L``)."""
+    m = b.shape[0]
     z = np.empty(m)
     for j in range(m):
         s = b[j]
         for k in range(j):
-            s -= A[j, k] * z[k]
-        z[j] = s / A[j, j]
+            s -= L[j, k] * z[k]
+        z[j] = s / L[j, j]
     for j in range(m - 1, -1, -1):
         s = z[j]
         for k in range(j + 1, m):
-            s -= A[k, j] * x[k]
-        x[j] = s / A[j, j]
-    for j in range(m):
-        if not math.isfinite(x[j]):
-            return False
-    return True
+            s -= L[k, j] * x[k]
+        x[j] = s / L[j, j]
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -395,6 +401,77 @@ def joint_gram(X, p, J, m, G):
             v = _dot(At[j], At[k], n)
             G[j, k] = v
             G[k, j] = v
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def reading_rss(G, p, nres, m, inv_scale, out):
+    """Least residual sum of squares of every reading of the first ``nres`` harmonics.
+
+    ``G`` is the Gram matrix of ``[X[:, :p], J[:, :m], y]`` (see :func:`joint_gram`): the design
+    columns ``[1, x, y, grey, harmonics...]``, the model's Jacobian in its geometry, and the
+    pixels. A reading ties each harmonic's coefficient to the contrast: the model is
+    ``plane + C (grey + sum_k h_k harmonic_k * inv_scale) + J dgeom`` with ``C >= 0`` and the
+    geometry linearised (further harmonics left out). Reading ``c`` has bit ``k`` (MSB first) at
+    ``(c >> (nres - 1 - k)) & 1``; ``out[c]`` (``2**nres`` entries) is its least residual.
+
+    The plane and the geometry are projected out once (a Schur complement of ``G``), so each
+    reading costs one quadratic form in ``1 + nres`` unknowns. False when that block is not
+    numerically positive definite.
+    """
+    nn = 3 + m
+    nw = 1 + nres
+    iy = p + m
+    idx = np.empty(nn, np.int64)
+    for i in range(3):
+        idx[i] = i
+    for i in range(m):
+        idx[3 + i] = p + i
+    # The nuisance block scaled to a unit diagonal (its columns are in pixels, radians, intensity).
+    d = np.empty(nn)
+    for i in range(nn):
+        g = G[idx[i], idx[i]]
+        if not g > 0.0:
+            return False
+        d[i] = 1.0 / math.sqrt(g)
+    L = np.empty((nn, nn))
+    for i in range(nn):
+        for j in range(nn):
+            L[i, j] = G[idx[i], idx[j]] * d[i] * d[j]
+    if not _cholesky(L, 1e-13):
+        return False
+    # Columns whose projection is needed: grey, the harmonics, then the pixels.
+    cols = np.empty(nw + 1, np.int64)
+    for v in range(nw):
+        cols[v] = 3 + v
+    cols[nw] = iy
+    B = np.empty((nw + 1, nn))
+    Z = np.empty((nw + 1, nn))
+    for v in range(nw + 1):
+        for i in range(nn):
+            B[v, i] = G[idx[i], cols[v]] * d[i]
+        _cholesky_substitute(L, B[v], Z[v])
+    M = np.empty((nw + 1, nw + 1))
+    for u in range(nw + 1):
+        for v in range(nw + 1):
+            M[u, v] = G[cols[u], cols[v]] - _dot(B[u], Z[v], nn)
+    r = M[nw, nw]
+    if not math.isfinite(r):
+        return False
+    t = np.empty(nw)
+    t[0] = 1.0
+    for c in range(1 << nres):
+        for k in range(nres):
+            t[1 + k] = inv_scale if (c >> (nres - 1 - k)) & 1 else 0.0
+        num = 0.0
+        den = 0.0
+        for u in range(nw):
+            if t[u] != 0.0:
+                num += t[u] * M[u, nw]
+                for v in range(nw):
+                    den += t[u] * M[u, v] * t[v]
+        # The contrast is not negative: where the best one would be, the reading explains nothing.
+        out[c] = r - num * num / den if (num > 0.0 and den > 0.0) else r
+    return True
 
 
 @njit(cache=True, fastmath=False, nogil=True)

@@ -5,12 +5,13 @@ near its resolution edge), every pixel of the disc and of a ring of surround is 
 by linear least squares to the family's basis *as the camera would image it*: each basis
 function is blurred by a Gaussian point-spread function (optics plus pixel aperture) before it
 is sampled at the pixel's normalised radius. The fit gives each payload frequency's amplitude in
-units of the rim-to-grey contrast, so unknown gain, offset and haze never move the threshold,
-and its covariance says how well each amplitude is determined. A bit whose frequency the blur has
-removed has a huge variance and is not vouched; the blur itself is unknown and is fitted from a
-small set, and a bit is vouched only if every blur the pixels cannot rule out gives the same
-answer with margin. Vouching stops at the first bit that is not certain, so a reading is always
-an MSB-first prefix.
+units of the rim-to-grey contrast, so unknown gain, offset and haze never move the threshold.
+Harmonics whose frequency the blur has removed are left out. Since every bit is 0 or 1, the bits
+that remain are decided together: every assignment of them is fitted as a model of its own, with
+the contrast and the (linearised) geometry free, under every geometry and blur the pixels cannot
+rule out, and a bit of the most likely reading is vouched only when each reading that differs in
+it is less likely by a set log-likelihood ratio. Vouching stops at the first bit that is not
+certain, so a reading is always an MSB-first prefix.
 """
 from __future__ import annotations
 
@@ -266,21 +267,33 @@ def refine(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, *, iteratio
     return _from_params(p)
 
 
-def _joint_covariance(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, beta: np.ndarray,
-                      perspective: bool) -> np.ndarray:
-    """Covariance (per unit noise variance) of the linear coefficients with the geometry free.
+def _reading_gram(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, beta: np.ndarray,
+                  m: int) -> np.ndarray:
+    """Gram matrix of ``[X, J[:, :m], y]`` at these pixels: the linear columns, the model's
+    Jacobian in its first ``m`` geometric parameters (at coefficients ``beta``) and the pixels.
 
-    The fitted centre, axes, angle, blur (and perspective) are themselves uncertain, and on a
-    small disc a slightly larger radius with a sharper blur explains the pixels almost as well
-    as the truth while moving the low harmonics' amplitudes. The Gauss-Newton covariance of the
-    whole model, linear and geometric parameters together, carries that uncertainty into each
-    bit's standard error; conditioning on the fitted geometry alone would not.
+    It holds all a reading needs. The fitted centre, axes, angle, blur (and perspective) are
+    themselves uncertain, and on a small disc a slightly larger radius with a sharper blur
+    explains the pixels almost as well as the truth while moving the low harmonics' amplitudes;
+    with the Jacobian's columns beside the linear ones, that uncertainty is part of every
+    standard error (:func:`_covariance`) and of every reading's residual
+    (:func:`hri_sim.tags._kernels.reading_rss`); conditioning on the fitted geometry would not.
     """
     X, _ = _columns(family, xs, ys, ell, sigma)
     J = _model_jacobian(family, xs, ys, ell, sigma, beta)
-    p, m = len(beta), 8 if perspective else 6
-    G = np.empty((p + m, p + m))
-    _kernels.joint_gram(X, p, J, m, G)
+    p = len(beta)
+    Jy = np.empty((len(xs), m + 1))
+    Jy[:, :m] = J[:, :m]
+    Jy[:, m] = y
+    G = np.empty((p + m + 1, p + m + 1))
+    _kernels.joint_gram(X, p, Jy, m + 1, G)
+    return G
+
+
+def _covariance(G: np.ndarray, p: int, m: int) -> np.ndarray:
+    """Covariance (per unit noise variance) of the ``p`` linear coefficients with the geometry
+    free, from :func:`_reading_gram`'s matrix."""
+    G = np.ascontiguousarray(G[:p + m, :p + m])
     inv = np.empty_like(G)
     if not _kernels.spd_inverse(G, inv):
         # Not numerically positive definite: the plain inverse of the scaled matrix, whose huge
@@ -323,23 +336,31 @@ def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float
 
 def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             sigmas: tuple[float, ...] = (0.45, 0.9, 1.6),
-            z_vouch: float = 2.5, llr_vouch: float = 12.0, noise_inflation: float = 1.1,
+            z_vouch: float = 2.5, llr_vouch: float = 14.0, noise_inflation: float = 1.1,
             min_response: float = 0.12, min_r2: float = 0.86,
             refine_geometry: bool = True, prescreen=None) -> FitResult | None:
     """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1], or uint8 read as
     /255) and read its bits.
 
-    A bit is a choice between two amplitudes, 0 and 1. With the fitted amplitude ``a`` and its
-    standard error ``sd`` (inflated by ``noise_inflation``), the log-likelihood ratio of the
-    nearer value over the other is ``|a - 0.5| / sd²``; a bit is vouched when, under every blur
-    the pixels cannot rule out, the same value wins with a ratio of at least ``llr_vouch`` and
-    clears the midpoint by at least ``z_vouch`` standard errors. (A ratio alone would vouch for
-    a poorly determined amplitude that happens to land on 0 or 1; a margin alone ignores that a
-    well-determined amplitude near 0.8 is still far likelier to be 1 than 0.) On discs under
-    9 px radius the likelihood can have more than one minimum in radius and blur (a larger disc
-    with a sharper blur explains the pixels almost as well while moving the low harmonics), which
-    no standard error captures: there the geometry is also refined from either side, and every
-    minimum the pixels cannot rule out votes as the blurs do.
+    Every bit is 0 or 1, so the bits are read together, as a reading: each assignment of the
+    bits the blur leaves is a model of its own (each harmonic's coefficient tied to the contrast,
+    ``0`` or ``1`` times it), fitted with the plane, the contrast and the linearised geometry free,
+    and scored by its least residual over every geometry and blur the pixels cannot rule out (a
+    chi-square margin on the residual). The most likely reading wins; bit ``k`` of it is vouched
+    when every reading that differs there leaves a residual larger by a log-likelihood ratio of
+    at least ``llr_vouch`` (Gaussian noise of the fit's variance, inflated by
+    ``noise_inflation``), and the two readings lie at least ``2 z_vouch`` noise units apart
+    (``z_vouch`` standard errors either side of their midpoint). Vouching stops at the first bit
+    that fails, so raising either threshold only shortens a reading. Read this way, a bit's
+    evidence is not diluted by the contrast's uncertainty (an amplitude is a ratio to it) nor by
+    the other bits' freedom to take any value, which a per-amplitude test pays for. On discs
+    under 9 px radius the likelihood can have more than one minimum in radius and blur (a larger
+    disc with a sharper blur explains the pixels almost as well while moving the low harmonics),
+    which no linearisation captures: there the geometry is also refined from either side, and
+    every minimum the pixels cannot rule out offers its readings as the blurs do.
+
+    The amplitudes (in units of an "on" bit) and their standard errors, from the joint covariance
+    with the geometry free, are reported for the best fit.
 
     Where the model explains less than ``min_r2`` of the window's variance, something it does not
     describe is in the pixels (an occluder, a wrong minimum of a tiny disc, not a tag) and no bit
@@ -419,35 +440,35 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     amps = np.full(n, np.nan)
     amp_std = np.full(n, np.nan)
     scale = family.grey  # harmonic columns are in intensity units of an "on" bit at unit gain
-    decisions: list[list[tuple[int, float, float]]] = []  # (bit, z, log-likelihood ratio)
     perspective = ell.a >= _PERSPECTIVE_RADIUS
+    m = 8 if perspective else 6
+    # The bits a reading can decide: those every plausible fit resolves (the blur leaves them).
+    n_read = min(len(f[2]) for f in plausible) - 4
+    codes = np.arange(1 << n_read)
+    rss = np.full(len(codes), np.inf)
+    readable = True
     for f in plausible:
-        _, sg, b, _, s2f, _, ef = f
-        # On the refinement's regular subsample, scaled to the whole window (covariance ~ 1/n).
-        cov = (_joint_covariance(family, sx, sy, sv, ef, sg, b, perspective) * (len(sv) / len(y))
-               * s2f * noise_inflation ** 2)
-        gs = b[3]
-        s_mid = sg / max(math.sqrt(ef.a * ef.b), 1e-6)
-        per_bit = []
-        for k in range(n):
-            j = 4 + k
-            resp = _mtf(family, s_mid, k)
-            if j >= len(b) or gs <= 0:
-                per_bit.append((-1, 0.0, 0.0))
-                continue
-            est = b[j] / gs * scale
-            var = (cov[j, j] / gs ** 2 + b[j] ** 2 * cov[3, 3] / gs ** 4
-                   - 2 * b[j] * cov[j, 3] / gs ** 3) * scale ** 2
-            sd = math.sqrt(max(var, 1e-30))
-            if f is best:
-                amps[k] = est if resp >= min_response else np.nan
-                amp_std[k] = sd
-            z = (est - 0.5) / sd
-            if resp < min_response or not (-0.6 < est < 1.6):
-                per_bit.append((-1, 0.0, 0.0))
-            else:
-                per_bit.append((1 if z > 0 else 0, abs(z), abs(z) / sd))
-        decisions.append(per_bit)
+        _, sg, b, _, _, _, ef = f
+        # On the refinement's regular subsample; residuals and covariances are scaled to the whole
+        # window below (both go as the number of pixels).
+        G = _reading_gram(family, sx, sy, sv, ef, sg, b, m)
+        if f is best:
+            cov = _covariance(G, len(b), m) * (len(sv) / len(y)) * s2 * noise_inflation ** 2
+            gs = b[3]
+            for k in range(min(n, len(b) - 4)):
+                j = 4 + k
+                if gs <= 0:
+                    break
+                amps[k] = b[j] / gs * scale
+                var = (cov[j, j] / gs ** 2 + b[j] ** 2 * cov[3, 3] / gs ** 4
+                       - 2 * b[j] * cov[j, 3] / gs ** 3) * scale ** 2
+                amp_std[k] = math.sqrt(max(var, 1e-30))
+        out = np.empty(len(codes))
+        if not _kernels.reading_rss(G, len(b), n_read, m, 1.0 / scale, out):
+            readable = False  # an explanation that cannot be evaluated is not ruled out
+            break
+        np.minimum(rss, out, out=rss)
+    rss *= len(y) / len(sv)
     bits: list[str] = []
     conf: list[float] = []
     # Every resolvable amplitude of a tag the model explains is near 0 or 1. One that is far from
@@ -463,24 +484,24 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     impossible = (outside > np.maximum(_OUTSIDE, 2.5 * sd) if ell.a < _SMALL_DISC
                   else (outside > 0.45) & (sd < 0.15))
     consistent = bool(np.all(off <= _CONSISTENCY + 2.5 * sd) and not np.any(impossible)) and r2 >= min_r2
-    for k in range(n if consistent else 0):
-        vals = {d[k][0] for d in decisions}
-        zmin = min(d[k][1] for d in decisions)
-        llr = min(d[k][2] for d in decisions)
-        if len(vals) != 1 or -1 in vals or zmin < z_vouch or llr < llr_vouch:
-            break
-        bits.append(str(vals.pop()))
-        conf.append(max(_phi(zmin), 1e-6))
+    if consistent and readable and n_read > 0 and np.isfinite(rss).all():
+        # The most likely reading, and for each bit the best reading that differs there: their
+        # log-likelihood ratio (Gaussian noise of the best fits' variance) vouches for the bit.
+        ml = int(np.argmin(rss))
+        denom = 2.0 * min(f[4] for f in plausible) * noise_inflation ** 2
+        for k in range(n_read):
+            bit = (ml >> (n_read - 1 - k)) & 1
+            flipped = ((codes >> (n_read - 1 - k)) & 1) != bit
+            llr = (float(rss[flipped].min()) - float(rss[ml])) / max(denom, 1e-300)
+            z = math.sqrt(max(llr, 0.0) / 2.0)  # half the two readings' distance, in noise units
+            if not (llr >= llr_vouch and z >= z_vouch):
+                break
+            bits.append(str(bit))
+            conf.append(max(_phi(z), 1e-6))
     return FitResult(ellipse=ell, sigma=sigma, bits="".join(bits), confidence=tuple(conf),
                      amplitudes=amps, amplitude_std=amp_std, contrast=contrast,
                      contrast_snr=contrast / max(noise, 1e-9), r2=r2, surround_resid=surround_resid,
                      black=float(beta[0]))
-
-
-def _mtf(family: TagFamily, s: float, k: int) -> float:
-    """Gaussian modulation transfer of harmonic ``k`` under a blur of ``s`` disc radii."""
-    f = family.frequencies[k] / family.rim_inner  # cycles per disc radius
-    return math.exp(-2.0 * math.pi ** 2 * s * s * f * f)
 
 
 # Payload frequencies in cycles per disc radius, by family (asked a dozen times per fit: a dict

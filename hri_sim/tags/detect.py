@@ -45,13 +45,15 @@ class DetectorOptions:
         units (0..255); at least 3.5 times the image's estimated pixel noise is used. Faint, hazy
         tags benefit from a lower value, at the price of more candidates to reject.
     z_vouch : float
-        Margin, in standard errors of the fitted amplitude, by which a bit must clear the on/off
-        midpoint 0.5 to be vouched. Higher is safer and reads fewer bits.
+        Margin, in noise standard errors, by which the best reading and the best one that differs
+        in a bit must each clear their midpoint for that bit to be vouched (the two lie at least
+        ``2 z_vouch`` apart). Higher is safer and reads fewer bits.
     llr_vouch : float
-        Least log-likelihood ratio of a bit's value over the other, ``|a - 0.5| / sd²`` for an
-        amplitude ``a`` with standard error ``sd``, to vouch for it (12: odds of e^12 ≈ 160 000
-        to 1 were the errors Gaussian). Both this and ``z_vouch`` must hold, under every blur
-        the pixels allow.
+        Least log-likelihood ratio of the most likely reading over the best reading that differs
+        in a bit, to vouch for that bit (14: odds of e^14 ≈ 1.2 million to 1 were the errors
+        Gaussian; 12 vouched a wrong bit on the bench's 32 px discs). Both this and ``z_vouch``
+        must hold; the readings are compared under every geometry and blur the pixels allow
+        (see :func:`hri_sim.tags.decode.fit_tag`).
     noise_inflation : float
         Factor on the least-squares standard errors that accounts for correlated errors (JPEG
         blocks, a slightly wrong blur or centre) which the per-pixel residual underestimates.
@@ -77,7 +79,7 @@ class DetectorOptions:
     threshold_block: int = 7
     threshold_offset: float = 8.0
     z_vouch: float = 2.5
-    llr_vouch: float = 12.0
+    llr_vouch: float = 14.0
     noise_inflation: float = 1.1
     min_contrast_snr: float = 12.0
     min_r2: float = 0.86

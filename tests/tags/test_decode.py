@@ -143,3 +143,41 @@ def test_one_blur_columns_match_the_per_pixel_blur():
     _kernels.model_jacobian(d_rho, d_logs, xs, ys, *_geometry_args(ell), 0.8, beta, *_TABLE_AXES, J1)
     _kernels.model_jacobian(d_rho, d_logs, xs, ys, *_geometry_args(ell), 0.8, beta, *axes, 0.0, Jp)
     assert np.allclose(J1, Jp, atol=2e-2 * np.abs(Jp).max())
+
+
+def test_reading_rss_matches_each_reading_fitted_on_its_own():
+    """Every reading's least residual (plane, contrast >= 0 and geometry free, each harmonic tied
+    to the contrast as 0 or 1 times it) equals a least-squares fit of that reading's own model."""
+    from hri_sim.tags import _kernels
+
+    rng = np.random.default_rng(11)
+    n, p, m, nres, scale = 300, 10, 6, 4, 0.5
+    X = rng.normal(size=(n, p))
+    J = rng.normal(size=(n, m)) * np.array([30.0, 30.0, 1.0, 1.0, 1e-2, 3.0])  # badly scaled, as in use
+    truth = 0b1011
+    h = np.array([(truth >> (nres - 1 - k)) & 1 for k in range(nres)], float)
+    y = (X[:, :3] @ [0.2, 0.01, -0.02] + 0.3 * (X[:, 3] + X[:, 4:4 + nres] @ h / scale)
+         + J @ rng.normal(scale=1e-3, size=m) + 0.05 * rng.normal(size=n))
+    Jy = np.concatenate([J, y[:, None]], axis=1)
+    G = np.empty((p + m + 1, p + m + 1))
+    _kernels.joint_gram(X, p, Jy, m + 1, G)
+    out = np.empty(1 << nres)
+    assert _kernels.reading_rss(G, p, nres, m, 1.0 / scale, out)
+    for c in range(1 << nres):
+        hc = np.array([(c >> (nres - 1 - k)) & 1 for k in range(nres)], float)
+        v = X[:, 3] + X[:, 4:4 + nres] @ hc / scale
+        nuisance = np.concatenate([X[:, :3], J], axis=1)
+        full = np.concatenate([nuisance, v[:, None]], axis=1)
+        coef = np.linalg.lstsq(full, y, rcond=None)[0]
+        if coef[-1] < 0:  # the contrast may not be negative: the best is then none at all
+            coef = np.linalg.lstsq(nuisance, y, rcond=None)[0]
+            ref = float(((y - nuisance @ coef) ** 2).sum())
+        else:
+            ref = float(((y - full @ coef) ** 2).sum())
+        assert math.isclose(out[c], ref, rel_tol=1e-8), (c, out[c], ref)
+    assert int(np.argmin(out)) == truth
+    # A nuisance block that is not positive definite (two equal columns) is refused.
+    X2 = X.copy()
+    X2[:, 1] = X2[:, 0]
+    _kernels.joint_gram(X2, p, Jy, m + 1, G)
+    assert not _kernels.reading_rss(G, p, nres, m, 1.0 / scale, out)
