@@ -45,6 +45,8 @@ _CONSISTENCY = 0.3
 # payload can produce: the fit has found a wrong geometry or blur.
 _OUTSIDE = 0.35
 _SMALL_DISC = 9.0  # px radius
+# Rim width (px) below which a reading also needs each bit's free amplitude to agree with it.
+_THIN_RIM = 0.75
 # Starts (radius factor, blur factor) from which small discs are also refined.
 _SMALL_DISC_STARTS = ((1.1, 0.5), (0.9, 0.5))
 # Residual increase (in units of the noise variance) beyond which a blur is ruled out.
@@ -357,7 +359,10 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     under 9 px radius the likelihood can have more than one minimum in radius and blur (a larger
     disc with a sharper blur explains the pixels almost as well while moving the low harmonics),
     which no linearisation captures: there the geometry is also refined from either side, and
-    every minimum the pixels cannot rule out offers its readings as the blurs do.
+    every minimum the pixels cannot rule out offers its readings as the blurs do. Where the rim
+    is narrower than 0.75 px, the contrast that ties the bits to 0 or 1 is itself poorly imaged
+    (a sharper blur in a slightly larger disc fakes it), so there a bit also needs its free
+    amplitude ``z_vouch`` standard errors clear of the midpoint.
 
     The amplitudes (in units of an "on" bit) and their standard errors, from the joint covariance
     with the geometry free, are reported for the best fit.
@@ -488,6 +493,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         # The most likely reading, and for each bit the best reading that differs there: their
         # log-likelihood ratio (Gaussian noise of the best fits' variance) vouches for the bit.
         ml = int(np.argmin(rss))
+        thin_rim = (1.0 - family.rim_inner) * ell.b < _THIN_RIM
         denom = 2.0 * min(f[4] for f in plausible) * noise_inflation ** 2
         for k in range(n_read):
             bit = (ml >> (n_read - 1 - k)) & 1
@@ -495,6 +501,11 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             llr = (float(rss[flipped].min()) - float(rss[ml])) / max(denom, 1e-300)
             z = math.sqrt(max(llr, 0.0) / 2.0)  # half the two readings' distance, in noise units
             if not (llr >= llr_vouch and z >= z_vouch):
+                break
+            # Where the rim is narrower than _THIN_RIM px, the contrast that ties the bits to 0 or
+            # 1 is poorly imaged (a sharper blur in a slightly larger disc fakes it), so there the
+            # free amplitude must also side with the reading by z_vouch standard errors.
+            if thin_rim and not abs(amps[k] - 0.5) >= z_vouch * amp_std[k]:
                 break
             bits.append(str(bit))
             conf.append(max(_phi(z), 1e-6))

@@ -181,3 +181,28 @@ def test_reading_rss_matches_each_reading_fitted_on_its_own():
     X2[:, 1] = X2[:, 0]
     _kernels.joint_gram(X2, p, Jy, m + 1, G)
     assert not _kernels.reading_rss(G, p, nres, m, 1.0 / scale, out)
+
+
+def test_small_discs_started_at_the_truth_vouch_no_wrong_bit():
+    """At 8-9 px the rim is about half a pixel wide; a sharper blur in a slightly larger disc can
+    then fake the contrast that ties the bits to 0 or 1, and a reading alone once vouched wrong
+    MSBs there (bench frames, seeds 0, 2, 4, 5). Started at the true centre and radius, the
+    decoder must not vouch a wrong bit on these frames."""
+    from hri_sim.bench.tags import iter_bench_frames
+    from hri_sim.tags import TagDetector
+    from hri_sim.tags.decode import fit_tag
+
+    o = TagDetector().options
+    wrong = vouched = 0
+    for seed in (0, 2, 4, 5):
+        for fr in iter_bench_frames("fourier", footprints=(8, 9), trials=40, seed=seed):
+            r = fr.footprint / 2
+            f = fit_tag(DEFAULT_FAMILY, fr.image.astype(np.float32) / 255.0,
+                        Ellipse(fr.center[0], fr.center[1], r, r, 0.0), z_vouch=o.z_vouch,
+                        llr_vouch=o.llr_vouch, min_r2=o.min_r2, noise_inflation=o.noise_inflation)
+            if f is None:
+                continue
+            truth = format(fr.value, f"0{DEFAULT_FAMILY.payload_bits}b")
+            wrong += sum(a != b for a, b in zip(f.bits, truth))
+            vouched += len(f.bits)
+    assert wrong == 0, f"{wrong} wrong of {vouched} vouched bits"
