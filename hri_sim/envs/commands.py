@@ -23,6 +23,9 @@ def register(sub) -> None:
                    help="scripted episodes recorded for --init imitation (default 4)")
     p.add_argument("--init-std", type=float, default=0.3,
                    help="initial standard deviation of every parameter (default 0.3)")
+    p.add_argument("--select-episodes", type=int, default=3,
+                   help="episodes on which the final mean and the run's best candidate are compared at the "
+                        "end; the better is saved (default 3; 0: the final mean)")
     p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     p.add_argument("--eval-episodes", type=int, default=10,
                    help="held-out episodes scored for the model card (default 10; 0 skips)")
@@ -60,7 +63,7 @@ def _train(args) -> int:
         raise ValueError(f"--eval-episodes must be >= 0, got {args.eval_episodes}")
     config = CemConfig(iterations=args.iterations, population=args.population, elite=args.elite,
                        episodes=args.episodes, init=args.init, imitation_episodes=args.imitation_episodes,
-                       init_std=args.init_std, seed=args.seed)
+                       init_std=args.init_std, seed=args.seed, select_episodes=args.select_episodes)
     out = Path(args.out) if args.out else policies_dir() / f"{policy_slug(args.env_id)}_cem.json"
     if out.suffix != ".json":
         raise ValueError(f"--out must be a .json file, got {out}")

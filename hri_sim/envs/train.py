@@ -7,7 +7,10 @@ hyperparameters, which suits a small linear policy (76 parameters) and a budget 
 episodes on one core. Every member of one generation is scored on the same episode seeds (common
 random numbers), so members are compared on equal footing; seeds differ between generations. By
 default the search starts from a behaviour-cloned policy: ridge least squares of the scripted
-controller's (atanh) actions on the scaled features over a few recorded episodes.
+controller's (atanh) actions on the scaled features over a few recorded episodes. At the end the
+final Gaussian's mean and the best-scoring candidate of the whole run are scored again on
+episodes of their own, and the better is returned: with one episode per candidate a lucky score
+can lead the refit astray, and the mean of a few elites need not be as good as any of them.
 :func:`save_artifacts` writes the policy (JSON), its learning curve (PNG) and a model card
 (Markdown) side by side.
 """
@@ -58,6 +61,10 @@ class CemConfig:
         Floor of the standard deviations (extra noise that keeps the search from collapsing).
     seed : int
         Seed of the sampler and of the episode seeds.
+    select_episodes : int
+        Episodes (seeds of their own, drawn from ``seed``) on which the final mean and the best
+        candidate of the run are compared at the end; the better one is the result. 0 returns the
+        final mean unscored.
     """
 
     iterations: int = 10
@@ -69,6 +76,7 @@ class CemConfig:
     init_std: float = 0.3
     min_std: float = 0.05
     seed: int = 0
+    select_episodes: int = 3
 
     def __post_init__(self) -> None:
         for name in ("iterations", "population", "elite", "episodes"):
@@ -81,9 +89,11 @@ class CemConfig:
         for name in ("init_std", "min_std"):
             check_number(name, getattr(self, name))
         check_count("seed", self.seed, at_least=0)
+        check_count("select_episodes", self.select_episodes, at_least=0)
 
     @property
     def total_episodes(self) -> int:
+        """Episodes of the search itself (without the scripted ones and the final selection)."""
         return self.iterations * self.population * self.episodes
 
 
@@ -94,7 +104,8 @@ class TrainResult:
     Attributes
     ----------
     policy : LinearPolicy
-        The mean of the final Gaussian.
+        The mean of the final Gaussian, or the best candidate of the run where it scored higher in
+        the final selection.
     curve : list of dict
         Per generation: ``iteration``, ``mean`` and ``best`` candidate return, ``elite_mean``,
         ``episodes`` and ``steps`` so far.
@@ -105,6 +116,11 @@ class TrainResult:
         Environment steps taken.
     seconds : float
         Wall time.
+    selection : dict
+        The final selection: ``chosen`` (``"final mean"`` or ``"best candidate"``), the
+        generation the best candidate came from and whether it was the start itself
+        (``best_is_start``), and both mean returns on the selection episodes (empty with
+        ``select_episodes=0``).
     """
 
     policy: LinearPolicy
@@ -114,6 +130,7 @@ class TrainResult:
     env_kwargs: dict = field(default_factory=dict)
     steps: int = 0
     seconds: float = 0.0
+    selection: dict = field(default_factory=dict)
 
 
 def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict | None = None,
@@ -150,7 +167,10 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
         mean = np.zeros(n)
     std = np.full(n, config.init_std)
     curve: list[dict] = []
-    bar = tqdm(total=config.total_episodes, desc=f"CEM {env_id}", unit="ep", disable=not progress)
+    bar = tqdm(total=config.total_episodes + 2 * config.select_episodes, desc=f"CEM {env_id}", unit="ep",
+               disable=not progress)
+    best_theta, best_score, best_gen, best_is_start = None, -np.inf, 0, False
+    selection: dict = {}
     try:
         for it in range(config.iterations):
             seeds = [int(s) for s in rng.integers(0, 2 ** 31 - 1, config.episodes)]
@@ -167,6 +187,9 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
                 episodes += len(results)
                 bar.update(len(results))
             order = np.argsort(-scores, kind="stable")
+            if scores[order[0]] > best_score:
+                best_theta, best_score, best_gen = thetas[order[0]].copy(), float(scores[order[0]]), it + 1
+                best_is_start = it == 0 and order[0] == 0  # the first mean: the start itself
             elite = thetas[order[:config.elite]]
             mean = elite.mean(axis=0)
             std = np.maximum(elite.std(axis=0), config.min_std)
@@ -174,12 +197,29 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
                           "elite_mean": float(scores[order[:config.elite]].mean()),
                           "episodes": episodes, "steps": steps})
             bar.set_postfix(best=f"{scores.max():.1f}", mean=f"{scores.mean():.1f}")
+        if config.select_episodes and best_theta is not None:
+            seeds = [int(s) for s in rng.integers(0, 2 ** 31 - 1, config.select_episodes)]
+            rets = []
+            for theta in (mean, best_theta):
+                pol = LinearPolicy.from_vector(theta, names)
+                results = [run_episode(env, pol, seed=s) for s in seeds]
+                rets.append(float(np.mean([r.ret for r in results])))
+                steps += sum(r.length for r in results)
+                episodes += len(results)
+                bar.update(len(results))
+            # Ties keep the final mean, the search's own answer.
+            chosen = "best candidate" if rets[1] > rets[0] else "final mean"
+            if chosen == "best candidate":
+                mean = best_theta
+            selection = {"chosen": chosen, "best_generation": best_gen, "best_is_start": bool(best_is_start),
+                         "final_mean_return": rets[0],
+                         "best_candidate_return": rets[1], "episodes": config.select_episodes}
     finally:
         bar.close()
         env.close()
     policy = LinearPolicy.from_vector(mean, names)
     return TrainResult(policy=policy, curve=curve, config=config, env_id=env_id, env_kwargs=kwargs,
-                       steps=steps, seconds=time.perf_counter() - t_start)
+                       steps=steps, seconds=time.perf_counter() - t_start, selection=selection)
 
 
 def imitation_start(env, feature_names, *, seeds) -> tuple[np.ndarray, int]:
@@ -267,12 +307,14 @@ def save_artifacts(result: TrainResult, out: str | Path, *, scores: dict | None 
     cfg = result.config
     budget = {"init": cfg.init, "init_std": cfg.init_std, "imitation_episodes": cfg.imitation_episodes if cfg.init == "imitation" else 0,
               "iterations": cfg.iterations, "population": cfg.population, "elite": cfg.elite,
-              "episodes_per_candidate": cfg.episodes,
-              "episodes": cfg.total_episodes + (cfg.imitation_episodes if cfg.init == "imitation" else 0),
+              "episodes_per_candidate": cfg.episodes, "select_episodes": cfg.select_episodes,
+              "episodes": cfg.total_episodes + (cfg.imitation_episodes if cfg.init == "imitation" else 0)
+              + 2 * (cfg.select_episodes if result.selection else 0),
               "env_steps": result.steps, "wall_seconds": round(result.seconds, 1)}
     policy = result.policy
     policy.meta = {"env": result.env_id, "algorithm": "cross-entropy method", "train_seed": cfg.seed,
                    "budget": budget, "env_kwargs": {k: v for k, v in result.env_kwargs.items()},
+                   **({"selection": dict(result.selection)} if result.selection else {}),
                    **({"eval": {"seed": eval_seed, **scores}} if scores else {})}
     policy.save(out)
 
@@ -300,17 +342,25 @@ def save_artifacts(result: TrainResult, out: str | Path, *, scores: dict | None 
              "by its bounds (weights in the JSON beside this card). Produced by:", "",
              f"    hri-sim train {result.env_id} --iterations {cfg.iterations} --population {cfg.population} "
              f"--elite {cfg.elite} --episodes {cfg.episodes} --init {cfg.init} "
-             f"--imitation-episodes {cfg.imitation_episodes} --init-std {cfg.init_std:g} --seed {cfg.seed} "
-             f"-o {out.name}", "",
+             f"--imitation-episodes {cfg.imitation_episodes} --init-std {cfg.init_std:g} "
+             f"--select-episodes {cfg.select_episodes} --seed {cfg.seed} -o {out.name}", "",
              "| item | value |", "|---|---|",
              f"| env id | `{result.env_id}` (obs_mode features) |",
              f"| training seed | {cfg.seed} (episode seeds drawn from it) |",
              "| start | " + (f"least-squares fit to the scripted policy's actions on {cfg.imitation_episodes} "
                             "episodes (behaviour cloning), then CEM" if cfg.init == "imitation" else "zeros") + " |",
              f"| budget | {cfg.iterations} generations x {cfg.population} candidates x {cfg.episodes} episode(s) = "
-             f"{cfg.total_episodes} episodes (+ {budget['episodes'] - cfg.total_episodes} scripted), {result.steps} env steps, {result.seconds:.0f} s wall |",
+             f"{cfg.total_episodes} episodes (+ {budget['episodes'] - cfg.total_episodes} scripted and selection), "
+             f"{result.steps} env steps, {result.seconds:.0f} s wall |",
              f"| final generation | mean return {result.curve[-1]['mean']:.2f}, elite mean "
              f"{result.curve[-1]['elite_mean']:.2f} |"]
+    sel = result.selection
+    if sel:
+        which = ("the start itself" if sel.get("best_is_start")
+                 else f"from generation {sel['best_generation']}")
+        lines.append(f"| selection | {sel['chosen']}: on {sel['episodes']} episodes of their own the final mean "
+                     f"returned {sel['final_mean_return']:.2f}, the run's best candidate ({which}) "
+                     f"{sel['best_candidate_return']:.2f} |")
     if scores:
         lines += ["", f"Evaluation on seeds {eval_seed} … {eval_seed + next(iter(scores.values()))['episodes'] - 1} "
                   "(never used in training), same seeds for every policy:", "",

@@ -66,7 +66,8 @@ def test_record_video_writes_an_episode(tmp_path):
 
 
 def test_a_short_training_run_finishes_and_its_policy_loads(tmp_path):
-    result = train_cem(ID, CemConfig(iterations=1, population=2, elite=1, imitation_episodes=1, seed=3),
+    result = train_cem(ID, CemConfig(iterations=1, population=2, elite=1, imitation_episodes=1, seed=3,
+                                     select_episodes=1),
                        env_kwargs={"camera_size": (96, 96), "max_episode_steps": 8}, progress=False)
     paths = save_artifacts(result, tmp_path / "tiny.json")
     assert all(p.is_file() for p in paths.values())
@@ -74,8 +75,13 @@ def test_a_short_training_run_finishes_and_its_policy_loads(tmp_path):
     assert isinstance(policy, LinearPolicy)
     np.testing.assert_array_equal(policy.weights, result.policy.weights)
     meta = json.loads(paths["policy"].read_text())
-    assert meta["env"] == ID and meta["train_seed"] == 3 and meta["budget"]["episodes"] == 3
-    assert "tiny_curve.png" in paths["card"].read_text()
+    # 2 candidates, 1 scripted episode, then the final mean and the best candidate on 1 episode each
+    assert meta["env"] == ID and meta["train_seed"] == 3 and meta["budget"]["episodes"] == 5
+    sel = meta["selection"]
+    assert sel["chosen"] in ("final mean", "best candidate") and sel["best_generation"] == 1
+    assert (sel["chosen"] == "best candidate") == (sel["best_candidate_return"] > sel["final_mean_return"])
+    card = paths["card"].read_text()
+    assert "tiny_curve.png" in card and "| selection | " in card and "--select-episodes 1" in card
     env = gym.make(ID, camera_size=(96, 96), max_episode_steps=5)
     assert len(evaluate(env, policy, episodes=1, seed=0)) == 1
 
