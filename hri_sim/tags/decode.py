@@ -338,7 +338,7 @@ def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float
 
 def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             sigmas: tuple[float, ...] = (0.45, 0.9, 1.6),
-            z_vouch: float = 2.5, llr_vouch: float = 14.0, noise_inflation: float = 1.1,
+            z_vouch: float = 2.5, llr_vouch: float = 9.0, noise_inflation: float = 1.1,
             min_response: float = 0.12, min_r2: float = 0.86,
             refine_geometry: bool = True, prescreen=None) -> FitResult | None:
     """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1], or uint8 read as
@@ -350,8 +350,9 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     and scored by its least residual over every geometry and blur the pixels cannot rule out (a
     chi-square margin on the residual). The most likely reading wins; bit ``k`` of it is vouched
     when every reading that differs there leaves a residual larger by a log-likelihood ratio of
-    at least ``llr_vouch`` (Gaussian noise of the fit's variance, inflated by
-    ``noise_inflation``), and the two readings lie at least ``2 z_vouch`` noise units apart
+    at least ``llr_vouch + (n - 1) ln 2`` for ``n`` readable bits (Gaussian noise of the fit's
+    variance, inflated by ``noise_inflation``; the ``2**(n-1)`` differing readings are a union
+    bound's worth of rivals), and the two readings lie at least ``2 z_vouch`` noise units apart
     (``z_vouch`` standard errors either side of their midpoint). Vouching stops at the first bit
     that fails, so raising either threshold only shortens a reading. Read this way, a bit's
     evidence is not diluted by the contrast's uncertainty (an amplitude is a ratio to it) nor by
@@ -495,12 +496,16 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         ml = int(np.argmin(rss))
         thin_rim = (1.0 - family.rim_inner) * ell.b < _THIN_RIM
         denom = 2.0 * min(f[4] for f in plausible) * noise_inflation ** 2
+        # The best of 2**(n_read - 1) differing readings competes with the most likely one: a
+        # union bound keeps the chance that noise alone lets one of them lose by the threshold
+        # the same for any n_read, if the threshold grows by ln 2 for each further bit.
+        threshold = llr_vouch + (n_read - 1) * math.log(2.0)
         for k in range(n_read):
             bit = (ml >> (n_read - 1 - k)) & 1
             flipped = ((codes >> (n_read - 1 - k)) & 1) != bit
             llr = (float(rss[flipped].min()) - float(rss[ml])) / max(denom, 1e-300)
             z = math.sqrt(max(llr, 0.0) / 2.0)  # half the two readings' distance, in noise units
-            if not (llr >= llr_vouch and z >= z_vouch):
+            if not (llr >= threshold and z >= z_vouch):
                 break
             # Where the rim is narrower than _THIN_RIM px, the contrast that ties the bits to 0 or
             # 1 is poorly imaged (a sharper blur in a slightly larger disc fakes it), so there the

@@ -52,10 +52,12 @@ class DetectorOptions:
         reads fewer bits.
     llr_vouch : float
         Least log-likelihood ratio of the most likely reading over the best reading that differs
-        in a bit, to vouch for that bit (14: odds of e^14 ≈ 1.2 million to 1 were the errors
-        Gaussian; 12 vouched a wrong bit on the bench's 32 px discs). Both this and ``z_vouch``
-        must hold; the readings are compared under every geometry and blur the pixels allow
-        (see :func:`hri_sim.tags.decode.fit_tag`).
+        in a bit, to vouch for that bit, where one bit is readable; each further readable bit
+        adds ln 2, since the differing readings double (a union bound). With the default 9 an
+        8-bit reading needs e^13.9, odds of about a million to one were the errors Gaussian; a
+        flat e^12 vouched a wrong bit on the bench's 32 px discs. Both this and ``z_vouch`` must
+        hold; the readings are compared under every geometry and blur the pixels allow (see
+        :func:`hri_sim.tags.decode.fit_tag`).
     noise_inflation : float
         Factor on the least-squares standard errors that accounts for correlated errors (JPEG
         blocks, a slightly wrong blur or centre) which the per-pixel residual underestimates.
@@ -81,7 +83,7 @@ class DetectorOptions:
     threshold_block: int = 7
     threshold_offset: float = 8.0
     z_vouch: float = 2.5
-    llr_vouch: float = 14.0
+    llr_vouch: float = 9.0
     noise_inflation: float = 1.1
     min_contrast_snr: float = 12.0
     min_r2: float = 0.86
