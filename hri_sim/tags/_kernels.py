@@ -338,6 +338,22 @@ def _cholesky_solve(A, b, x, rel_tol):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _unit_diagonal_cholesky(A, d):
+    """Scale the symmetric ``A`` in place to a unit diagonal, ``d[i] = 1 / sqrt(A[i, i])``, then
+    factorise it (:func:`_cholesky`, at a relative pivot tolerance of 1e-13). False when a diagonal
+    entry is not positive or the scaled matrix is not numerically positive definite."""
+    m = A.shape[0]
+    for j in range(m):
+        if not A[j, j] > 0.0:
+            return False
+        d[j] = 1.0 / math.sqrt(A[j, j])
+    for i in range(m):
+        for j in range(m):
+            A[i, j] = A[i, j] * d[i] * d[j]
+    return _cholesky(A, 1e-13)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def _cholesky_substitute(L, b, x):
     """Solve ``L L^T x = b`` for the Cholesky factor ``L`` (lower triangle of ``L``)."""
     m = b.shape[0]
@@ -426,18 +442,13 @@ def reading_rss(G, p, nres, m, inv_scale, out):
         idx[i] = i
     for i in range(m):
         idx[3 + i] = p + i
-    # The nuisance block scaled to a unit diagonal (its columns are in pixels, radians, intensity).
-    d = np.empty(nn)
-    for i in range(nn):
-        g = G[idx[i], idx[i]]
-        if not g > 0.0:
-            return False
-        d[i] = 1.0 / math.sqrt(g)
+    # The nuisance block, factorised at a unit diagonal (columns in pixels, radians, intensity).
     L = np.empty((nn, nn))
     for i in range(nn):
         for j in range(nn):
-            L[i, j] = G[idx[i], idx[j]] * d[i] * d[j]
-    if not _cholesky(L, 1e-13):
+            L[i, j] = G[idx[i], idx[j]]
+    d = np.empty(nn)
+    if not _unit_diagonal_cholesky(L, d):
         return False
     # Columns whose projection is needed: grey, the harmonics, then the pixels.
     cols = np.empty(nw + 1, np.int64)
@@ -481,15 +492,8 @@ def spd_inverse(G, out):
     undefined, when ``G`` is not numerically positive definite."""
     m = G.shape[0]
     d = np.empty(m)
-    for j in range(m):
-        if not G[j, j] > 0.0:
-            return False
-        d[j] = 1.0 / math.sqrt(G[j, j])
-    A = np.empty((m, m))
-    for i in range(m):
-        for j in range(m):
-            A[i, j] = G[i, j] * d[i] * d[j]
-    if not _cholesky(A, 1e-13):
+    A = G.copy()
+    if not _unit_diagonal_cholesky(A, d):
         return False
     # L^-1 (lower triangular), then inv(A) = L^-T L^-1, then undo the scaling.
     Li = np.zeros((m, m))

@@ -292,6 +292,23 @@ def _reading_gram(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, beta
     return G
 
 
+def _reading_rss(family: TagFamily, xs, ys, y, fits, grams: dict, n_read: int, m: int) -> np.ndarray | None:
+    """Each reading's least residual over ``fits`` (:func:`hri_sim.tags._kernels.reading_rss` of
+    each fit's :func:`_reading_gram`, those in ``grams`` by the fit's id reused), or None where
+    some fit's cannot be evaluated (an explanation that cannot be evaluated is not ruled out)."""
+    rss = np.full(1 << n_read, np.inf)
+    out = np.empty(1 << n_read)
+    for f in fits:
+        _, sg, b, _, _, _, ef = f
+        G = grams.get(id(f))
+        if G is None:
+            G = _reading_gram(family, xs, ys, y, ef, sg, b, m)
+        if not _kernels.reading_rss(G, len(b), n_read, m, 1.0 / family.grey, out):
+            return None
+        np.minimum(rss, out, out=rss)
+    return rss if np.isfinite(rss).all() else None
+
+
 def _covariance(G: np.ndarray, p: int, m: int) -> np.ndarray:
     """Covariance (per unit noise variance) of the ``p`` linear coefficients with the geometry
     free, from :func:`_reading_gram`'s matrix."""
@@ -448,33 +465,17 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     scale = family.grey  # harmonic columns are in intensity units of an "on" bit at unit gain
     perspective = ell.a >= _PERSPECTIVE_RADIUS
     m = 8 if perspective else 6
-    # The bits a reading can decide: those every plausible fit resolves (the blur leaves them).
-    n_read = min(len(f[2]) for f in plausible) - 4
-    codes = np.arange(1 << n_read)
-    rss = np.full(len(codes), np.inf)
-    readable = True
-    for f in plausible:
-        _, sg, b, _, _, _, ef = f
-        # On the refinement's regular subsample; residuals and covariances are scaled to the whole
-        # window below (both go as the number of pixels).
-        G = _reading_gram(family, sx, sy, sv, ef, sg, b, m)
-        if f is best:
-            cov = _covariance(G, len(b), m) * (len(sv) / len(y)) * s2 * noise_inflation ** 2
-            gs = b[3]
-            for k in range(min(n, len(b) - 4)):
-                j = 4 + k
-                if gs <= 0:
-                    break
-                amps[k] = b[j] / gs * scale
-                var = (cov[j, j] / gs ** 2 + b[j] ** 2 * cov[3, 3] / gs ** 4
-                       - 2 * b[j] * cov[j, 3] / gs ** 3) * scale ** 2
-                amp_std[k] = math.sqrt(max(var, 1e-30))
-        out = np.empty(len(codes))
-        if not _kernels.reading_rss(G, len(b), n_read, m, 1.0 / scale, out):
-            readable = False  # an explanation that cannot be evaluated is not ruled out
-            break
-        np.minimum(rss, out, out=rss)
-    rss *= len(y) / len(sv)
+    # On the refinement's regular subsample; residuals and covariances are scaled to the whole
+    # window (both go as the number of pixels).
+    grams = {id(best): _reading_gram(family, sx, sy, sv, ell, sigma, beta, m)}
+    cov = _covariance(grams[id(best)], len(beta), m) * (len(sv) / len(y)) * s2 * noise_inflation ** 2
+    if contrast > 0:
+        for k in range(min(n, len(beta) - 4)):
+            j = 4 + k
+            amps[k] = beta[j] / contrast * scale
+            var = (cov[j, j] / contrast ** 2 + beta[j] ** 2 * cov[3, 3] / contrast ** 4
+                   - 2 * beta[j] * cov[j, 3] / contrast ** 3) * scale ** 2
+            amp_std[k] = math.sqrt(max(var, 1e-30))
     bits: list[str] = []
     conf: list[float] = []
     # Every resolvable amplitude of a tag the model explains is near 0 or 1. One that is far from
@@ -490,7 +491,12 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     impossible = (outside > np.maximum(_OUTSIDE, 2.5 * sd) if ell.a < _SMALL_DISC
                   else (outside > 0.45) & (sd < 0.15))
     consistent = bool(np.all(off <= _CONSISTENCY + 2.5 * sd) and not np.any(impossible)) and r2 >= min_r2
-    if consistent and readable and n_read > 0 and np.isfinite(rss).all():
+    # The bits a reading can decide: those every plausible fit resolves (the blur leaves them).
+    n_read = min(len(f[2]) for f in plausible) - 4
+    rss = _reading_rss(family, sx, sy, sv, plausible, grams, n_read, m) if consistent and n_read > 0 else None
+    if rss is not None:
+        rss *= len(y) / len(sv)
+        codes = np.arange(1 << n_read)
         # The most likely reading, and for each bit the best reading that differs there: their
         # log-likelihood ratio (Gaussian noise of the best fits' variance) vouches for the bit.
         ml = int(np.argmin(rss))
