@@ -171,6 +171,17 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
                disable=not progress)
     best_theta, best_score, best_gen, best_is_start = None, -np.inf, 0, False
     selection: dict = {}
+
+    def score(theta, seeds) -> float:
+        """Mean return of the policy ``theta`` over ``seeds``, counted in the budget and the bar."""
+        nonlocal steps, episodes
+        pol = LinearPolicy.from_vector(theta, names)
+        results = [run_episode(env, pol, seed=s) for s in seeds]
+        steps += sum(r.length for r in results)
+        episodes += len(results)
+        bar.update(len(results))
+        return float(np.mean([r.ret for r in results]))
+
     try:
         for it in range(config.iterations):
             seeds = [int(s) for s in rng.integers(0, 2 ** 31 - 1, config.episodes)]
@@ -178,14 +189,7 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
             # The current mean competes too, so a generation of worse samples cannot drag a good
             # policy away (it stays in the elite and the refit stays close to it).
             thetas[0] = mean
-            scores = np.empty(config.population)
-            for i, theta in enumerate(thetas):
-                pol = LinearPolicy.from_vector(theta, names)
-                results = [run_episode(env, pol, seed=s) for s in seeds]
-                scores[i] = float(np.mean([r.ret for r in results]))
-                steps += sum(r.length for r in results)
-                episodes += len(results)
-                bar.update(len(results))
+            scores = np.array([score(theta, seeds) for theta in thetas])
             order = np.argsort(-scores, kind="stable")
             if scores[order[0]] > best_score:
                 best_theta, best_score, best_gen = thetas[order[0]].copy(), float(scores[order[0]]), it + 1
@@ -199,14 +203,7 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
             bar.set_postfix(best=f"{scores.max():.1f}", mean=f"{scores.mean():.1f}")
         if config.select_episodes and best_theta is not None:
             seeds = [int(s) for s in rng.integers(0, 2 ** 31 - 1, config.select_episodes)]
-            rets = []
-            for theta in (mean, best_theta):
-                pol = LinearPolicy.from_vector(theta, names)
-                results = [run_episode(env, pol, seed=s) for s in seeds]
-                rets.append(float(np.mean([r.ret for r in results])))
-                steps += sum(r.length for r in results)
-                episodes += len(results)
-                bar.update(len(results))
+            rets = [score(theta, seeds) for theta in (mean, best_theta)]
             # Ties keep the final mean, the search's own answer.
             chosen = "best candidate" if rets[1] > rets[0] else "final mean"
             if chosen == "best candidate":
@@ -309,7 +306,7 @@ def save_artifacts(result: TrainResult, out: str | Path, *, scores: dict | None 
               "iterations": cfg.iterations, "population": cfg.population, "elite": cfg.elite,
               "episodes_per_candidate": cfg.episodes, "select_episodes": cfg.select_episodes,
               "episodes": cfg.total_episodes + (cfg.imitation_episodes if cfg.init == "imitation" else 0)
-              + 2 * (cfg.select_episodes if result.selection else 0),
+              + 2 * result.selection.get("episodes", 0),
               "env_steps": result.steps, "wall_seconds": round(result.seconds, 1)}
     policy = result.policy
     policy.meta = {"env": result.env_id, "algorithm": "cross-entropy method", "train_seed": cfg.seed,
