@@ -45,6 +45,10 @@ _CONSISTENCY = 0.3
 # payload can produce: the fit has found a wrong geometry or blur.
 _OUTSIDE = 0.35
 _SMALL_DISC = 9.0  # px radius
+# A reading with one inconsistent harmonic, at this index or later (the MSBs before it consistent),
+# is read up to it, unless some amplitude lies more than _WILD_Z standard errors beyond [0, 1].
+_TRUNCATE_FROM = 2
+_WILD_Z = 5.0
 # Rim width (px) below which a reading also needs each bit's free amplitude to agree with it.
 _THIN_RIM = 0.75
 # Starts (radius factor, blur factor) from which small discs are also refined.
@@ -387,7 +391,10 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
 
     Where the model explains less than ``min_r2`` of the window's variance, something it does not
     describe is in the pixels (an occluder, a wrong minimum of a tiny disc, not a tag) and no bit
-    is vouched; the amplitudes are still reported.
+    is vouched; the amplitudes are still reported. So too where a free amplitude lies far from
+    both 0 and 1: if that is the MSB or the next bit, if two or more are, or if any amplitude
+    lies more than five standard errors beyond [0, 1], the disc is not read at all; if it is one
+    later, less determined harmonic, the reading stops before it.
 
     ``prescreen``, if given, is called as ``prescreen(black, contrast, sigma)`` (image units, px)
     on the refined geometry, before the costlier checks; where it returns False the fit stops and
@@ -481,7 +488,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # Every resolvable amplitude of a tag the model explains is near 0 or 1. One that is far from
     # both (beyond noise), or a well-determined one far outside [0, 1], means the model does
     # not fit this disc (a small disc's radius traded against its blur, an occluder, not a tag):
-    # then no bit of it can be vouched, not even those that look fine.
+    # then no bit of it can be vouched, not even those that look fine (but see first_bad below).
     resolved = np.isfinite(amps)
     off = np.abs(amps[resolved] - np.clip(np.round(amps[resolved]), 0, 1))
     sd = amp_std[resolved]
@@ -490,9 +497,21 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # excursion beyond [0, 1] condemns the reading; on larger ones only a well-determined one.
     impossible = (outside > np.maximum(_OUTSIDE, 2.5 * sd) if ell.a < _SMALL_DISC
                   else (outside > 0.45) & (sd < 0.15))
-    consistent = bool(np.all(off <= _CONSISTENCY + 2.5 * sd) and not np.any(impossible)) and r2 >= min_r2
+    bad = (off > _CONSISTENCY + 2.5 * sd) | impossible
     # The bits a reading can decide: those every plausible fit resolves (the blur leaves them).
     n_read = min(len(f[2]) for f in plausible) - 4
+    # Where a single later harmonic is off, and by a few standard errors (the last resolvable ones
+    # are the least determined, and model error at high frequencies is largest relative to their
+    # transfer), the reading is taken up to it: that harmonic and those after it are not seen.
+    # Two or more harmonics off, an excursion of more than _WILD_Z standard errors anywhere, or a
+    # bad MSB or second bit still condemn it (a spectrum off in several places is not a tag's, or
+    # not the model's).
+    first_bad = int(np.argmax(bad)) if bad.any() else len(bad)
+    if first_bad < len(bad) and first_bad >= _TRUNCATE_FROM and int(bad.sum()) == 1 \
+            and float(np.max(outside / np.maximum(sd, 1e-12))) <= _WILD_Z:
+        n_read = min(n_read, first_bad)
+        first_bad = len(bad)
+    consistent = first_bad == len(bad) and r2 >= min_r2
     rss = _reading_rss(family, sx, sy, sv, plausible, grams, n_read, m) if consistent and n_read > 0 else None
     if rss is not None:
         rss *= len(y) / len(sv)

@@ -206,3 +206,51 @@ def test_small_discs_started_at_the_truth_vouch_no_wrong_bit():
             wrong += sum(a != b for a, b in zip(f.bits, truth))
             vouched += len(f.bits)
     assert wrong == 0, f"{wrong} wrong of {vouched} vouched bits"
+
+
+def _amplitude_excess(f):
+    """Each resolved amplitude's distance beyond [0, 1] in its standard errors."""
+    ok = np.isfinite(f.amplitudes)
+    outside = np.maximum(np.abs(f.amplitudes[ok] - 0.5) - 0.5, 0.0)
+    return outside / f.amplitude_std[ok]
+
+
+def test_a_later_harmonic_beyond_its_range_shortens_the_reading():
+    """On 16 px bench discs the fourth (last resolvable) amplitude is the least determined, and
+    on some it lies a few standard errors beyond [0, 1]. That condemned the whole disc before;
+    now the reading stops before it, and what is read is the truth's prefix."""
+    from hri_sim.bench.tags import iter_bench_frames
+    from hri_sim.tags import TagDetector
+    from hri_sim.tags.decode import fit_tag
+
+    o = TagDetector().options
+    shortened = 0
+    for fr in iter_bench_frames("fourier", footprints=(16,), trials=40, seed=0):
+        r = fr.footprint / 2
+        f = fit_tag(DEFAULT_FAMILY, fr.image, Ellipse(fr.center[0], fr.center[1], r, r, 0.0), z_vouch=o.z_vouch,
+                    llr_vouch=o.llr_vouch, min_r2=o.min_r2, noise_inflation=o.noise_inflation)
+        if f is None:
+            continue
+        truth = format(fr.value, f"0{DEFAULT_FAMILY.payload_bits}b")
+        assert truth.startswith(f.bits), (fr.value, f.bits)
+        z = _amplitude_excess(f)
+        beyond = np.flatnonzero(z > 2.5)
+        if len(beyond) and beyond[0] >= 2 and f.bits:
+            assert len(f.bits) <= beyond[0]
+            shortened += 1
+    assert shortened >= 2
+
+
+def test_an_amplitude_far_beyond_its_range_still_condemns_a_disc():
+    """Two discs of the seed-5 tag-free photos fit the model with their first harmonics near 0
+    or 1 and a later one 11-16 standard errors beyond [0, 1]: not a tag, so no bit is read."""
+    from hri_sim.bench.tags import make_free_frames
+    from hri_sim.tags import TagDetector
+
+    det = TagDetector()
+    found = 0
+    for fr in make_free_frames(seed=5)[46:48]:
+        for d in det.detect(fr.image):
+            found += 1
+            assert d.bits == "", d
+    assert found >= 2
