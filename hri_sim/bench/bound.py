@@ -34,11 +34,18 @@ import cv2
 import numpy as np
 
 from hri_sim.bench import photos
-from hri_sim.bench.tags import _SCENE_HALF_EXTENT, PlanarMarker, _check_count, _check_footprints, _scene_rng, _value_rng
+from hri_sim.bench.tags import (
+    _SCENE_HALF_EXTENT,
+    PlanarMarker,
+    _check_count,
+    _check_footprints,
+    _scene_rng,
+    _value_rng,
+)
 from hri_sim.tags import DEFAULT_FAMILY, TagFamily
 from hri_sim.tags.printing import card_half_side
 
-__all__ = ["BoundRow", "reading_bound", "format_bound_table"]
+__all__ = ["BoundRow", "format_bound_table", "reading_bound"]
 
 #: Footprints (px) the bound is measured at by default.
 BOUND_FOOTPRINTS = (8, 12, 16, 20, 24, 32)
@@ -78,6 +85,60 @@ def _vouched(rss: np.ndarray, codes_bits: np.ndarray, truth: np.ndarray, noise: 
     return read, wrong
 
 
+def _frame_bound(scene, value: int, fp: float, family: TagFamily, codes_bits: np.ndarray, threshold: float,
+                 z_vouch: float) -> tuple[float, dict]:
+    """The window's noise sd and, per reader, ``(bits vouched, wrong bits)`` on one frame."""
+    n = family.payload_bits
+    ss = photos.supersampling(fp)
+
+    def render(sc, v):
+        m = PlanarMarker("fourier", v, family=family)
+        return photos.render_scene(sc, m.intensity, m.half_extent, ss=ss)
+
+    cx, cy = scene.center
+    r = int(0.75 * fp) + 3
+    y0, y1 = max(int(cy) - r, 0), min(int(cy) + r, photos.FRAME_HEIGHT)
+    x0, x1 = max(int(cx) - r, 0), min(int(cx) + r, photos.FRAME_WIDTH)
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    window = (np.hypot(xx + 0.5 - cx, yy + 0.5 - cy) < _WINDOW * fp / 2).ravel()
+
+    def crop(img):
+        return img[y0:y1, x0:x1].ravel()[window]
+
+    full = render(scene, value)
+    base = render(scene, 0)
+    # Each bit's harmonic alone, through the chain's gain and blur.
+    D = np.array([crop(_blur((render(scene, 1 << (n - 1 - k)) - base) * scene.gain)) for k in range(n)]).T
+    clean = _blur(full * scene.gain + scene.offset)
+    noise_px = crop(photos.degrade(full, scene).astype(float) - clean)
+    noise = float(np.std(noise_px))
+    gained = full * scene.gain
+
+    def derivative(**step):
+        pair = []
+        for sign in (1.0, -1.0):
+            kw = {k: (tuple(np.add(getattr(scene, k), np.multiply(v, sign))) if isinstance(v, tuple)
+                      else getattr(scene, k) + sign * v) for k, v in step.items()}
+            pair.append(_blur(render(dataclasses.replace(scene, **kw), value) * scene.gain))
+        return crop((pair[0] - pair[1]) / 2.0)
+
+    nuisance = np.column_stack([
+        np.ones(int(window.sum())), (xx - cx).ravel()[window], (yy - cy).ravel()[window], crop(_blur(gained)),
+        derivative(center=(0.05, 0.0)), derivative(center=(0.0, 0.05)), derivative(footprint=0.02 * fp),
+        derivative(tilt=0.02), derivative(tilt_axis=0.02),
+        crop((_blur(gained, photos.BLUR_SIGMA * 1.02) - _blur(gained, photos.BLUR_SIGMA / 1.02)) / 2.0),
+    ])
+    q, _ = np.linalg.qr(nuisance)
+    truth = codes_bits[value]
+    diff = (codes_bits - truth).T  # each payload's bits minus the truth's, (n, 2**n)
+    results = {}
+    for name, (Dm, e) in (("known", (D, noise_px)),
+                          ("nuisance", (D - q @ (q.T @ D), noise_px - q @ (q.T @ noise_px)))):
+        resid = e[:, None] - Dm @ diff  # payload c's residual: the noise less its image's difference
+        results[name] = _vouched((resid ** 2).sum(axis=0), codes_bits, truth, noise, threshold, z_vouch)
+    return noise, results
+
+
 def reading_bound(*, seed: int = 0, trials: int = 40, footprints: Sequence[float] = BOUND_FOOTPRINTS,
                   family: TagFamily = DEFAULT_FAMILY, llr_vouch: float = 9.0, z_vouch: float = 2.5) -> list[BoundRow]:
     """Bits the two ideal readers of the module docstring vouch on the bench's frames.
@@ -107,53 +168,9 @@ def reading_bound(*, seed: int = 0, trials: int = 40, footprints: Sequence[float
         for j in range(trials):
             scene = photos.random_scene(_scene_rng(seed, fp, j), fp, half_extent=reach, max_tilt=photos.MAX_TILT)
             value = int(_value_rng(seed, "fourier", fp, j).integers(1 << n))
-            ss = photos.supersampling(fp)
-
-            def render(sc, v):
-                m = PlanarMarker("fourier", v, family=family)
-                return photos.render_scene(sc, m.intensity, m.half_extent, ss=ss)
-
-            cx, cy = scene.center
-            r = int(0.75 * fp) + 3
-            y0, y1 = max(int(cy) - r, 0), min(int(cy) + r, photos.FRAME_HEIGHT)
-            x0, x1 = max(int(cx) - r, 0), min(int(cx) + r, photos.FRAME_WIDTH)
-            yy, xx = np.mgrid[y0:y1, x0:x1]
-            window = (np.hypot(xx + 0.5 - cx, yy + 0.5 - cy) < _WINDOW * fp / 2).ravel()
-
-            def crop(img):
-                return img[y0:y1, x0:x1].ravel()[window]
-
-            full = render(scene, value)
-            base = render(scene, 0)
-            # Each bit's harmonic alone, through the chain's gain and blur.
-            D = np.array([crop(_blur((render(scene, 1 << (n - 1 - k)) - base) * scene.gain)) for k in range(n)]).T
-            clean = _blur(full * scene.gain + scene.offset)
-            noise_px = crop(photos.degrade(full, scene).astype(float) - clean)
-            noise = float(np.std(noise_px))
+            noise, results = _frame_bound(scene, value, float(fp), family, codes_bits, threshold, z_vouch)
             noises.append(noise)
-            gained = full * scene.gain
-
-            def derivative(**step):
-                pair = []
-                for sign in (1.0, -1.0):
-                    kw = {k: (tuple(np.add(getattr(scene, k), np.multiply(v, sign))) if isinstance(v, tuple)
-                              else getattr(scene, k) + sign * v) for k, v in step.items()}
-                    pair.append(_blur(render(dataclasses.replace(scene, **kw), value) * scene.gain))
-                return crop((pair[0] - pair[1]) / 2.0)
-
-            nuisance = np.column_stack([
-                np.ones(int(window.sum())), (xx - cx).ravel()[window], (yy - cy).ravel()[window], crop(_blur(gained)),
-                derivative(center=(0.05, 0.0)), derivative(center=(0.0, 0.05)), derivative(footprint=0.02 * fp),
-                derivative(tilt=0.02), derivative(tilt_axis=0.02),
-                crop((_blur(gained, photos.BLUR_SIGMA * 1.02) - _blur(gained, photos.BLUR_SIGMA / 1.02)) / 2.0),
-            ])
-            q, _ = np.linalg.qr(nuisance)
-            truth = codes_bits[value]
-            diff = (codes_bits - truth).T  # each payload's bits minus the truth's, (n, 2**n)
-            for name, (Dm, e) in (("known", (D, noise_px)),
-                                  ("nuisance", (D - q @ (q.T @ D), noise_px - q @ (q.T @ noise_px)))):
-                resid = e[:, None] - Dm @ diff  # payload c's residual: the noise less its image's difference
-                k_read, k_wrong = _vouched((resid ** 2).sum(axis=0), codes_bits, truth, noise, threshold, z_vouch)
+            for name, (k_read, k_wrong) in results.items():
                 read[name].append(k_read)
                 wrong[name] += k_wrong
         rows.append(BoundRow(footprint=float(fp), known=float(np.mean(read["known"])),
