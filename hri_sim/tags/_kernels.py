@@ -82,11 +82,13 @@ def _radius_cell(r, r_step, rho_cap):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _one_blur(sigma, rd_lo, rd_hi, rd_sum, n, n_s, s_lo, s_hi, log_s0, s_scale, one_blur_spread):
-    """Whether one blur serves the whole window, and its cell and fraction in the blur table.
+def _one_blur(sigma, tally, n, n_s, s_lo, s_hi, log_s0, s_scale, one_blur_spread):
+    """Whether one blur serves the whole window (``tally`` from :func:`_widen`), and its cell and
+    fraction in the blur table.
 
     The blur index falls as the radial scale r_dir grows, so its spread over the window comes from
     the extremes of r_dir alone; the one blur is taken at the window's mean radial scale."""
+    _, rd_lo, rd_hi, rd_sum = tally
     spread = (_blur_index(sigma, rd_lo, s_lo, s_hi, log_s0, s_scale)
               - _blur_index(sigma, rd_hi, s_lo, s_hi, log_s0, s_scale))
     if not (n > 0 and spread < one_blur_spread):
@@ -94,6 +96,32 @@ def _one_blur(sigma, rd_lo, rd_hi, rd_sum, n, n_s, s_lo, s_hi, log_s0, s_scale, 
     f = _blur_index(sigma, rd_sum / n, s_lo, s_hi, log_s0, s_scale)
     i = min(int(f), n_s - 2)
     return True, i, f - i
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _pixel_radial(x, y, cx, cy, a, b, c, s, k1, k2, projective, r_step, rho_cap):
+    """What the design matrix and its Jacobian both need of one pixel centre:
+    ``(rho, cu, sv, dx, dy, u0, v0, w, r_dir, j, q)``, with ``(cu, sv)`` its direction in the disc's
+    frame (the major axis at the centre itself), ``r_dir = sqrt((a cu)² + (b sv)²) / w`` its radial
+    pixel scale along that direction, and ``(j, q)`` its radius cell (:func:`_radius_cell`)."""
+    r, u, v, dx, dy, u0, v0, w = _pixel_geometry(x, y, cx, cy, a, b, c, s, k1, k2, projective)
+    if r <= _TINY:
+        cu, sv = 1.0, 0.0
+    else:
+        cu, sv = u / r, v / r
+    j, q = _radius_cell(r, r_step, rho_cap)
+    return r, cu, sv, dx, dy, u0, v0, w, math.sqrt((a * cu) ** 2 + (b * sv) ** 2) / w, j, q
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _widen(tally, r_dir, j):
+    """``(last radius cell, least, largest and summed r_dir)`` of a window, one pixel more."""
+    j_hi, rd_lo, rd_hi, rd_sum = tally
+    return max(j_hi, j + 1), min(rd_lo, r_dir), max(rd_hi, r_dir), rd_sum + r_dir
+
+
+#: The tally of :func:`_widen` before the first pixel.
+_NO_PIXELS = (0, 1e300, 0.0, 0.0)  # j_hi, rd_lo, rd_hi, rd_sum
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -112,28 +140,20 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
     r_dirs = np.empty(n)
     jr = np.empty(n, np.int64)
     wr = np.empty(n)
-    j_hi = 0
-    rd_lo = 1e300
-    rd_hi = 0.0
-    rd_sum = 0.0
+    tally = _NO_PIXELS
     for p in range(n):
-        r, u, v, dx, dy, _, _, w = _pixel_geometry(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective)
-        rho[p] = r
-        if r > _TINY:
-            r_dir = math.sqrt((a * u / r) ** 2 + (b * v / r) ** 2) / w
-        else:
-            r_dir = math.sqrt(a * b) / w
+        r, _, _, dx, dy, _, _, _, r_dir, j, q = _pixel_radial(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective,
+                                                              r_step, rho_cap)
+        tally = _widen(tally, r_dir, j)
         r_dirs[p] = r_dir
-        rd_sum += r_dir
-        rd_lo = min(rd_lo, r_dir)
-        rd_hi = max(rd_hi, r_dir)
-        jr[p], wr[p] = _radius_cell(r, r_step, rho_cap)
-        j_hi = max(j_hi, jr[p] + 1)
+        jr[p] = j
+        wr[p] = q
+        rho[p] = r
         X[p, 0] = 1.0
         X[p, 1] = dx / scale
         X[p, 2] = dy / scale
-    one_blur, i, t = _one_blur(sigma, rd_lo, rd_hi, rd_sum, n, n_s, s_lo, s_hi, log_s0, s_scale,
-                               one_blur_spread)
+    j_hi = tally[0]
+    one_blur, i, t = _one_blur(sigma, tally, n, n_s, s_lo, s_hi, log_s0, s_scale, one_blur_spread)
     if one_blur:
         # The table is first interpolated to the one blur along the rows the pixels use, then
         # each pixel along the radius.
@@ -182,16 +202,11 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
     geo = np.empty((n, 7))  # cu, sv, dx, dy, u0, v0, w
     jr = np.empty(n, np.int64)
     wr = np.empty(n)
-    j_hi = 0
-    rd_lo = 1e300
-    rd_hi = 0.0
-    rd_sum = 0.0
+    tally = _NO_PIXELS
     for p in range(n):
-        r, u, v, dx, dy, u0, v0, w = _pixel_geometry(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective)
-        if r <= _TINY:
-            cu, sv = 1.0, 0.0
-        else:
-            cu, sv = u / r, v / r
+        _, cu, sv, dx, dy, u0, v0, w, r_dir, j, q = _pixel_radial(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2,
+                                                                  projective, r_step, rho_cap)
+        tally = _widen(tally, r_dir, j)
         geo[p, 0] = cu
         geo[p, 1] = sv
         geo[p, 2] = dx
@@ -199,15 +214,11 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
         geo[p, 4] = u0
         geo[p, 5] = v0
         geo[p, 6] = w
-        jr[p], wr[p] = _radius_cell(r, r_step, rho_cap)
-        j_hi = max(j_hi, jr[p] + 1)
-        r_dir = math.sqrt((a * cu) ** 2 + (b * sv) ** 2) / w
         r_dirs[p] = r_dir
-        rd_sum += r_dir
-        rd_lo = min(rd_lo, r_dir)
-        rd_hi = max(rd_hi, r_dir)
-    one_blur, i, t = _one_blur(sigma, rd_lo, rd_hi, rd_sum, n, n_s, s_lo, s_hi, log_s0, s_scale,
-                               one_blur_spread)
+        jr[p] = j
+        wr[p] = q
+    j_hi = tally[0]
+    one_blur, i, t = _one_blur(sigma, tally, n, n_s, s_lo, s_hi, log_s0, s_scale, one_blur_spread)
     # With one blur for the whole window, the tables' derivatives weighted by beta are one line in
     # radius: made once, each pixel interpolates it instead of every column (far fewer products).
     line_rho = np.empty(n_r)
