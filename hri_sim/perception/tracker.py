@@ -321,7 +321,7 @@ class TagTracker:
         self.intrinsics = check_intrinsics(intrinsics)
         self.config = config
         self._fusion_config = config.fusion
-        self._motion_key = None  # (dt, config) of the cached _motion
+        self._motion_cache = None  # (dt, config, transition, process noise) of the last _motion
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -450,10 +450,10 @@ class TagTracker:
     def _motion(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Transition and process noise for a step of ``dt``; frames mostly come at one period,
         so the last pair is kept (the filter reads them and never writes them)."""
-        if self._motion_key is None or self._motion_key[0] != dt or self._motion_key[1] is not self.config:
-            self._motion_pair = (self._transition(dt), self._process_noise(dt))
-            self._motion_key = (dt, self.config)
-        return self._motion_pair
+        c = self._motion_cache
+        if c is None or c[0] != dt or c[1] is not self.config:
+            c = self._motion_cache = (dt, self.config, self._transition(dt), self._process_noise(dt))
+        return c[2], c[3]
 
     def _transition(self, dt: float) -> np.ndarray:
         f = np.eye(6)
