@@ -189,6 +189,11 @@ def _window_box(gray: np.ndarray, ell: Ellipse, window: float):
     return x0, x1, y0, y1
 
 
+def _value_scale(gray: np.ndarray) -> float:
+    """Factor that brings ``gray``'s values to [0, 1]: uint8 is read as /255, floats as they are."""
+    return 1.0 / 255.0 if gray.dtype == np.uint8 else 1.0
+
+
 def _window_pixels(gray: np.ndarray, ell: Ellipse, window: float):
     """Pixel centres (x, y) and values (uint8 read as /255) inside ``window`` times the ellipse,
     or None."""
@@ -198,7 +203,7 @@ def _window_pixels(gray: np.ndarray, ell: Ellipse, window: float):
     x0, x1, y0, y1 = box
     size = (x1 - x0) * (y1 - y0)
     xs, ys, vals = np.empty(size), np.empty(size), np.empty(size)
-    scale = 1.0 / 255.0 if gray.dtype == np.uint8 else 1.0
+    scale = _value_scale(gray)
     m = _kernels.window_pixels(gray, x0, x1, y0, y1, *_geometry_args(ell), float(window), scale, 1, xs, ys, vals)
     if m < 12:
         return None
@@ -350,7 +355,7 @@ def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float
     s_mid = sigma / max(math.sqrt(ell.a * ell.b), 1e-6)
     p = 4 + _n_resolvable(family, s_mid, min_response)
     out = np.empty(3)
-    scale = 1.0 / 255.0 if gray.dtype == np.uint8 else 1.0
+    scale = _value_scale(gray)
     if not _kernels.quick_fit(basis_table(family), gray, *box, *_geometry_args(ell), float(sigma), WINDOW, scale, stride,
                               p, *_TABLE_AXES, out):
         return None
@@ -488,7 +493,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # Every resolvable amplitude of a tag the model explains is near 0 or 1. One that is far from
     # both (beyond noise), or a well-determined one far outside [0, 1], means the model does
     # not fit this disc (a small disc's radius traded against its blur, an occluder, not a tag):
-    # then no bit of it can be vouched, not even those that look fine (but see first_bad below).
+    # then no bit of it can be vouched, not even those that look fine (but see one_late below).
     resolved = np.isfinite(amps)
     off = np.abs(amps[resolved] - np.clip(np.round(amps[resolved]), 0, 1))
     sd = amp_std[resolved]
@@ -507,11 +512,11 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # bad MSB or second bit still condemn it (a spectrum off in several places is not a tag's, or
     # not the model's).
     first_bad = int(np.argmax(bad)) if bad.any() else len(bad)
-    if first_bad < len(bad) and first_bad >= _TRUNCATE_FROM and int(bad.sum()) == 1 \
-            and float(np.max(outside / np.maximum(sd, 1e-12))) <= _WILD_Z:
+    one_late = (int(bad.sum()) == 1 and first_bad >= _TRUNCATE_FROM
+                and float(np.max(outside / np.maximum(sd, 1e-12))) <= _WILD_Z)
+    if one_late:
         n_read = min(n_read, first_bad)
-        first_bad = len(bad)
-    consistent = first_bad == len(bad) and r2 >= min_r2
+    consistent = (one_late or not bad.any()) and r2 >= min_r2
     rss = _reading_rss(family, sx, sy, sv, plausible, grams, n_read, m) if consistent and n_read > 0 else None
     if rss is not None:
         rss *= len(y) / len(sv)
