@@ -30,7 +30,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from hri_sim.bench import photos
@@ -63,10 +62,6 @@ class BoundRow:
     wrong_known: int
     wrong_nuisance: int
     noise: float  # median noise sd on the window, grey levels
-
-
-def _blur(img: np.ndarray, sigma: float = photos.BLUR_SIGMA) -> np.ndarray:
-    return cv2.GaussianBlur(img, (0, 0), sigmaX=sigma, sigmaY=sigma, borderType=cv2.BORDER_REFLECT)
 
 
 def _vouched(rss: np.ndarray, codes_bits: np.ndarray, truth: np.ndarray, noise: float, threshold: float,
@@ -108,8 +103,8 @@ def _frame_bound(scene, value: int, fp: float, family: TagFamily, codes_bits: np
     full = render(scene, value)
     base = render(scene, 0)
     # Each bit's harmonic alone, through the chain's gain and blur.
-    D = np.array([crop(_blur((render(scene, 1 << (n - 1 - k)) - base) * scene.gain)) for k in range(n)]).T
-    clean = _blur(full * scene.gain + scene.offset)
+    D = np.array([crop(photos.optics_blur((render(scene, 1 << (n - 1 - k)) - base) * scene.gain)) for k in range(n)]).T
+    clean = photos.optics_blur(full * scene.gain + scene.offset)
     noise_px = crop(photos.degrade(full, scene).astype(float) - clean)
     noise = float(np.std(noise_px))
     gained = full * scene.gain
@@ -119,14 +114,14 @@ def _frame_bound(scene, value: int, fp: float, family: TagFamily, codes_bits: np
         for sign in (1.0, -1.0):
             kw = {k: (tuple(np.add(getattr(scene, k), np.multiply(v, sign))) if isinstance(v, tuple)
                       else getattr(scene, k) + sign * v) for k, v in step.items()}
-            pair.append(_blur(render(dataclasses.replace(scene, **kw), value) * scene.gain))
+            pair.append(photos.optics_blur(render(dataclasses.replace(scene, **kw), value) * scene.gain))
         return crop((pair[0] - pair[1]) / 2.0)
 
     nuisance = np.column_stack([
-        np.ones(int(window.sum())), (xx - cx).ravel()[window], (yy - cy).ravel()[window], crop(_blur(gained)),
+        np.ones(int(window.sum())), (xx - cx).ravel()[window], (yy - cy).ravel()[window], crop(photos.optics_blur(gained)),
         derivative(center=(0.05, 0.0)), derivative(center=(0.0, 0.05)), derivative(footprint=0.02 * fp),
         derivative(tilt=0.02), derivative(tilt_axis=0.02),
-        crop((_blur(gained, photos.BLUR_SIGMA * 1.02) - _blur(gained, photos.BLUR_SIGMA / 1.02)) / 2.0),
+        crop((photos.optics_blur(gained, photos.BLUR_SIGMA * 1.02) - photos.optics_blur(gained, photos.BLUR_SIGMA / 1.02)) / 2.0),
     ])
     q, _ = np.linalg.qr(nuisance)
     truth = codes_bits[value]

@@ -30,7 +30,7 @@ import numpy as np
 __all__ = [
     "PHOTO_NAMES", "FRAME_WIDTH", "FRAME_HEIGHT", "FOCAL_PX", "MAX_TILT", "BLUR_SIGMA", "NOISE_SIGMA",
     "JPEG_QUALITY", "GAIN_RANGE", "Scene", "load_photo", "background", "random_scene",
-    "plane_homography", "render_scene", "degrade", "supersampling",
+    "plane_homography", "render_scene", "optics_blur", "degrade", "supersampling",
 ]
 
 #: Photographs used as backgrounds: scikit-image's bundled natural images (no network needed).
@@ -271,6 +271,11 @@ def render_scene(scene: Scene, intensity: Callable[[np.ndarray, np.ndarray], np.
     return frame
 
 
+def optics_blur(img: np.ndarray, sigma: float = BLUR_SIGMA) -> np.ndarray:
+    """The chain's optics: a Gaussian blur of ``sigma`` px, reflected at the frame's border."""
+    return cv2.GaussianBlur(img, (0, 0), sigmaX=sigma, sigmaY=sigma, borderType=cv2.BORDER_REFLECT)
+
+
 def degrade(frame: np.ndarray, scene: Scene, *, blur_sigma: float = BLUR_SIGMA, noise_sigma: float = NOISE_SIGMA,
             jpeg_quality: int = JPEG_QUALITY) -> np.ndarray:
     """What the camera adds: exposure, optics blur, sensor noise, 8-bit quantisation, JPEG.
@@ -289,7 +294,7 @@ def degrade(frame: np.ndarray, scene: Scene, *, blur_sigma: float = BLUR_SIGMA, 
     """
     img = frame * scene.gain + scene.offset
     if blur_sigma > 0:
-        img = cv2.GaussianBlur(img, (0, 0), sigmaX=blur_sigma, sigmaY=blur_sigma, borderType=cv2.BORDER_REFLECT)
+        img = optics_blur(img, blur_sigma)
     if noise_sigma > 0:
         img = img + np.random.default_rng(scene.noise_seed).normal(0.0, noise_sigma, img.shape)
     img8 = np.clip(np.round(img), 0, 255).astype(np.uint8)
