@@ -302,11 +302,11 @@ def save_artifacts(result: TrainResult, out: str | Path, *, scores: dict | None 
         raise ValueError(f"the policy file must end in .json, got {out}")
     out.parent.mkdir(parents=True, exist_ok=True)
     cfg = result.config
-    budget = {"init": cfg.init, "init_std": cfg.init_std, "imitation_episodes": cfg.imitation_episodes if cfg.init == "imitation" else 0,
+    imitation = cfg.imitation_episodes if cfg.init == "imitation" else 0
+    budget = {"init": cfg.init, "init_std": cfg.init_std, "imitation_episodes": imitation,
               "iterations": cfg.iterations, "population": cfg.population, "elite": cfg.elite,
               "episodes_per_candidate": cfg.episodes, "select_episodes": cfg.select_episodes,
-              "episodes": cfg.total_episodes + (cfg.imitation_episodes if cfg.init == "imitation" else 0)
-              + 2 * result.selection.get("episodes", 0),
+              "episodes": cfg.total_episodes + imitation + 2 * result.selection.get("episodes", 0),
               "env_steps": result.steps, "wall_seconds": round(result.seconds, 1)}
     policy = result.policy
     policy.meta = {"env": result.env_id, "algorithm": "cross-entropy method", "train_seed": cfg.seed,
