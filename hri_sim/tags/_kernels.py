@@ -713,6 +713,22 @@ def row_extremes(labels, label, x0, y0, x1, y1, out):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _mean_var(rings, r0, r1):
+    """Mean and (population) variance of the samples ``rings[r0:r1, :]`` taken together."""
+    n_angles = rings.shape[1]
+    mean = 0.0
+    for r in range(r0, r1):
+        for k in range(n_angles):
+            mean += rings[r, k]
+    mean /= (r1 - r0) * n_angles
+    var = 0.0
+    for r in range(r0, r1):
+        for k in range(n_angles):
+            var += (rings[r, k] - mean) ** 2
+    return mean, var / ((r1 - r0) * n_angles)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
     """Ring statistics of candidate ellipses ``E[c] = (cx, cy, a, b, angle)``.
 
@@ -731,33 +747,11 @@ def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
         sin_t[k] = math.sin(t)
     for c in range(E.shape[0]):
         _sample_rings(im, E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4], rhos, cos_t, sin_t, rings)
-        rim_mean = 0.0
-        for k in range(n_angles):
-            rim_mean += rings[0, k]
-        rim_mean /= n_angles
-        rim_var = 0.0
-        for k in range(n_angles):
-            rim_var += (rings[0, k] - rim_mean) ** 2
-        worst = rim_var / n_angles
-        sur_mean = 0.0
-        for r in range(1, 1 + n_sur):
-            for k in range(n_angles):
-                sur_mean += rings[r, k]
-        sur_mean /= n_sur * n_angles
-        sur_var = 0.0
-        for r in range(1, 1 + n_sur):
-            for k in range(n_angles):
-                sur_var += (rings[r, k] - sur_mean) ** 2
-        worst = max(worst, sur_var / (n_sur * n_angles))
+        rim_mean, worst = _mean_var(rings, 0, 1)
+        sur_mean, sur_var = _mean_var(rings, 1, 1 + n_sur)
+        worst = max(worst, sur_var)
         for r in range(1 + n_sur, n_r):
-            m = 0.0
-            for k in range(n_angles):
-                m += rings[r, k]
-            m /= n_angles
-            v = 0.0
-            for k in range(n_angles):
-                v += (rings[r, k] - m) ** 2
-            worst = max(worst, v / n_angles)
+            worst = max(worst, _mean_var(rings, r, r + 1)[1])
         contrast[c] = sur_mean - rim_mean
         spread[c] = math.sqrt(worst)
 
