@@ -382,6 +382,17 @@ def _cholesky_substitute(L, b, x):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _gram(At, k, n, G):
+    """``G = A^T A`` (symmetric, k by k) for the first ``k`` rows of ``At``: ``A`` transposed, so
+    that every entry is one contiguous, vectorised dot product over ``n``."""
+    for j in range(k):
+        for i in range(j + 1):
+            v = _dot(At[j], At[i], n)
+            G[j, i] = v
+            G[i, j] = v
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def least_squares(X, y, p, beta, resid):
     """Solve ``min |y - X[:, :p] beta|`` by the normal equations and a Cholesky factorisation.
 
@@ -397,10 +408,9 @@ def least_squares(X, y, p, beta, resid):
             Xt[j, i] = X[i, j]
     G = np.empty((p, p))
     c = np.empty(p)
+    _gram(Xt, p, n, G)
     for j in range(p):
         c[j] = _dot(Xt[j], y, n)
-        for k in range(j + 1):
-            G[j, k] = _dot(Xt[j], Xt[k], n)
     if not _cholesky_solve(G, c, beta, 1e-13):
         return -1.0
     for i in range(n):
@@ -423,11 +433,7 @@ def joint_gram(X, p, J, m, G):
             At[j, i] = X[i, j]
         for j in range(m):
             At[p + j, i] = J[i, j]
-    for j in range(p + m):
-        for k in range(j + 1):
-            v = _dot(At[j], At[k], n)
-            G[j, k] = v
-            G[k, j] = v
+    _gram(At, p + m, n, G)
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -595,12 +601,9 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
         for q in range(n):
             for i in range(n_free):
                 Jt[i, q] = J[q, i]
+        _gram(Jt, n_free, n, H)
         for i in range(n_free):
             g[i] = _dot(Jt[i], r, n)
-            for j in range(i + 1):
-                acc = _dot(Jt[i], Jt[j], n)
-                H[i, j] = acc
-                H[j, i] = acc
         improved = False
         for _ in range(8):
             if not _damped_step(H, g, lam, step):
