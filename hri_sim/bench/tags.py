@@ -443,11 +443,9 @@ def measure_tags(*, seed: int = 0, trials: int | None = None, quick: bool = Fals
                     wrong_v[i] += sc.wrong_value
                     # The decoder alone, started at the true centre and radius: what the pixels
                     # allow once the disc is found, which separates detection from decoding.
-                    o = det.fourier.options
                     seeded = fit_tag(family, fr.image.astype(np.float32) / 255.0,
                                      Ellipse(fr.center[0], fr.center[1], fr.footprint / 2, fr.footprint / 2, 0.0),
-                                     z_vouch=o.z_vouch, llr_vouch=o.llr_vouch, min_r2=o.min_r2,
-                                     noise_inflation=o.noise_inflation)
+                                     **det.fourier.options.fit_options())
                     got = seeded.bits if seeded is not None else ""
                     truth = format(fr.value, f"0{family.payload_bits}b")
                     s_bits[i] += len(got)

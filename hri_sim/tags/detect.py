@@ -110,6 +110,12 @@ class DetectorOptions:
             if not (isinstance(v, (int, float)) and 0 <= v <= 1.5):
                 bad(name, v, "a number in [0, 1.5]")
 
+    def fit_options(self) -> dict:
+        """The keyword arguments of :func:`hri_sim.tags.decode.fit_tag` that these options set
+        (how bits are vouched), for fitting a disc as the detector would."""
+        return {"z_vouch": self.z_vouch, "llr_vouch": self.llr_vouch, "noise_inflation": self.noise_inflation,
+                "min_r2": self.min_r2}
+
 
 def _noise_sigma(img8: np.ndarray) -> float:
     """Robust estimate of the image's pixel noise (grey levels) from its Laplacian.
@@ -236,8 +242,7 @@ class TagDetector:
                 q = quick_fit(self.family, levels[dl], e_dl)
                 if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
                     continue
-                fit = fit_tag(self.family, levels[dl], e_dl, z_vouch=o.z_vouch, llr_vouch=o.llr_vouch,
-                              noise_inflation=o.noise_inflation, min_r2=o.min_r2, prescreen=self._prescreen)
+                fit = fit_tag(self.family, levels[dl], e_dl, **o.fit_options(), prescreen=self._prescreen)
                 if fit is None or not self._accept(fit):
                     continue
                 e = fit.ellipse.scaled(2 ** dl) if dl else fit.ellipse

@@ -198,8 +198,7 @@ def test_small_discs_started_at_the_truth_vouch_no_wrong_bit():
         for fr in iter_bench_frames("fourier", footprints=(8, 9), trials=40, seed=seed):
             r = fr.footprint / 2
             f = fit_tag(DEFAULT_FAMILY, fr.image.astype(np.float32) / 255.0,
-                        Ellipse(fr.center[0], fr.center[1], r, r, 0.0), z_vouch=o.z_vouch,
-                        llr_vouch=o.llr_vouch, min_r2=o.min_r2, noise_inflation=o.noise_inflation)
+                        Ellipse(fr.center[0], fr.center[1], r, r, 0.0), **o.fit_options())
             if f is None:
                 continue
             truth = format(fr.value, f"0{DEFAULT_FAMILY.payload_bits}b")
@@ -227,8 +226,7 @@ def test_a_later_harmonic_beyond_its_range_shortens_the_reading():
     shortened = 0
     for fr in iter_bench_frames("fourier", footprints=(16,), trials=40, seed=0):
         r = fr.footprint / 2
-        f = fit_tag(DEFAULT_FAMILY, fr.image, Ellipse(fr.center[0], fr.center[1], r, r, 0.0), z_vouch=o.z_vouch,
-                    llr_vouch=o.llr_vouch, min_r2=o.min_r2, noise_inflation=o.noise_inflation)
+        f = fit_tag(DEFAULT_FAMILY, fr.image, Ellipse(fr.center[0], fr.center[1], r, r, 0.0), **o.fit_options())
         if f is None:
             continue
         truth = format(fr.value, f"0{DEFAULT_FAMILY.payload_bits}b")
