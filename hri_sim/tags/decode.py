@@ -25,7 +25,7 @@ import numpy as np
 from hri_sim.tags import _kernels
 from hri_sim.tags.family import TagFamily
 
-__all__ = ["Ellipse", "FitResult", "fit_tag", "basis_table"]
+__all__ = ["Ellipse", "FitResult", "fit_tag", "basis_table", "excursion_z"]
 
 # Normalised radius sampled by the model tables, and the outer radius of the fitted window.
 _RHO_MAX = 1.6
@@ -106,6 +106,23 @@ class FitResult:
     r2: float                     # fraction of the window's variance the model explains
     surround_resid: float         # rms residual in the surround ring / contrast
     black: float                  # fitted black level (the rim), image units
+
+
+def excursion_z(amplitudes: np.ndarray, amplitude_std: np.ndarray, *, floor: float = 0.5) -> float:
+    """The largest excursion of a resolved amplitude beyond [0, 1], in its standard errors, among
+    those that lie more than ``floor`` (in units of an "on" bit; default half a bit) beyond it; 0
+    where none does.
+
+    No payload of the family puts an amplitude outside [0, 1]; a disc with one far outside, and
+    well determined, is not a tag of the family (or not the fitted geometry of one)."""
+    a = np.asarray(amplitudes, float)
+    sd = np.asarray(amplitude_std, float)
+    ok = np.isfinite(a) & np.isfinite(sd)
+    outside = np.abs(a[ok] - 0.5) - 0.5
+    far = outside > floor
+    if not far.any():
+        return 0.0
+    return float(np.max(outside[far] / np.maximum(sd[ok][far], 1e-12)))
 
 
 def _i0e(x: np.ndarray) -> np.ndarray:

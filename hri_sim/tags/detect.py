@@ -20,7 +20,7 @@ import numpy as np
 
 from hri_sim._checks import check_number
 from hri_sim.tags import _kernels
-from hri_sim.tags.decode import Ellipse, FitResult, fit_tag, quick_fit
+from hri_sim.tags.decode import Ellipse, FitResult, excursion_z, fit_tag, quick_fit
 from hri_sim.tags.detection import TagDetection
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 
@@ -70,9 +70,23 @@ class DetectorOptions:
     max_sigma : float
         Largest fitted blur (Gaussian sigma, px) of a disc that is reported. Natural blobs that
         happen to fit a tag's profile usually do so only as a heavily blurred one.
+    max_excursion_z : float
+        Largest excursion of a fitted amplitude beyond [0, 1], in its standard errors (counted
+        where it exceeds half a bit), of a disc that is reported
+        (:func:`hri_sim.tags.decode.excursion_z`). No payload lies outside [0, 1]. On the
+        benchmark's tag-free photos (seeds 0-5), 21 of the 22 blobs that passed the other tests
+        fitted one 5.0 to 17 standard errors outside (most an inverted first harmonic); of 1761
+        fits of real tags that vouched bits, none exceeded 4.5. ``math.inf`` reports every disc
+        the other tests pass.
     min_quick_r2 : float
         Variance a first, one-blur fit at the contour's geometry must explain before the full,
         costlier fit is tried.
+    quick_retry_radii : tuple of float
+        Where that first fit falls short of ``min_quick_r2`` but explains at least 0.45 of the
+        variance, it is tried again at these fractions of the contour's radius, in order, until
+        one passes: a contour that took in dark pixels beside the rim is too large. On the
+        benchmark's 20 px discs every disc lost before the full fit was lost this way, and read
+        four correct bits once fitted. ``()`` turns the retry off.
     decode_radius : float
         Discs larger than this are decoded on a coarser pyramid level (every bit is readable well
         below it and the fit costs grow with the area).
@@ -90,7 +104,9 @@ class DetectorOptions:
     max_surround_resid: float = 0.15
     decode_radius: float = 36.0
     max_sigma: float = 2.0
+    max_excursion_z: float = 5.0
     min_quick_r2: float = 0.65
+    quick_retry_radii: tuple[float, ...] = (0.94, 0.88)
 
     def __post_init__(self) -> None:
         def bad(name, value, allowed):
@@ -105,6 +121,13 @@ class DetectorOptions:
         for name in ("threshold_offset", "z_vouch", "llr_vouch", "noise_inflation",
                      "min_contrast_snr", "decode_radius", "max_sigma"):
             check_number(name, getattr(self, name), owner="TagDetector: ")
+        z = self.max_excursion_z
+        if isinstance(z, bool) or not isinstance(z, (int, float)) or not z > 0:
+            bad("max_excursion_z", z, "a number > 0 (standard errors; math.inf reports every disc)")
+        radii = self.quick_retry_radii
+        if not (isinstance(radii, tuple) and all(
+                isinstance(k, (int, float)) and not isinstance(k, bool) and 0.5 <= k <= 1.5 for k in radii)):
+            bad("quick_retry_radii", radii, "a tuple of numbers in [0.5, 1.5] (fractions of the radius), or ()")
         for name in ("min_r2", "max_surround_resid", "min_quick_r2"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0 <= v <= 1.5):
@@ -115,6 +138,11 @@ class DetectorOptions:
         (how bits are vouched), for fitting a disc as the detector would."""
         return {"z_vouch": self.z_vouch, "llr_vouch": self.llr_vouch, "noise_inflation": self.noise_inflation,
                 "min_r2": self.min_r2}
+
+
+# A candidate whose quick fit explains at least this much of its window, though less than
+# min_quick_r2, is screened again at smaller radii (DetectorOptions.quick_retry_radii).
+_RETRY_QUICK_R2 = 0.45
 
 
 def _noise_sigma(img8: np.ndarray) -> float:
@@ -239,7 +267,7 @@ class TagDetector:
                 while full.a / 2 ** dl > o.decode_radius and dl + 1 < len(levels):
                     dl += 1
                 e_dl = full.scaled(1 / 2 ** dl) if dl else full
-                q = quick_fit(self.family, levels[dl], e_dl)
+                q, e_dl = self._screen(levels[dl], e_dl)
                 if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
                     continue
                 fit = fit_tag(self.family, levels[dl], e_dl, **o.fit_options(), prescreen=self._prescreen)
@@ -250,6 +278,27 @@ class TagDetector:
                     continue
                 results.append((e, fit))
         return self._merge(results)
+
+    def _screen(self, im: np.ndarray, ell: Ellipse):
+        """The quick fit of a candidate, ``(quick fit or None, the ellipse it was made at)``.
+
+        Where the contour's ellipse does not pass, but is not far off, smaller radii are tried:
+        a contour that took in dark background beside the rim is too large, and its quick fit
+        then misses discs the full fit reads (on the benchmark's 20 px discs, all of those lost
+        before the full fit, each with four correct bits once fitted)."""
+        o = self.options
+        q = quick_fit(self.family, im, ell)
+        if q is None or q[0] >= o.min_quick_r2 or q[0] < _RETRY_QUICK_R2:
+            return q, ell
+        best, best_ell = q, ell
+        for k in o.quick_retry_radii:
+            e = ell.resized(k)
+            qk = quick_fit(self.family, im, e)
+            if qk is not None and qk[0] > best[0]:
+                best, best_ell = qk, e
+                if qk[0] >= o.min_quick_r2:
+                    break
+        return best, best_ell
 
     @staticmethod
     def _plausible(black: float, contrast: float) -> bool:
@@ -267,7 +316,8 @@ class TagDetector:
         o = self.options
         return (fit.contrast > 0 and fit.contrast_snr >= o.min_contrast_snr and fit.r2 >= o.min_r2
                 and fit.surround_resid <= o.max_surround_resid and fit.sigma <= o.max_sigma
-                and self._plausible(fit.black, fit.contrast))
+                and self._plausible(fit.black, fit.contrast)
+                and excursion_z(fit.amplitudes, fit.amplitude_std) <= o.max_excursion_z)
 
     def _candidates(self, im: np.ndarray, r_lo: float, r_hi: float) -> list[Ellipse]:
         o = self.options

@@ -241,14 +241,47 @@ def test_a_later_harmonic_beyond_its_range_shortens_the_reading():
 
 def test_an_amplitude_far_beyond_its_range_still_condemns_a_disc():
     """Two discs of the seed-5 tag-free photos fit the model with their first harmonics near 0
-    or 1 and a later one 11-16 standard errors beyond [0, 1]: not a tag, so no bit is read."""
+    or 1 and a later one 11-16 standard errors beyond [0, 1]: not a tag, so no bit is read (and
+    the detector, which would otherwise report them without bits, reports nothing there)."""
     from hri_sim.bench.tags import make_free_frames
     from hri_sim.tags import TagDetector
 
-    det = TagDetector()
+    reporting = TagDetector(max_excursion_z=math.inf)
     found = 0
     for fr in make_free_frames(seed=5)[46:48]:
-        for d in det.detect(fr.image):
+        for d in reporting.detect(fr.image):
             found += 1
             assert d.bits == "", d
+        assert TagDetector().detect(fr.image) == []
     assert found >= 2
+
+
+def test_excursion_z_measures_amplitudes_beyond_the_payload_range():
+    from hri_sim.tags.decode import excursion_z
+
+    nan = math.nan
+    # Inside [0, 1], or beyond it by less than half a bit: no excursion.
+    assert excursion_z(np.array([0.0, 1.0, 1.4, -0.45, nan]), np.array([0.1] * 5)) == 0.0
+    # -1.2 is 1.2 beyond, in standard errors of 0.1: 12; the unresolved NaN is ignored.
+    assert excursion_z(np.array([-1.2, 0.9, nan]), np.array([0.1, 0.1, nan])) == pytest.approx(12.0)
+    assert excursion_z(np.array([0.0, 2.0]), np.array([0.1, 0.5])) == pytest.approx(2.0)
+    assert excursion_z(np.array([0.0, 2.0]), np.array([0.1, 0.5]), floor=1.5) == 0.0
+
+
+def test_no_tag_free_photo_yields_a_detection_with_an_impossible_amplitude():
+    """Blobs of the tag-free photos that pass every other test of the detector fit a first (or
+    third or fourth) harmonic far outside [0, 1], which no payload makes: none is reported."""
+    from hri_sim.bench.tags import make_free_frames
+    from hri_sim.tags import TagDetector
+    from hri_sim.tags.decode import excursion_z
+
+    reporting, det = TagDetector(max_excursion_z=math.inf), TagDetector()
+    rejected = 0
+    for fr in make_free_frames(seed=1):
+        loose = reporting.detect(fr.image)
+        kept = det.detect(fr.image)
+        assert len(kept) <= len(loose)
+        for d in kept:
+            assert excursion_z(np.array(d.spectrum), np.array(d.spectrum_std)) <= det.options.max_excursion_z
+        rejected += len(loose) - len(kept)
+    assert rejected >= 1

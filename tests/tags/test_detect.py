@@ -180,6 +180,30 @@ def test_bad_options_are_named():
         TagDetector(llr_vouch=float("nan"))
     with pytest.raises(TypeError, match="valid"):
         TagDetector(zvouch=3)
+    with pytest.raises(ValueError, match="quick_retry_radii"):
+        TagDetector(quick_retry_radii=[0.9])
+    with pytest.raises(ValueError, match="quick_retry_radii"):
+        TagDetector(quick_retry_radii=(0.2,))
+    with pytest.raises(ValueError, match="max_excursion_z"):
+        TagDetector(max_excursion_z=-1.0)
+
+
+def test_a_contour_too_large_is_screened_again_at_smaller_radii():
+    """Where a disc's outline took in dark pixels beside the rim, the quick fit at the contour's
+    radius fails; retried at smaller radii it passes, and the full fit reads correct bits. On the
+    bench's seed-1 discs of 12 and 20 px the retry finds several discs more, none with a wrong
+    bit."""
+    from hri_sim.bench.tags import iter_bench_frames, score_fourier
+
+    no_retry = TagDetector(quick_retry_radii=())
+    gained = extra_bits = 0
+    for fr in iter_bench_frames("fourier", footprints=(12, 20), trials=40, seed=1):
+        with_retry, without = score_fourier(DET.detect(fr.image), fr), score_fourier(no_retry.detect(fr.image), fr)
+        assert with_retry.wrong_bits == 0 and without.wrong_bits == 0
+        gained += with_retry.found and not without.found
+        extra_bits += with_retry.bits - without.bits
+    assert gained >= 4
+    assert extra_bits >= 8
 
 
 def test_no_detection_in_a_uniform_or_noise_frame():
