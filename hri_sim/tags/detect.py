@@ -85,8 +85,8 @@ class DetectorOptions:
         Where that first fit falls short of ``min_quick_r2`` but explains at least 0.45 of the
         variance, it is tried again at these fractions of the contour's radius, in order, until
         one passes: a contour that took in dark pixels beside the rim is too large. On the
-        benchmark's 20 px discs every disc lost before the full fit was lost this way, and read
-        four correct bits once fitted. ``()`` turns the retry off.
+        benchmark's 20 px discs of seeds 0 and 1, every disc the detector missed was lost this
+        way (seed 0's three each read four correct bits once fitted). ``()`` turns the retry off.
     decode_radius : float
         Discs larger than this are decoded on a coarser pyramid level (every bit is readable well
         below it and the fit costs grow with the area).
