@@ -86,7 +86,9 @@ class DetectorOptions:
         variance, it is tried again at these fractions of the contour's radius, in order, until
         one passes: a contour that took in dark pixels beside the rim is too large. On the
         benchmark's 20 px discs of seeds 0 and 1, every disc the detector missed was lost this
-        way (seed 0's three each read four correct bits once fitted). ``()`` turns the retry off.
+        way (seed 0's three each read four correct bits once fitted). A second retry at 0.88
+        found a few more 12 px discs (seed 0: 1.20 bits instead of 1.15) but cost 7 % of the
+        median frame's time, for fits of clutter. ``()`` turns the retry off.
     decode_radius : float
         Discs larger than this are decoded on a coarser pyramid level (every bit is readable well
         below it and the fit costs grow with the area).
@@ -106,7 +108,7 @@ class DetectorOptions:
     max_sigma: float = 2.0
     max_excursion_z: float = 5.0
     min_quick_r2: float = 0.65
-    quick_retry_radii: tuple[float, ...] = (0.94, 0.88)
+    quick_retry_radii: tuple[float, ...] = (0.94,)
 
     def __post_init__(self) -> None:
         def bad(name, value, allowed):
@@ -282,10 +284,9 @@ class TagDetector:
     def _screen(self, im: np.ndarray, ell: Ellipse):
         """The quick fit of a candidate, ``(quick fit or None, the ellipse it was made at)``.
 
-        Where the contour's ellipse does not pass, but is not far off, smaller radii are tried:
-        a contour that took in dark background beside the rim is too large, and its quick fit
-        then misses discs the full fit reads (on the benchmark's 20 px discs, all of those lost
-        before the full fit, each with four correct bits once fitted)."""
+        Where the contour's ellipse does not pass, but is not far off, the smaller radii of
+        ``quick_retry_radii`` are tried: a contour that took in dark background beside the rim
+        is too large, and its quick fit then misses discs the full fit reads."""
         o = self.options
         q = quick_fit(self.family, im, ell)
         if q is None or q[0] >= o.min_quick_r2 or q[0] < _RETRY_QUICK_R2:
