@@ -47,7 +47,9 @@ class DetectorOptions:
     z_vouch : float
         Margin, in noise standard errors, by which the best reading and the best one that differs
         in a bit must each clear their midpoint for that bit to be vouched (the two lie at least
-        ``2 z_vouch`` apart); on discs whose rim is narrower than 0.75 px, also the margin in
+        ``2 z_vouch`` apart: a log-likelihood ratio of at least ``2 z_vouch²``, 12.5 by default,
+        which binds before ``llr_vouch`` up to six readable bits); on discs whose rim is
+        narrower than 0.75 px, also the margin in
         standard errors by which the bit's free amplitude must clear 0.5. Higher is safer and
         reads fewer bits.
     llr_vouch : float
