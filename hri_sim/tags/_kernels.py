@@ -233,6 +233,36 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
                 acc_logs += (d_logs[i, j, k] * (1.0 - t) + d_logs[i + 1, j, k] * t) * bk
             line_rho[j] = acc_rho
             line_logs[j] = acc_logs
+    # Otherwise each pixel has a blur cell of its own; where those cells span few table rows,
+    # the tables weighted by beta are made once for those rows (a plane in blur and radius),
+    # and each pixel interpolates the plane instead of every column.
+    bi = np.empty(n, np.int64)
+    bt = np.empty(n)
+    i_lo = n_s
+    i_hi = -1
+    if not one_blur:
+        for p in range(n):
+            f = _blur_index(sigma, r_dirs[p], s_lo, s_hi, log_s0, s_scale)
+            ip = min(int(f), n_s - 2)
+            bi[p] = ip
+            bt[p] = f - ip
+            i_lo = min(i_lo, ip)
+            i_hi = max(i_hi, ip)
+    n_rows = i_hi - i_lo + 2
+    planar = not one_blur and n > 0 and n_rows * (j_hi + 1) <= 4 * n
+    plane_rho = np.empty((max(n_rows, 1), j_hi + 1))
+    plane_logs = np.empty((max(n_rows, 1), j_hi + 1))
+    if planar:
+        for r in range(n_rows):
+            for j in range(j_hi + 1):
+                acc_rho = 0.0
+                acc_logs = 0.0
+                for k in range(n_coef):
+                    bk = beta[3 + k]
+                    acc_rho += d_rho[i_lo + r, j, k] * bk
+                    acc_logs += d_logs[i_lo + r, j, k] * bk
+                plane_rho[r, j] = acc_rho
+                plane_logs[r, j] = acc_logs
     for p in range(n):
         cu, sv, dx, dy, u0, v0, w = geo[p, 0], geo[p, 1], geo[p, 2], geo[p, 3], geo[p, 4], geo[p, 5], geo[p, 6]
         j = jr[p]
@@ -240,10 +270,20 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
         if one_blur:
             g_rho = line_rho[j] * (1.0 - q) + line_rho[j + 1] * q
             g_logs = line_logs[j] * (1.0 - q) + line_logs[j + 1] * q
+        elif planar:
+            r = bi[p] - i_lo
+            t = bt[p]
+            w00 = (1.0 - t) * (1.0 - q)
+            w01 = (1.0 - t) * q
+            w10 = t * (1.0 - q)
+            w11 = t * q
+            g_rho = (plane_rho[r, j] * w00 + plane_rho[r, j + 1] * w01 + plane_rho[r + 1, j] * w10
+                     + plane_rho[r + 1, j + 1] * w11)
+            g_logs = (plane_logs[r, j] * w00 + plane_logs[r, j + 1] * w01 + plane_logs[r + 1, j] * w10
+                      + plane_logs[r + 1, j + 1] * w11)
         else:
-            f = _blur_index(sigma, r_dirs[p], s_lo, s_hi, log_s0, s_scale)
-            i = min(int(f), n_s - 2)
-            t = f - i
+            i = bi[p]
+            t = bt[p]
             # Bilinear interpolation of (d_rho, d_logs)[:, :, :n_coef] @ beta[3:] at (i + t, j + q).
             g_rho = 0.0
             g_logs = 0.0
