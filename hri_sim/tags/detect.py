@@ -76,10 +76,10 @@ class DetectorOptions:
         Largest excursion of a fitted amplitude beyond [0, 1], in its standard errors (counted
         where it exceeds half a bit), of a disc that is reported
         (:func:`hri_sim.tags.decode.excursion_z`). No payload lies outside [0, 1]. On the
-        benchmark's tag-free photos (seeds 0-5), 21 of the 22 blobs that passed the other tests
-        fitted one 5.0 to 17 standard errors outside (most an inverted first harmonic); of 1761
-        fits of real tags that vouched bits, none exceeded 4.5. ``math.inf`` reports every disc
-        the other tests pass.
+        benchmark's tag-free photos (seeds 0-5), each of the 16 blobs the other tests would have
+        reported fitted one 5.0 to 17 standard errors outside (most an inverted first
+        harmonic); of 1759 fits of real tags that vouched bits, none exceeded 4.7. ``math.inf``
+        reports every disc the other tests pass.
     min_quick_r2 : float
         Variance a first, one-blur fit at the contour's geometry must explain before the full,
         costlier fit is tried.
