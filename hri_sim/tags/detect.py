@@ -74,8 +74,9 @@ class DetectorOptions:
         happen to fit a tag's profile usually do so only as a heavily blurred one.
     max_excursion_z : float
         Largest excursion of a fitted amplitude beyond [0, 1], in its standard errors (counted
-        where it exceeds half a bit), of a disc that is reported
-        (:func:`hri_sim.tags.decode.excursion_z`). No payload lies outside [0, 1]. On the
+        where it exceeds half a bit), of a disc that vouches no bit and is reported
+        (:func:`hri_sim.tags.decode.excursion_z`); a disc that vouches bits is reported whatever
+        its unread harmonics do. No payload lies outside [0, 1]. On the
         benchmark's tag-free photos (seeds 0-5), each of the 16 blobs the other tests would have
         reported fitted one 5.0 to 17 standard errors outside (most an inverted first
         harmonic); of 1759 fits of real tags that vouched bits, none exceeded 4.7. ``math.inf``
@@ -320,7 +321,8 @@ class TagDetector:
         return (fit.contrast > 0 and fit.contrast_snr >= o.min_contrast_snr and fit.r2 >= o.min_r2
                 and fit.surround_resid <= o.max_surround_resid and fit.sigma <= o.max_sigma
                 and self._plausible(fit.black, fit.contrast)
-                and excursion_z(fit.amplitudes, fit.amplitude_std) <= o.max_excursion_z)
+                # A reading that vouches bits has passed a stricter test than this one.
+                and (bool(fit.bits) or excursion_z(fit.amplitudes, fit.amplitude_std) <= o.max_excursion_z))
 
     def _candidates(self, im: np.ndarray, r_lo: float, r_hi: float) -> list[Ellipse]:
         o = self.options
