@@ -125,6 +125,38 @@ _NO_PIXELS = (0, 1e300, 0.0, 0.0)  # j_hi, rd_lo, rd_hi, rd_sum
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, n_r, rho_max, geo, r_dirs, jr, wr, rho):
+    """What the design matrix and its Jacobian both need of every pixel of a window (see
+    :func:`_pixel_radial`): ``geo`` (n, 7) ``(cu, sv, dx, dy, u0, v0, w)``, the radial scale
+    ``r_dirs``, the radius cell ``jr`` and fraction ``wr``, and ``rho``; returns the window's tally
+    (:func:`_widen`)."""
+    c, s, projective, _, r_step, rho_cap = _frame(angle, a, k1, k2, n_r, rho_max)
+    tally = _NO_PIXELS
+    for p in range(xs.shape[0]):
+        r, cu, sv, dx, dy, u0, v0, w, r_dir, j, q = _pixel_radial(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2,
+                                                                  projective, r_step, rho_cap)
+        tally = _widen(tally, r_dir, j)
+        geo[p, 0] = cu
+        geo[p, 1] = sv
+        geo[p, 2] = dx
+        geo[p, 3] = dy
+        geo[p, 4] = u0
+        geo[p, 5] = v0
+        geo[p, 6] = w
+        r_dirs[p] = r_dir
+        jr[p] = j
+        wr[p] = q
+        rho[p] = r
+    return tally
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _new_pass(n):
+    """``(geo, r_dirs, jr, wr, rho)`` arrays for a :func:`_radial_pass` over ``n`` pixels."""
+    return np.empty((n, 7)), np.empty(n), np.empty(n, np.int64), np.empty(n), np.empty(n)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_lo, s_hi, log_s0, s_scale,
                   one_blur_spread, X, rho):
     """Fill ``X`` (n, 3 + C) with ``[1, dx/scale, dy/scale, table columns]`` and ``rho`` (n,).
@@ -134,24 +166,21 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
     spreads less than ``one_blur_spread`` grid steps over the window, one blur (at the window's
     mean radial scale) serves every pixel, as for a nearly round disc.
     """
-    n = xs.shape[0]
+    geo, r_dirs, jr, wr, _ = _new_pass(xs.shape[0])
+    tally = _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, table.shape[1], rho_max, geo, r_dirs, jr, wr, rho)
+    _fill_design(table, a, sigma, geo, r_dirs, jr, wr, tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread, X)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _fill_design(table, a, sigma, geo, r_dirs, jr, wr, tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread, X):
+    """:func:`design_matrix` from a window's :func:`_radial_pass`."""
+    n = r_dirs.shape[0]
     n_s, n_r, n_c = table.shape
-    c, s, projective, scale, r_step, rho_cap = _frame(angle, a, k1, k2, n_r, rho_max)
-    r_dirs = np.empty(n)
-    jr = np.empty(n, np.int64)
-    wr = np.empty(n)
-    tally = _NO_PIXELS
+    scale = a if a > 1.0 else 1.0
     for p in range(n):
-        r, _, _, dx, dy, _, _, _, r_dir, j, q = _pixel_radial(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective,
-                                                              r_step, rho_cap)
-        tally = _widen(tally, r_dir, j)
-        r_dirs[p] = r_dir
-        jr[p] = j
-        wr[p] = q
-        rho[p] = r
         X[p, 0] = 1.0
-        X[p, 1] = dx / scale
-        X[p, 2] = dy / scale
+        X[p, 1] = geo[p, 2] / scale
+        X[p, 2] = geo[p, 3] / scale
     j_hi = tally[0]
     one_blur, i, t = _one_blur(sigma, tally, n, n_s, s_lo, s_hi, log_s0, s_scale, one_blur_spread)
     if one_blur:
@@ -191,32 +220,24 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
     design matrix); ``d_rho`` and ``d_logs`` are the tables' derivatives in normalised radius and
     in log blur.
     """
-    n = xs.shape[0]
+    geo, r_dirs, jr, wr, rho = _new_pass(xs.shape[0])
+    tally = _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, d_rho.shape[1], rho_max, geo, r_dirs, jr, wr, rho)
+    _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs, jr, wr, tally, s_lo, s_hi,
+                   log_s0, s_scale, one_blur_spread, J)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs, jr, wr, tally, s_lo, s_hi,
+                   log_s0, s_scale, one_blur_spread, J):
+    """:func:`model_jacobian` from a window's :func:`_radial_pass`."""
+    n = r_dirs.shape[0]
     n_s, n_r, _ = d_rho.shape
-    c, s, projective, scale, r_step, rho_cap = _frame(angle, a, k1, k2, n_r, rho_max)
+    c = math.cos(angle)
+    s = math.sin(angle)
+    scale = a if a > 1.0 else 1.0
     n_coef = beta.shape[0] - 3
     # The plane terms are offsets over max(a, 1), so they move with a too.
     plane_a = 1.0 / (a * a) if a > 1.0 else 0.0
-    # First pass: each pixel's geometry and radial scale (the one-blur test needs their spread).
-    r_dirs = np.empty(n)
-    geo = np.empty((n, 7))  # cu, sv, dx, dy, u0, v0, w
-    jr = np.empty(n, np.int64)
-    wr = np.empty(n)
-    tally = _NO_PIXELS
-    for p in range(n):
-        _, cu, sv, dx, dy, u0, v0, w, r_dir, j, q = _pixel_radial(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2,
-                                                                  projective, r_step, rho_cap)
-        tally = _widen(tally, r_dir, j)
-        geo[p, 0] = cu
-        geo[p, 1] = sv
-        geo[p, 2] = dx
-        geo[p, 3] = dy
-        geo[p, 4] = u0
-        geo[p, 5] = v0
-        geo[p, 6] = w
-        r_dirs[p] = r_dir
-        jr[p] = j
-        wr[p] = q
     j_hi = tally[0]
     one_blur, i, t = _one_blur(sigma, tally, n, n_s, s_lo, s_hi, log_s0, s_scale, one_blur_spread)
     # With one blur for the whole window, the tables' derivatives weighted by beta are one line in
@@ -614,16 +635,21 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
     n = xs.shape[0]
     n_cols = 3 + table.shape[2]
     X = np.empty((n, n_cols))
-    rho = np.empty(n)
     beta = np.empty(n_cols)
     r = np.empty(n)
     J = np.empty((n, 8))
     Jt = np.empty((8, n))
     b1 = np.empty(n_cols)
     r1 = np.empty(n)
+    n_r = table.shape[1]
+    # The radial pass of the current geometry serves its design matrix and then its Jacobian; a
+    # trial's pass becomes the current one when the trial is taken.
+    cur = _new_pass(n)
+    trial = _new_pass(n)
     cx, cy, a, b, ang, k1, k2, sg = ellipse_of(p)
-    design_matrix(table, xs, ys, cx, cy, a, b, ang, k1, k2, sg, rho_max, s_lo, s_hi, log_s0, s_scale,
-                  one_blur_spread, X, rho)
+    tally = _radial_pass(xs, ys, cx, cy, a, b, ang, k1, k2, n_r, rho_max, cur[0], cur[1], cur[2], cur[3], cur[4])
+    _fill_design(table, a, sg, cur[0], cur[1], cur[2], cur[3], tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread,
+                 X)
     cost = least_squares(X, y, n_cols, beta, r)
     if cost < 0:
         return
@@ -635,8 +661,8 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
     gain = 0.0
     for _ in range(iterations):
         cx, cy, a, b, ang, k1, k2, sg = ellipse_of(p)
-        model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, ang, k1, k2, sg, beta, rho_max, s_lo, s_hi,
-                       log_s0, s_scale, one_blur_spread, J)
+        _fill_jacobian(d_rho, d_logs, a, b, ang, k1, k2, sg, beta, cur[0], cur[1], cur[2], cur[3], tally, s_lo,
+                       s_hi, log_s0, s_scale, one_blur_spread, J)
         # Gauss-Newton normal equations, each entry one contiguous dot product.
         for q in range(n):
             for i in range(n_free):
@@ -659,10 +685,14 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
             if b < 0.3 * a or a < 1.0:
                 lam *= 10
                 continue
-            design_matrix(table, xs, ys, cx, cy, a, b, ang, k1, k2, sg, rho_max, s_lo, s_hi, log_s0, s_scale,
-                          one_blur_spread, X, rho)
+            t_tally = _radial_pass(xs, ys, cx, cy, a, b, ang, k1, k2, n_r, rho_max, trial[0], trial[1], trial[2],
+                                   trial[3], trial[4])
+            _fill_design(table, a, sg, trial[0], trial[1], trial[2], trial[3], t_tally, s_lo, s_hi, log_s0, s_scale,
+                         one_blur_spread, X)
             c1 = least_squares(X, y, n_cols, b1, r1)
             if 0 <= c1 < cost:
+                cur, trial = trial, cur
+                tally = t_tally
                 gain = (cost - c1) / cost
                 for i in range(8):
                     p[i] = cand[i]
