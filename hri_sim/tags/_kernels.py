@@ -152,8 +152,9 @@ def _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, n_r, rho_max, geo, r_dirs,
 
 @njit(cache=True, fastmath=False, nogil=True)
 def _new_pass(n):
-    """``(geo, r_dirs, jr, wr, rho)`` arrays for a :func:`_radial_pass` over ``n`` pixels."""
-    return np.empty((n, 7)), np.empty(n), np.empty(n, np.int64), np.empty(n), np.empty(n)
+    """``(geo, r_dirs, jr, wr)`` arrays for a :func:`_radial_pass` over ``n`` pixels (``rho`` is
+    the caller's: only the design matrix reports it)."""
+    return np.empty((n, 7)), np.empty(n), np.empty(n, np.int64), np.empty(n)
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -166,7 +167,7 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
     spreads less than ``one_blur_spread`` grid steps over the window, one blur (at the window's
     mean radial scale) serves every pixel, as for a nearly round disc.
     """
-    geo, r_dirs, jr, wr, _ = _new_pass(xs.shape[0])
+    geo, r_dirs, jr, wr = _new_pass(xs.shape[0])
     tally = _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, table.shape[1], rho_max, geo, r_dirs, jr, wr, rho)
     _fill_design(table, a, sigma, geo, r_dirs, jr, wr, tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread, X)
 
@@ -220,8 +221,9 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
     design matrix); ``d_rho`` and ``d_logs`` are the tables' derivatives in normalised radius and
     in log blur.
     """
-    geo, r_dirs, jr, wr, rho = _new_pass(xs.shape[0])
-    tally = _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, d_rho.shape[1], rho_max, geo, r_dirs, jr, wr, rho)
+    geo, r_dirs, jr, wr = _new_pass(xs.shape[0])
+    tally = _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, d_rho.shape[1], rho_max, geo, r_dirs, jr, wr,
+                         np.empty(xs.shape[0]))
     _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs, jr, wr, tally, s_lo, s_hi,
                    log_s0, s_scale, one_blur_spread, J)
 
@@ -257,8 +259,9 @@ def _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs,
     # Otherwise each pixel has a blur cell of its own; where those cells span few table rows,
     # the tables weighted by beta are made once for those rows (a plane in blur and radius),
     # and each pixel interpolates the plane instead of every column.
-    bi = np.empty(n, np.int64)
-    bt = np.empty(n)
+    n_cells = 0 if one_blur else n
+    bi = np.empty(n_cells, np.int64)
+    bt = np.empty(n_cells)
     i_lo = n_s
     i_hi = -1
     if not one_blur:
@@ -271,8 +274,8 @@ def _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs,
             i_hi = max(i_hi, ip)
     n_rows = i_hi - i_lo + 2
     planar = not one_blur and n > 0 and n_rows * (j_hi + 1) <= 4 * n
-    plane_rho = np.empty((max(n_rows, 1), j_hi + 1))
-    plane_logs = np.empty((max(n_rows, 1), j_hi + 1))
+    plane_rho = np.empty((n_rows if planar else 0, j_hi + 1))
+    plane_logs = np.empty((n_rows if planar else 0, j_hi + 1))
     if planar:
         for r in range(n_rows):
             for j in range(j_hi + 1):
@@ -646,8 +649,9 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
     # trial's pass becomes the current one when the trial is taken.
     cur = _new_pass(n)
     trial = _new_pass(n)
+    rho = np.empty(n)  # the passes report it; the refinement does not read it
     cx, cy, a, b, ang, k1, k2, sg = ellipse_of(p)
-    tally = _radial_pass(xs, ys, cx, cy, a, b, ang, k1, k2, n_r, rho_max, cur[0], cur[1], cur[2], cur[3], cur[4])
+    tally = _radial_pass(xs, ys, cx, cy, a, b, ang, k1, k2, n_r, rho_max, cur[0], cur[1], cur[2], cur[3], rho)
     _fill_design(table, a, sg, cur[0], cur[1], cur[2], cur[3], tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread,
                  X)
     cost = least_squares(X, y, n_cols, beta, r)
@@ -686,7 +690,7 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
                 lam *= 10
                 continue
             t_tally = _radial_pass(xs, ys, cx, cy, a, b, ang, k1, k2, n_r, rho_max, trial[0], trial[1], trial[2],
-                                   trial[3], trial[4])
+                                   trial[3], rho)
             _fill_design(table, a, sg, trial[0], trial[1], trial[2], trial[3], t_tally, s_lo, s_hi, log_s0, s_scale,
                          one_blur_spread, X)
             c1 = least_squares(X, y, n_cols, b1, r1)
