@@ -15,7 +15,8 @@ import numpy as np
 from numba import njit
 
 __all__ = ["design_matrix", "model_jacobian", "least_squares", "joint_gram", "reading_rss", "spd_inverse", "refine_geometry",
-           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "component_boxes", "row_extremes"]
+           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "component_boxes", "row_extremes",
+           "component_holes", "ring_spread"]
 
 _TINY = 1e-9
 # Sums of products may be reassociated (and so vectorised); nothing else is relaxed, so NaN and
@@ -790,6 +791,146 @@ def row_extremes(labels, label, x0, y0, x1, y1, out):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _gap_outside(g, rows_lo, rows_hi, first, count, g_col0, g_col1, outside, r, bh):
+    """Whether gap ``g`` (columns ``g_col0[g]..g_col1[g]`` of box row ``r``) touches the outside in
+    the row above or below: a cell there beyond that row's component extent, in a row without the
+    component, beyond the box, or in a gap already known to be outside (4-connectivity)."""
+    c0 = g_col0[g]
+    c1 = g_col1[g]
+    for rr in (r - 1, r + 1):
+        if rr < 0 or rr >= bh or rows_hi[rr] < 0:
+            return True
+        if c0 < rows_lo[rr] or c1 > rows_hi[rr]:
+            return True
+        for h in range(first[rr], first[rr] + count[rr]):
+            if outside[h] and g_col0[h] <= c1 and g_col1[h] >= c0:
+                return True
+    return False
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def component_holes(labels, stats, comps, min_hole, out):
+    """The holes of the components ``comps`` (indices into ``stats[1:]``; ``stats`` holds OpenCV's
+    ``x, y, w, h, area`` rows, background first): the pixels of a component's box that are not its
+    own and that no 4-connected path of such pixels joins to the box's edge (what a closed dark
+    ring encloses, whatever else lies inside it).
+
+    For each component with at least ``min_hole`` hole pixels, a row ``(index into stats[1:],
+    area, cx, cy, a, b, angle)`` of ``out`` (at least ``len(comps)`` rows): the
+    filled ellipse with the second moments of all its hole pixels, each pixel a unit square (pixel
+    centres at +0.5). Returns how many rows.
+
+    Works on runs: in each row of the box, the gaps between the component's first and last pixel
+    are the only cells a hole can hold; a gap is outside if it touches, above or below, a cell
+    beyond the component's extent in that row or a gap already outside, which is swept to a fixed
+    point. Cells are read once."""
+    w_max = 1
+    h_max = 1
+    for j in range(comps.shape[0]):
+        w_max = max(w_max, stats[comps[j] + 1, 2])
+        h_max = max(h_max, stats[comps[j] + 1, 3])
+    rows_lo = np.empty(h_max, np.int64)
+    rows_hi = np.empty(h_max, np.int64)
+    first = np.empty(h_max, np.int64)
+    count = np.empty(h_max, np.int64)
+    cap = h_max * (w_max // 2 + 1)
+    g_col0 = np.empty(cap, np.int64)
+    g_col1 = np.empty(cap, np.int64)
+    outside = np.empty(cap, np.bool_)
+    m = 0
+    for j in range(comps.shape[0]):
+        label = comps[j] + 1
+        x0 = stats[label, 0]
+        y0 = stats[label, 1]
+        bw = stats[label, 2]
+        bh = stats[label, 3]
+        if stats[label, 4] >= bw * bh:
+            continue
+        n_gaps = 0
+        for r in range(bh):
+            first[r] = n_gaps
+            lo = -1
+            hi = -1
+            run0 = -1  # start of the current run of other cells after the first component cell
+            for c in range(bw):
+                if labels[y0 + r, x0 + c] == label:
+                    if lo < 0:
+                        lo = c
+                    elif run0 >= 0:
+                        g_col0[n_gaps] = run0
+                        g_col1[n_gaps] = c - 1
+                        n_gaps += 1
+                    run0 = -1
+                    hi = c
+                elif lo >= 0 and run0 < 0:
+                    run0 = c
+            rows_lo[r] = lo
+            rows_hi[r] = hi
+            count[r] = n_gaps - first[r]
+        if n_gaps == 0:
+            continue
+        for g in range(n_gaps):
+            outside[g] = False
+        changed = True
+        while changed:
+            changed = False
+            for r in range(bh):
+                for g in range(first[r], first[r] + count[r]):
+                    if not outside[g] and _gap_outside(g, rows_lo, rows_hi, first, count, g_col0, g_col1, outside,
+                                                       r, bh):
+                        outside[g] = True
+                        changed = True
+            for r in range(bh - 1, -1, -1):
+                for g in range(first[r], first[r] + count[r]):
+                    if not outside[g] and _gap_outside(g, rows_lo, rows_hi, first, count, g_col0, g_col1, outside,
+                                                       r, bh):
+                        outside[g] = True
+                        changed = True
+        n = 0.0
+        sx = 0.0
+        sy = 0.0
+        sxx = 0.0
+        syy = 0.0
+        sxy = 0.0
+        for r in range(bh):
+            fy = r + 0.5
+            for g in range(first[r], first[r] + count[r]):
+                if outside[g]:
+                    continue
+                # Cells c0..c1 at centres c + 0.5: their count, sum and sum of squares.
+                c0 = float(g_col0[g])
+                c1 = float(g_col1[g])
+                k = c1 - c0 + 1.0
+                s1 = k * (c0 + c1 + 1.0) / 2.0
+                s2 = (((c1 + 1.0) * c1 * (2.0 * c1 + 1.0) - c0 * (c0 - 1.0) * (2.0 * c0 - 1.0)) / 6.0
+                      + (c1 * (c1 + 1.0) - c0 * (c0 - 1.0)) / 2.0 + 0.25 * k)
+                n += k
+                sx += s1
+                sxx += s2
+                sy += k * fy
+                syy += k * fy * fy
+                sxy += fy * s1
+        if n < min_hole:
+            continue
+        mx = sx / n
+        my = sy / n
+        cxx = sxx / n - mx * mx + 1.0 / 12.0
+        cyy = syy / n - my * my + 1.0 / 12.0
+        cxy = sxy / n - mx * my
+        mid = 0.5 * (cxx + cyy)
+        half = math.sqrt(0.25 * (cxx - cyy) ** 2 + cxy * cxy)
+        out[m, 0] = label - 1
+        out[m, 1] = n
+        out[m, 2] = x0 + mx
+        out[m, 3] = y0 + my
+        out[m, 4] = 2.0 * math.sqrt(mid + half)  # a filled ellipse's variance is a^2 / 4
+        out[m, 5] = 2.0 * math.sqrt(max(mid - half, 0.0))
+        out[m, 6] = 0.5 * math.atan2(2.0 * cxy, cxx - cyy)
+        m += 1
+    return m
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def _mean_var(rings, r0, r1):
     """Mean and (population) variance of the samples ``rings[r0:r1, :]`` taken together."""
     n_angles = rings.shape[1]
@@ -831,6 +972,24 @@ def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
             worst = max(worst, _mean_var(rings, r, r + 1)[1])
         contrast[c] = sur_mean - rim_mean
         spread[c] = math.sqrt(worst)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def ring_spread(im, E, rhos, n_angles, spread):
+    """``spread[c]``: the standard deviation of the bilinear samples at ``n_angles`` angles on
+    every ring ``rhos`` (normalised radii) of ellipse ``E[c] = (cx, cy, a, b, angle)``, all rings
+    together."""
+    n_r = rhos.shape[0]
+    rings = np.empty((n_r, n_angles))
+    cos_t = np.empty(n_angles)
+    sin_t = np.empty(n_angles)
+    for k in range(n_angles):
+        t = 2.0 * math.pi * k / n_angles
+        cos_t[k] = math.cos(t)
+        sin_t[k] = math.sin(t)
+    for c in range(E.shape[0]):
+        _sample_rings(im, E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4], rhos, cos_t, sin_t, rings)
+        spread[c] = math.sqrt(_mean_var(rings, 0, n_r)[1])
 
 
 @njit(cache=True, fastmath=False, nogil=True)

@@ -5,8 +5,11 @@ few dozen pixels at most. At each level a local-mean threshold marks pixels dark
 surroundings; the black rim of a tag is the outermost dark structure of its disc, so each
 connected dark component whose bounding box has a plausible size and aspect is a candidate and
 its outer contour, fitted with an ellipse, approximates the imaged disc (perspective turns the
-disc into an ellipse). All candidates are screened at once by sampling a few rings: the rim must
-be darker than the surround, and the surround must be uniform. Survivors are decoded by
+disc into an ellipse). Where dark background or clutter touches the rim, that contour takes it
+in; the hole the rim encloses still gives the disc, so each plausible component's hole is a
+candidate too, reported only where the disc's surround is as quiet as a card's. All candidates
+are screened at once by sampling a few rings: the rim must be darker than the surround, and the
+surround must be uniform. Survivors are decoded by
 :func:`hri_sim.tags.decode.fit_tag`, which also refines the ellipse and decides whether the
 pixels look like a tag at all; overlapping readings of the same disc are merged.
 """
@@ -25,6 +28,25 @@ from hri_sim.tags.detection import TagDetection
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 
 __all__ = ["TagDetector", "DetectorOptions"]
+
+# A hole's ellipse from its pixels' moments lies inside the rim's inner edge by about this much
+# (px at the level searched: the blurred rim's darkening reaches inwards past the top-hat's
+# threshold); median over the benchmark's discs of 12-24 px (seeds 0 and 1), within 0.3 px at each.
+_HOLE_INSET = 1.75
+# Radii tried around a hole's estimate, as fractions of it (its spread is about 10 %).
+_HOLE_SCALES = (0.88, 0.94, 1.0, 1.06, 1.12)
+_HOLE_SCALE_ARRAY = np.array(_HOLE_SCALES)
+# Normalised radii of the surround rings whose spread a disc found by its hole must keep small.
+_HOLE_SURROUND_RHOS = (1.2, 1.35)
+_HOLE_SURROUND_RHO_ARRAY = np.array(_HOLE_SURROUND_RHOS)
+# Least pixel noise (grey levels) those tests assume: a noise-free render has none, but its 8-bit
+# levels and anti-aliased edges still spread a ring's samples by about this much.
+_NOISE_FLOOR = 0.5
+# Largest spread of those rings, in units of the pixel noise, of a hole's candidate before it is
+# fitted (its geometry is rougher than the fit's, so this is looser than max_hole_surround). On
+# the benchmark's seeds 0 and 1, with every component of a plausible size searched, it kept 91 of
+# the 1209 fits of clutter and lost 3 of the 401 discs those holes gave.
+_HOLE_SURROUND_SCREEN = 3.0
 
 
 @dataclass(frozen=True)
@@ -92,6 +114,16 @@ class DetectorOptions:
         way (seed 0's three each read four correct bits once fitted). A second retry at 0.88
         found a few more 12 px discs (seed 0: 1.20 bits instead of 1.15) but cost 7 % of the
         median frame's time, for fits of clutter. ``()`` turns the retry off.
+    hole_candidates : bool
+        Also look for discs by the hole their rim encloses in a dark component
+        (:meth:`TagDetector._hole_candidates`): where dark background or clutter touches the rim,
+        the component's outline is too large to screen, yet the code region is still a hole in it.
+        Such a disc is reported only where its surround is quiet (``max_hole_surround``).
+    max_hole_surround : float
+        Largest spread of a disc's surround rings (1.2 and 1.35 radii, fitted ellipse), in units of
+        the image's pixel noise, for a disc found by its hole to be reported. A card's surround is
+        uniform grey out to 1.55 radii; a ring of clutter, such as a printed letter "o" among
+        others, has neighbours there. ``math.inf`` turns the test off.
     decode_radius : float
         Discs larger than this are decoded on a coarser pyramid level (every bit is readable well
         below it and the fit costs grow with the area).
@@ -112,6 +144,8 @@ class DetectorOptions:
     max_excursion_z: float = 5.0
     min_quick_r2: float = 0.65
     quick_retry_radii: tuple[float, ...] = (0.94,)
+    hole_candidates: bool = True
+    max_hole_surround: float = 2.0
 
     def __post_init__(self) -> None:
         def bad(name, value, allowed):
@@ -126,13 +160,16 @@ class DetectorOptions:
         for name in ("threshold_offset", "z_vouch", "llr_vouch", "noise_inflation",
                      "min_contrast_snr", "decode_radius", "max_sigma"):
             check_number(name, getattr(self, name), owner="TagDetector: ")
-        z = self.max_excursion_z
-        if isinstance(z, bool) or not isinstance(z, (int, float)) or not z > 0:
-            bad("max_excursion_z", z, "a number > 0 (standard errors; math.inf reports every disc)")
+        for name, what in (("max_excursion_z", "standard errors"), ("max_hole_surround", "times the pixel noise")):
+            z = getattr(self, name)
+            if isinstance(z, bool) or not isinstance(z, (int, float)) or not z > 0:
+                bad(name, z, f"a number > 0 ({what}; math.inf reports every disc)")
         radii = self.quick_retry_radii
         if not (isinstance(radii, tuple) and all(
                 isinstance(k, (int, float)) and not isinstance(k, bool) and 0.5 <= k <= 1.5 for k in radii)):
             bad("quick_retry_radii", radii, "a tuple of numbers in [0.5, 1.5] (fractions of the radius), or ()")
+        if not isinstance(self.hole_candidates, bool):
+            bad("hole_candidates", self.hole_candidates, "True or False")
         for name in ("min_r2", "max_surround_resid", "min_quick_r2"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0 <= v <= 1.5):
@@ -258,6 +295,7 @@ class TagDetector:
             levels.append(cv2.pyrDown(levels[-1]))
 
         self._noise = _noise_sigma(img8)
+        self._frame = img8
         results: list[tuple[Ellipse, FitResult]] = []
         for lv, im in enumerate(levels):
             # Each level searches one octave of radius (level 0 everything up to 24 px, the
@@ -265,7 +303,11 @@ class TagDetector:
             k = 2 ** lv
             r_lo = o.min_radius if lv == 0 else 12.0
             r_hi = max_r / k if lv == len(levels) - 1 else 24.0
-            for ell in self._candidates(im, r_lo, r_hi):
+            # Outlines first; a component's hole is decoded only where its outline read no disc.
+            read = set()
+            for ell, by_hole, comp in self._candidates(im, lv, r_lo, r_hi):
+                if by_hole and comp in read:
+                    continue
                 full = ell.scaled(k)
                 # Decode at the finest level where the disc is no larger than decode_radius.
                 dl = 0
@@ -278,9 +320,12 @@ class TagDetector:
                 fit = fit_tag(self.family, levels[dl], e_dl, **o.fit_options(), prescreen=self._prescreen)
                 if fit is None or not self._accept(fit):
                     continue
+                if by_hole and not self._quiet_surround(fit.ellipse, dl):
+                    continue
                 e = fit.ellipse.scaled(2 ** dl) if dl else fit.ellipse
                 if e.a < o.min_radius:  # the refinement shrank it below what is searched
                     continue
+                read.add(comp)
                 results.append((e, fit))
         return self._merge(results)
 
@@ -324,22 +369,35 @@ class TagDetector:
                 # A reading that vouches bits has passed a stricter test than this one.
                 and (bool(fit.bits) or excursion_z(fit.amplitudes, fit.amplitude_std) <= o.max_excursion_z))
 
-    def _candidates(self, im: np.ndarray, r_lo: float, r_hi: float) -> list[Ellipse]:
+    def _candidates(self, im: np.ndarray, level: int, r_lo: float, r_hi: float) -> list[tuple[Ellipse, bool, int]]:
+        """Candidate ellipses of discs of radius ``r_lo..r_hi`` in ``im`` (pyramid ``level``), those
+        found by their outlines first, then those found by the holes their rims enclose
+        (:meth:`_hole_candidates`); each with whether it is a hole's, and its dark component."""
         o = self.options
-        h, w = im.shape
         block = o.threshold_block
         # Black top-hat: how much darker a pixel is than the brightest of its neighbourhood's
         # closing. The rim is a thin dark ring, so it stands out whatever the brightness of the
         # background beyond the card, which a local-mean threshold would mix into its level.
         kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (block, block))
         hat = cv2.morphologyEx(im, cv2.MORPH_BLACKHAT, kernel)
-        level = max(o.threshold_offset, 3.5 * self._noise)
-        _, dark = cv2.threshold(hat, level, 255, cv2.THRESH_BINARY)
+        thresh = max(o.threshold_offset, 3.5 * self._noise)
+        _, dark = cv2.threshold(hat, thresh, 255, cv2.THRESH_BINARY)
         # BBDT (block-based decision trees) labels these busy masks in about half the time of the
         # default algorithm (measured on the benchmark's photos), with the same components.
         n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(dark, 8, cv2.CV_32S, cv2.CCL_BBDT)
         if n <= 1:
             return []
+        outlined, ringed = self._outline_candidates(im, labels, stats, r_lo, r_hi)
+        found = [(Ellipse(*c), False, i) for c, i in outlined]
+        if o.hole_candidates and len(ringed):
+            found += [(Ellipse(*c), True, i) for c, i in self._hole_candidates(im, level, labels, stats, ringed, r_lo, r_hi)]
+        return found
+
+    def _outline_candidates(self, im: np.ndarray, labels, stats, r_lo: float, r_hi: float):
+        """``((cx, cy, a, b, angle), component)`` of the ellipses fitted to the outlines of
+        plausible components that pass the ring test (``component`` indexes ``stats[1:]``), and
+        the components whose boxes passed the first, lenient ring test."""
+        n = len(stats)
         st = stats[1:]
         # Boxes that could hold a disc of the searched radii (compiled: a busy photo has
         # thousands of specks, which whole-array filters would each pass over several times).
@@ -347,13 +405,14 @@ class TagDetector:
         rough = np.empty((n - 1, 5))
         m = _kernels.component_boxes(stats, float(r_lo), float(r_hi), idx, rough)
         if m == 0:
-            return []
+            return [], idx[:0]
         idx, rough = idx[:m], rough[:m]
         # A first, lenient ring test on the components' bounding boxes, all at once, so that only
         # the few plausible ones pay for a contour and an ellipse fit.
         idx = idx[self._ring_test(im, rough, lenient=True)]
         cands = []
-        extremes = np.empty((2 * h, 2), np.int32)
+        owners = []
+        extremes = np.empty((2 * im.shape[0], 2), np.int32)
         for i, (x, y, bw_i, bh_i) in zip(idx.tolist(), st[idx, :4].tolist()):
             # The hull of the component is the hull of its pixels' row extremes (one compiled pass
             # over its box; tracing its whole outline costs more).
@@ -372,10 +431,69 @@ class TagDetector:
             # the outermost dark pixels, which the blurred rim darkens a little beyond its edge.
             shrink = 0.6
             cands.append((ex + 0.5, ey + 0.5, max(a - shrink, 1.0), max(b - shrink, 1.0), theta))
+            owners.append(i)
         if not cands:
+            return [], idx
+        return [(c, i) for c, i, k in zip(cands, owners, self._ring_test(im, np.array(cands, float))) if k], idx
+
+    def _hole_candidates(self, im: np.ndarray, level: int, labels, stats, comps: np.ndarray, r_lo: float,
+                         r_hi: float) -> list[tuple]:
+        """``((cx, cy, a, b, angle), component)`` of discs found by the holes of the dark
+        components ``comps`` (those whose boxes passed the lenient ring test).
+
+        Where dark background or clutter touches a rim, the component's outline takes it in and
+        its ellipse is too large to pass the screening; but the rim still encloses the code region,
+        a hole in the component whatever touches it from outside. The hole's moments give the
+        centre, the axes (inside the rim by ``_HOLE_INSET`` px and the family's ``rim_inner``),
+        and the orientation; of a few radii around that estimate, the one whose rim ring is
+        darkest against its surround among those that pass the ring test is kept, if its surround
+        rings spread by at most ``_HOLE_SURROUND_SCREEN`` times the pixel noise (a card's surround
+        is uniform; holes in clutter, such as letters in a line of text, have neighbours there).
+        On the benchmark (seeds 0 and 1, 12-32 px), searching every component of a plausible size
+        instead of these found one more of the 320 discs, for three times the time.
+        """
+        holes = np.empty((len(comps), 7))
+        m = _kernels.component_holes(labels, stats, np.ascontiguousarray(comps, np.int64), 4.0, holes)
+        if m == 0:
             return []
-        arr = np.array(cands, float)
-        return [Ellipse(*c) for c, k in zip(cands, self._ring_test(im, arr)) if k]
+        hs = holes[:m]
+        ab = (hs[:, 4:6] + _HOLE_INSET) / self.family.rim_inner
+        good = (ab[:, 0] >= 0.9 * r_lo) & (ab[:, 0] <= 1.15 * r_hi) & (ab[:, 1] >= 0.4 * ab[:, 0])
+        if not good.any():
+            return []
+        hs, ab = hs[good], ab[good]
+        n, ks = len(hs), len(_HOLE_SCALES)
+        S = np.empty((n, ks, 5))
+        S[:, :, 0:2] = hs[:, None, 2:4]
+        S[:, :, 2:4] = ab[:, None, :] * _HOLE_SCALE_ARRAY[None, :, None]
+        S[:, :, 4] = hs[:, None, 6]
+        S = S.reshape(n * ks, 5)
+        passed, contrast = self._ring_scores(im, S)
+        score = np.where(passed, contrast, -np.inf).reshape(n, ks)
+        best = np.argmax(score, axis=1)
+        keep = score[np.arange(n), best] > -np.inf
+        if not keep.any():
+            return []
+        C = S[np.flatnonzero(keep) * ks + best[keep]]
+        quiet = self._surround_spread(C, level) <= _HOLE_SURROUND_SCREEN * max(self._noise, _NOISE_FLOOR)
+        return list(zip(map(tuple, C[quiet].tolist()), hs[keep, 0][quiet].astype(int).tolist()))
+
+    def _surround_spread(self, E: np.ndarray, level: int) -> np.ndarray:
+        """Standard deviation of the samples on the surround rings (``_HOLE_SURROUND_RHOS``) of each
+        ellipse ``E[c] = (cx, cy, a, b, angle)`` of pyramid ``level``, grey levels of the full
+        frame (sampled there, so that they compare with its pixel noise)."""
+        E = np.array(E, float)
+        if level:
+            E[:, :4] *= 2 ** level
+        spread = np.empty(len(E))
+        _kernels.ring_spread(self._frame, np.ascontiguousarray(E), _HOLE_SURROUND_RHO_ARRAY, 16, spread)
+        return spread
+
+    def _quiet_surround(self, ell: Ellipse, level: int) -> bool:
+        """Whether the surround of the fitted ``ell`` (pyramid ``level``) is as uniform as a
+        card's: its rings' spread at most ``max_hole_surround`` times the frame's pixel noise."""
+        spread = self._surround_spread(np.array([[ell.cx, ell.cy, ell.a, ell.b, ell.angle]]), level)[0]
+        return spread <= self.options.max_hole_surround * max(self._noise, _NOISE_FLOOR)
 
     def _ring_test(self, im: np.ndarray, cands, *, lenient: bool = False) -> np.ndarray:
         """Vectorised ring test of every candidate at once (the paper's symmetry test, §3.2).
@@ -386,10 +504,14 @@ class TagDetector:
         the noise and the angular spread at every ring is small against that contrast.
         ``cands`` is a list of :class:`Ellipse` or an ``(n, 5)`` array of ``(cx, cy, a, b, angle)``.
         """
+        return self._ring_scores(im, cands, lenient=lenient)[0]
+
+    def _ring_scores(self, im: np.ndarray, cands, *, lenient: bool = False):
+        """``(passed, contrast)`` of :meth:`_ring_test`, the contrast in intensity units."""
         E = (cands if isinstance(cands, np.ndarray)
              else np.array([[e.cx, e.cy, e.a, e.b, e.angle] for e in cands], float).reshape(-1, 5))
         if len(E) == 0:
-            return np.zeros(0, bool)
+            return np.zeros(0, bool), np.zeros(0)
         # Rim, then surround, then code-region radii (normalised).
         rim_rho, sur_rho, code_rho = (0.9, (1.25,), (0.55,)) if lenient else (0.9, (1.2, 1.35), (0.3, 0.55, 0.75))
         rhos = np.array((rim_rho, *sur_rho, *code_rho))
@@ -400,9 +522,9 @@ class TagDetector:
         # so the allowed spread grows as the disc shrinks.
         if lenient:  # bounding boxes of tilted discs are rough ellipses: allow twice the spread
             return (contrast > max(4.0, 2.0 * self._noise)) & (
-                spread < 2.0 * (0.45 + 2.0 / E[:, 2]) * contrast + 3.0 * self._noise)
+                spread < 2.0 * (0.45 + 2.0 / E[:, 2]) * contrast + 3.0 * self._noise), contrast
         return ((contrast > max(6.0, 3.0 * self._noise))
-                & (spread < (0.45 + 2.0 / E[:, 2]) * contrast + 1.5 * self._noise))
+                & (spread < (0.45 + 2.0 / E[:, 2]) * contrast + 1.5 * self._noise)), contrast
 
     def _merge(self, results: list[tuple[Ellipse, FitResult]]) -> list[TagDetection]:
         # Prefer the reading that explains the disc best; drop others centred inside it.

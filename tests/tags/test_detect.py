@@ -186,24 +186,115 @@ def test_bad_options_are_named():
         TagDetector(quick_retry_radii=(0.2,))
     with pytest.raises(ValueError, match="max_excursion_z"):
         TagDetector(max_excursion_z=-1.0)
+    with pytest.raises(ValueError, match="hole_candidates"):
+        TagDetector(hole_candidates=1)
+    with pytest.raises(ValueError, match="max_hole_surround"):
+        TagDetector(max_hole_surround=0.0)
 
 
 def test_a_contour_too_large_is_screened_again_at_smaller_radii():
     """Where a disc's outline took in dark pixels beside the rim, the quick fit at the contour's
     radius fails; retried at smaller radii it passes, and the full fit reads correct bits. On the
     bench's seed-1 discs of 12 and 20 px the retry finds several discs more, none with a wrong
-    bit."""
+    bit (outlines only: the holes of the rims find some of the same discs)."""
     from hri_sim.bench.tags import iter_bench_frames, score_fourier
 
-    no_retry = TagDetector(quick_retry_radii=())
+    retry, no_retry = TagDetector(hole_candidates=False), TagDetector(quick_retry_radii=(), hole_candidates=False)
     gained = extra_bits = 0
     for fr in iter_bench_frames("fourier", footprints=(12, 20), trials=40, seed=1):
-        with_retry, without = score_fourier(DET.detect(fr.image), fr), score_fourier(no_retry.detect(fr.image), fr)
+        with_retry, without = score_fourier(retry.detect(fr.image), fr), score_fourier(no_retry.detect(fr.image), fr)
         assert with_retry.wrong_bits == 0 and without.wrong_bits == 0
         gained += with_retry.found and not without.found
         extra_bits += with_retry.bits - without.bits
     assert gained >= 4
     assert extra_bits >= 8
+
+
+def _holes_by_flood(mask_of_component):
+    """Hole pixels of one component's box (True: the component), by a plain 4-connected flood of
+    the other pixels from the box's edge."""
+    h, w = mask_of_component.shape
+    outside = np.zeros((h, w), bool)
+    stack = [(y, x) for y in range(h) for x in range(w) if (y in (0, h - 1) or x in (0, w - 1))
+             and not mask_of_component[y, x]]
+    for y, x in stack:
+        outside[y, x] = True
+    while stack:
+        y, x = stack.pop()
+        for yy, xx in ((y - 1, x), (y + 1, x), (y, x - 1), (y, x + 1)):
+            if 0 <= yy < h and 0 <= xx < w and not outside[yy, xx] and not mask_of_component[yy, xx]:
+                outside[yy, xx] = True
+                stack.append((yy, xx))
+    return ~outside & ~mask_of_component
+
+
+def test_component_holes_are_what_each_ring_encloses():
+    from hri_sim.tags import _kernels
+
+    mask = np.zeros((60, 120), np.uint8)
+    cv2.circle(mask, (20, 20), 9, 255, 2)            # a closed ring...
+    cv2.rectangle(mask, (28, 18), (45, 40), 255, -1)  # ...touched from outside by a dark blob
+    mask[19:22, 19:22] = 255                          # a separate dark speck inside it
+    cv2.ellipse(mask, (70, 25), (12, 7), 30, 0, 360, 255, 2)  # a tilted ring
+    cv2.ellipse(mask, (100, 25), (9, 9), 0, 40, 360, 255, 2)  # an open ring: no hole
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, 8, cv2.CV_32S)
+    comps = np.arange(n - 1, dtype=np.int64)
+    out = np.empty((len(comps), 7))
+    m = _kernels.component_holes(labels, stats, comps, 1.0, out)
+    rows = {int(r[0]): r for r in out[:m]}
+    for i in range(1, n):
+        x, y, w, h, _ = stats[i]
+        hole = _holes_by_flood(labels[y:y + h, x:x + w] == i)
+        if not hole.any():
+            assert i - 1 not in rows
+            continue
+        ys, xs = np.nonzero(hole)
+        px, py = x + xs + 0.5, y + ys + 0.5
+        area, cx, cy, a, b, _ = rows[i - 1][1:]
+        assert area == hole.sum()
+        assert cx == pytest.approx(px.mean()) and cy == pytest.approx(py.mean())
+        lam = np.linalg.eigvalsh(np.cov(np.vstack([px, py]), bias=True) + np.eye(2) / 12)
+        assert (a, b) == pytest.approx((2 * math.sqrt(lam[1]), 2 * math.sqrt(lam[0])))
+    # The ring with the blob and the speck, and the tilted ring, have holes (centred on the drawn
+    # centres' pixels, at +0.5); the open ring has none.
+    centres = sorted((r[2], r[3]) for r in rows.values())
+    assert len(centres) == 2
+    assert centres[0] == pytest.approx((20.5, 20.5), abs=0.3) and centres[1] == pytest.approx((70.5, 25.5), abs=0.3)
+    tilted = next(r for r in rows.values() if r[2] > 50)
+    assert tilted[4] == pytest.approx(12 - 1, abs=0.6) and tilted[5] == pytest.approx(7 - 1, abs=0.6)
+    assert math.degrees(tilted[6]) % 180 == pytest.approx(30, abs=3)
+
+
+def test_a_rim_touching_clutter_is_found_by_its_hole():
+    """Where dark background or clutter touches a disc's rim, the outline takes it in and is too
+    large to screen; the hole the rim encloses still gives the disc. On the bench's seed-1 discs
+    of 12 and 16 px this finds several discs more (and reads more bits), none with a wrong bit."""
+    from hri_sim.bench.tags import iter_bench_frames, score_fourier
+
+    outline_only = TagDetector(hole_candidates=False)
+    gained = lost = extra_bits = 0
+    for fr in iter_bench_frames("fourier", footprints=(12, 16), trials=40, seed=1):
+        with_holes, without = score_fourier(DET.detect(fr.image), fr), score_fourier(outline_only.detect(fr.image), fr)
+        assert with_holes.wrong_bits == 0 and without.wrong_bits == 0
+        gained += with_holes.found and not without.found
+        lost += without.found and not with_holes.found
+        extra_bits += with_holes.bits - without.bits
+    assert gained >= 4 and lost == 0
+    assert extra_bits >= 8
+
+
+def test_holes_in_clutter_are_not_reported_where_the_surround_is_busy(monkeypatch):
+    """Holes of the tag-free photos' clutter (letters in a line of text, mostly) make discs that
+    the model fits; their surround rings are busy, where a card's is uniform grey, so none is
+    reported. Without the two surround tests some would be."""
+    import hri_sim.tags.detect as detect_module
+    from hri_sim.bench.tags import make_free_frames
+
+    frames = list(make_free_frames(seed=0))
+    assert sum(len(DET.detect(fr.image)) for fr in frames) == 0
+    monkeypatch.setattr(detect_module, "_HOLE_SURROUND_SCREEN", math.inf)
+    unscreened = TagDetector(max_hole_surround=math.inf)
+    assert sum(len(unscreened.detect(fr.image)) for fr in frames) >= 3
 
 
 def test_no_detection_in_a_uniform_or_noise_frame():
