@@ -15,8 +15,8 @@ import numpy as np
 from numba import njit
 
 __all__ = ["design_matrix", "model_jacobian", "least_squares", "joint_gram", "reading_rss", "spd_inverse", "refine_geometry",
-           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "component_boxes", "row_extremes",
-           "component_holes", "ring_spread"]
+           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "component_boxes",
+           "component_holes", "ring_spread", "outline_ellipses"]
 
 _TINY = 1e-9
 # Sums of products may be reassociated (and so vectorised); nothing else is relaxed, so NaN and
@@ -766,28 +766,112 @@ def component_boxes(stats, r_lo, r_hi, idx, rough):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def row_extremes(labels, label, x0, y0, x1, y1, out):
-    """The leftmost and rightmost pixel of ``label`` in each row of ``labels[y0:y1, x0:x1]``, as
-    ``(x, y)`` pixel indices into ``out`` (at least ``2 (y1 - y0)`` rows); returns how many. Their
-    convex hull is the convex hull of the whole component."""
-    m = 0
-    for yi in range(y0, y1):
-        lo = -1
-        hi = -1
-        for xi in range(x0, x1):
-            if labels[yi, xi] == label:
-                if lo < 0:
-                    lo = xi
-                hi = xi
-        if lo >= 0:
-            out[m, 0] = lo
-            out[m, 1] = yi
-            m += 1
-            if hi != lo:
-                out[m, 0] = hi
-                out[m, 1] = yi
-                m += 1
-    return m
+def _cross(ox, oy, ax, ay, bx, by):
+    return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def outline_ellipses(labels, stats, comps, out):
+    """The ellipse of each component ``comps[j]`` (an index into ``stats[1:]``) with the second
+    moments of its convex hull, into ``out[j] = (hull vertices, cx, cy, a, b, angle)`` in pixel
+    indices (a pixel's centre is at its index): the hull of the row extremes of the component's
+    pixels (Andrew's monotone chain), whose area moments follow from its edges (Green's theorem).
+    Fewer than three vertices, or no area, leave ``out[j, 0]`` at the vertex count and the rest 0."""
+    h_max = 1
+    for j in range(comps.shape[0]):
+        h_max = max(h_max, stats[comps[j] + 1, 3])
+    px = np.empty(2 * h_max, np.float64)
+    py = np.empty(2 * h_max, np.float64)
+    hx = np.empty(4 * h_max + 2, np.float64)
+    hy = np.empty(4 * h_max + 2, np.float64)
+    for j in range(comps.shape[0]):
+        label = comps[j] + 1
+        x0 = stats[label, 0]
+        y0 = stats[label, 1]
+        bw = stats[label, 2]
+        bh = stats[label, 3]
+        # Row extremes, sorted by (x, y) for the chain: left ends top to bottom are not sorted by
+        # x, so collect them and sort.
+        n = 0
+        for r in range(bh):
+            lo = -1
+            hi = -1
+            for c in range(bw):
+                if labels[y0 + r, x0 + c] == label:
+                    if lo < 0:
+                        lo = c
+                    hi = c
+            if lo >= 0:
+                px[n] = x0 + lo
+                py[n] = y0 + r
+                n += 1
+                if hi != lo:
+                    px[n] = x0 + hi
+                    py[n] = y0 + r
+                    n += 1
+        for k in range(6):
+            out[j, k] = 0.0
+        if n < 3:
+            out[j, 0] = n
+            continue
+        order = np.argsort(px[:n] * (4.0 * h_max + 8.0) + py[:n])
+        # Lower hull, then upper hull.
+        k = 0
+        for t in range(n):
+            i = order[t]
+            while k >= 2 and _cross(hx[k - 2], hy[k - 2], hx[k - 1], hy[k - 1], px[i], py[i]) <= 0:
+                k -= 1
+            hx[k] = px[i]
+            hy[k] = py[i]
+            k += 1
+        lower = k + 1
+        for t in range(n - 2, -1, -1):
+            i = order[t]
+            while k >= lower and _cross(hx[k - 2], hy[k - 2], hx[k - 1], hy[k - 1], px[i], py[i]) <= 0:
+                k -= 1
+            hx[k] = px[i]
+            hy[k] = py[i]
+            k += 1
+        nv = k - 1  # the last vertex repeats the first
+        out[j, 0] = nv
+        if nv < 3:
+            continue
+        # Area moments of the polygon, about its first vertex (better conditioned).
+        ax0 = hx[0]
+        ay0 = hy[0]
+        a2 = 0.0
+        mx = 0.0
+        my = 0.0
+        mxx = 0.0
+        myy = 0.0
+        mxy = 0.0
+        for v in range(nv):
+            xa = hx[v] - ax0
+            ya = hy[v] - ay0
+            xb = hx[v + 1] - ax0
+            yb = hy[v + 1] - ay0
+            cr = xa * yb - xb * ya
+            a2 += cr
+            mx += (xa + xb) * cr
+            my += (ya + yb) * cr
+            mxx += (xa * xa + xa * xb + xb * xb) * cr
+            myy += (ya * ya + ya * yb + yb * yb) * cr
+            mxy += (xa * yb + 2.0 * xa * ya + 2.0 * xb * yb + xb * ya) * cr
+        area = 0.5 * a2
+        if area <= 0.0:
+            continue
+        cx = mx / (6.0 * area)
+        cy = my / (6.0 * area)
+        cxx = mxx / (12.0 * area) - cx * cx
+        cyy = myy / (12.0 * area) - cy * cy
+        cxy = mxy / (24.0 * area) - cx * cy
+        mid = 0.5 * (cxx + cyy)
+        half = math.sqrt(0.25 * (cxx - cyy) ** 2 + cxy * cxy)
+        out[j, 1] = ax0 + cx
+        out[j, 2] = ay0 + cy
+        out[j, 3] = 2.0 * math.sqrt(max(mid + half, 0.0))
+        out[j, 4] = 2.0 * math.sqrt(max(mid - half, 0.0))
+        out[j, 5] = 0.5 * math.atan2(2.0 * cxy, cxx - cyy)
 
 
 @njit(cache=True, fastmath=False, nogil=True)

@@ -4,8 +4,8 @@ The detector works on an image pyramid so that every disc is found at a level wh
 few dozen pixels at most. At each level a local-mean threshold marks pixels darker than their
 surroundings; the black rim of a tag is the outermost dark structure of its disc, so each
 connected dark component whose bounding box has a plausible size and aspect is a candidate and
-its outer contour, fitted with an ellipse, approximates the imaged disc (perspective turns the
-disc into an ellipse). Where dark background or clutter touches the rim, that contour takes it
+the ellipse of its outline's convex hull approximates the imaged disc (perspective turns the
+disc into an ellipse). Where dark background or clutter touches the rim, that outline takes it
 in; the hole the rim encloses still gives the disc, so each plausible component's hole is a
 candidate too, reported only where the disc's surround is as quiet as a card's. All candidates
 are screened at once by sampling a few rings: the rim must be darker than the surround, and the
@@ -42,6 +42,12 @@ _HOLE_SURROUND_RHO_ARRAY = np.array(_HOLE_SURROUND_RHOS)
 # Least pixel noise (grey levels) those tests assume: a noise-free render has none, but its 8-bit
 # levels and anti-aliased edges still spread a ring's samples by about this much.
 _NOISE_FLOOR = 0.5
+# How much an outline's ellipse (the moments of its hull) is shrunk, px at the level searched. On
+# the benchmark's clean outlines (seeds 0 and 1, 12-32 px) it was 0.5-0.8 px larger than the disc
+# (median by footprint); this leaves a candidate about 0.3 px too large, as the hull's
+# least-squares ellipse of earlier versions did: one too large is screened again at a smaller
+# radius (quick_retry_radii), one too small is not.
+_OUTLINE_SHRINK = 0.4
 # Largest spread of those rings, in units of the pixel noise, of a hole's candidate before it is
 # fitted (its geometry is rougher than the fit's, so this is looser than max_hole_surround). On
 # the benchmark's seeds 0 and 1, with every component of a plausible size searched, it kept 91 of
@@ -398,7 +404,6 @@ class TagDetector:
         plausible components that pass the ring test (``component`` indexes ``stats[1:]``), and
         the components whose boxes passed the first, lenient ring test."""
         n = len(stats)
-        st = stats[1:]
         # Boxes that could hold a disc of the searched radii (compiled: a busy photo has
         # thousands of specks, which whole-array filters would each pass over several times).
         idx = np.empty(n - 1, np.int64)
@@ -410,31 +415,21 @@ class TagDetector:
         # A first, lenient ring test on the components' bounding boxes, all at once, so that only
         # the few plausible ones pay for a contour and an ellipse fit.
         idx = idx[self._ring_test(im, rough, lenient=True)]
-        cands = []
-        owners = []
-        extremes = np.empty((2 * im.shape[0], 2), np.int32)
-        for i, (x, y, bw_i, bh_i) in zip(idx.tolist(), st[idx, :4].tolist()):
-            # The hull of the component is the hull of its pixels' row extremes (one compiled pass
-            # over its box; tracing its whole outline costs more).
-            m = _kernels.row_extremes(labels, i + 1, x, y, x + bw_i, y + bh_i, extremes)
-            if m < 6:
-                continue
-            hull = cv2.convexHull(extremes[:m])
-            if len(hull) < 5:
-                continue
-            (ex, ey), (d1, d2), ang = cv2.fitEllipse(hull)
-            a, b = 0.5 * max(d1, d2), 0.5 * min(d1, d2)
-            if not (r_lo * 0.9 <= a <= r_hi * 1.15) or b < 0.4 * a:
-                continue
-            theta = math.radians(ang) + (0.0 if d1 >= d2 else math.pi / 2)
-            # fitEllipse works on pixel indices; pixel centres are at +0.5. The hull runs through
-            # the outermost dark pixels, which the blurred rim darkens a little beyond its edge.
-            shrink = 0.6
-            cands.append((ex + 0.5, ey + 0.5, max(a - shrink, 1.0), max(b - shrink, 1.0), theta))
-            owners.append(i)
-        if not cands:
+        # Each component's ellipse, from the area moments of the convex hull of its pixels' row
+        # extremes (one compiled pass over each box).
+        fits = np.empty((len(idx), 6))
+        _kernels.outline_ellipses(labels, stats, np.ascontiguousarray(idx, np.int64), fits)
+        a, b = fits[:, 3], fits[:, 4]
+        ok = (fits[:, 0] >= 5) & (a >= 0.9 * r_lo) & (a <= 1.15 * r_hi) & (b >= 0.4 * a)
+        if not ok.any():
             return [], idx
-        return [(c, i) for c, i, k in zip(cands, owners, self._ring_test(im, np.array(cands, float))) if k], idx
+        # Pixel centres are at +0.5. The hull runs through the outermost dark pixels, which the
+        # blurred rim darkens a little beyond its edge.
+        E = fits[ok, 1:6].copy()
+        E[:, 0:2] += 0.5
+        E[:, 2:4] = np.maximum(E[:, 2:4] - _OUTLINE_SHRINK, 1.0)
+        passed = self._ring_test(im, E)
+        return list(zip(map(tuple, E[passed].tolist()), idx[ok][passed].tolist())), idx
 
     def _hole_candidates(self, im: np.ndarray, level: int, labels, stats, comps: np.ndarray, r_lo: float,
                          r_hi: float) -> list[tuple]:

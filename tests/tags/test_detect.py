@@ -195,8 +195,8 @@ def test_bad_options_are_named():
 def test_a_contour_too_large_is_screened_again_at_smaller_radii():
     """Where a disc's outline took in dark pixels beside the rim, the quick fit at the contour's
     radius fails; retried at smaller radii it passes, and the full fit reads correct bits. On the
-    bench's seed-1 discs of 12 and 20 px the retry finds several discs more, none with a wrong
-    bit (outlines only: the holes of the rims find some of the same discs)."""
+    bench's seed-1 discs of 12 and 20 px the retry finds a few discs more (three), none with a
+    wrong bit (outlines only: the holes of the rims find the same discs)."""
     from hri_sim.bench.tags import iter_bench_frames, score_fourier
 
     retry, no_retry = TagDetector(hole_candidates=False), TagDetector(quick_retry_radii=(), hole_candidates=False)
@@ -206,8 +206,8 @@ def test_a_contour_too_large_is_screened_again_at_smaller_radii():
         assert with_retry.wrong_bits == 0 and without.wrong_bits == 0
         gained += with_retry.found and not without.found
         extra_bits += with_retry.bits - without.bits
-    assert gained >= 4
-    assert extra_bits >= 8
+    assert gained >= 2
+    assert extra_bits >= 4
 
 
 def _holes_by_flood(mask_of_component):
@@ -263,6 +263,36 @@ def test_component_holes_are_what_each_ring_encloses():
     tilted = next(r for r in rows.values() if r[2] > 50)
     assert tilted[4] == pytest.approx(12 - 1, abs=0.6) and tilted[5] == pytest.approx(7 - 1, abs=0.6)
     assert math.degrees(tilted[6]) % 180 == pytest.approx(30, abs=3)
+
+
+def test_outline_ellipses_are_the_moments_of_each_components_hull():
+    from hri_sim.tags import _kernels
+
+    mask = np.zeros((80, 160), np.uint8)
+    cv2.ellipse(mask, (30, 30), (14, 9), 25, 0, 360, 255, 2)   # a tilted rim
+    cv2.circle(mask, (80, 30), 10, 255, -1)                     # a filled disc
+    cv2.rectangle(mask, (110, 10), (150, 20), 255, -1)           # a bar
+    cv2.ellipse(mask, (125, 55), (20, 12), -40, 30, 300, 255, 3)  # an open arc
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, 8, cv2.CV_32S)
+    comps = np.arange(n - 1, dtype=np.int64)
+    out = np.empty((len(comps), 6))
+    _kernels.outline_ellipses(labels, stats, comps, out)
+    for i in range(1, n):
+        ys, xs = np.nonzero(labels == i)
+        ext = np.array([(xs[ys == y].min(), y) for y in np.unique(ys)] + [(xs[ys == y].max(), y) for y in np.unique(ys)],
+                       np.int32)
+        hull = cv2.convexHull(ext)
+        mo = cv2.moments(hull.astype(np.float32))  # a polygon's area moments
+        cov = np.array([[mo["mu20"], mo["mu11"]], [mo["mu11"], mo["mu02"]]]) / mo["m00"]
+        lam = np.linalg.eigvalsh(cov)
+        nv, cx, cy, a, b, angle = out[i - 1]
+        assert nv == len(hull)
+        assert (cx, cy) == pytest.approx((mo["m10"] / mo["m00"], mo["m01"] / mo["m00"]), abs=1e-9)
+        assert (a, b) == pytest.approx((2 * math.sqrt(lam[1]), 2 * math.sqrt(lam[0])), rel=1e-9)
+    rim = min(out, key=lambda r: math.hypot(r[1] - 30, r[2] - 30))
+    assert (rim[1], rim[2]) == pytest.approx((30, 30), abs=0.3)
+    assert rim[3] == pytest.approx(14 + 0.5, abs=0.7) and rim[4] == pytest.approx(9 + 0.5, abs=0.7)
+    assert math.degrees(rim[5]) % 180 == pytest.approx(25, abs=2)
 
 
 def test_a_rim_touching_clutter_is_found_by_its_hole():
