@@ -303,37 +303,53 @@ class TagDetector:
         self._noise = _noise_sigma(img8)
         self._frame = img8
         results: list[tuple[Ellipse, FitResult]] = []
+        holes = []  # each level's (search context, the components its outlines read)
         for lv, im in enumerate(levels):
             # Each level searches one octave of radius (level 0 everything up to 24 px, the
             # coarsest level everything that remains), so every disc is seen once or twice.
             k = 2 ** lv
             r_lo = o.min_radius if lv == 0 else 12.0
             r_hi = max_r / k if lv == len(levels) - 1 else 24.0
-            # Outlines first; a component's hole is decoded only where its outline read no disc.
-            read = set()
-            for ell, by_hole, comp in self._candidates(im, lv, r_lo, r_hi):
-                if by_hole and comp in read:
-                    continue
-                full = ell.scaled(k)
-                # Decode at the finest level where the disc is no larger than decode_radius.
-                dl = 0
-                while full.a / 2 ** dl > o.decode_radius and dl + 1 < len(levels):
-                    dl += 1
-                e_dl = full.scaled(1 / 2 ** dl) if dl else full
-                q, e_dl = self._screen(levels[dl], e_dl)
-                if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
-                    continue
-                fit = fit_tag(self.family, levels[dl], e_dl, **o.fit_options(), prescreen=self._prescreen)
-                if fit is None or not self._accept(fit):
-                    continue
-                if by_hole and not self._quiet_surround(fit.ellipse, dl):
-                    continue
-                e = fit.ellipse.scaled(2 ** dl) if dl else fit.ellipse
-                if e.a < o.min_radius:  # the refinement shrank it below what is searched
-                    continue
-                read.add(comp)
-                results.append((e, fit))
+            outlined, ctx = self._candidates(im, lv, r_lo, r_hi)
+            read: set[int] = set()
+            for ell, comp in outlined:
+                got = self._read(levels, ell.scaled(k), by_hole=False)
+                if got is not None:
+                    read.add(comp)
+                    results.append(got)
+            if ctx is not None:
+                holes.append((ctx, read))
+        # Then the holes, after every level's outlines: only of components whose outline read no
+        # disc, and none inside a disc already read (the same disc seen at another level, or the
+        # dark rings of a payload, which enclose holes too).
+        for ctx, read in holes:
+            for ell in self._hole_candidates(*ctx, read, results):
+                got = self._read(levels, ell, by_hole=True)
+                if got is not None:
+                    results.append(got)
         return self._merge(results)
+
+    def _read(self, levels: list[np.ndarray], full: Ellipse, *, by_hole: bool):
+        """Screen and fit one candidate (``full``: its ellipse at full resolution); the disc read,
+        ``(ellipse at full resolution, fit)``, or None."""
+        o = self.options
+        # Decode at the finest level where the disc is no larger than decode_radius.
+        dl = 0
+        while full.a / 2 ** dl > o.decode_radius and dl + 1 < len(levels):
+            dl += 1
+        e_dl = full.scaled(1 / 2 ** dl) if dl else full
+        q, e_dl = self._screen(levels[dl], e_dl)
+        if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
+            return None
+        fit = fit_tag(self.family, levels[dl], e_dl, **o.fit_options(), prescreen=self._prescreen)
+        if fit is None or not self._accept(fit):
+            return None
+        if by_hole and not self._quiet_surround(fit.ellipse, dl):
+            return None
+        e = fit.ellipse.scaled(2 ** dl) if dl else fit.ellipse
+        if e.a < o.min_radius:  # the refinement shrank it below what is searched
+            return None
+        return e, fit
 
     def _screen(self, im: np.ndarray, ell: Ellipse):
         """The quick fit of a candidate, ``(quick fit or None, the ellipse it was made at)``.
@@ -375,10 +391,11 @@ class TagDetector:
                 # A reading that vouches bits has passed a stricter test than this one.
                 and (bool(fit.bits) or excursion_z(fit.amplitudes, fit.amplitude_std) <= o.max_excursion_z))
 
-    def _candidates(self, im: np.ndarray, level: int, r_lo: float, r_hi: float) -> list[tuple[Ellipse, bool, int]]:
-        """Candidate ellipses of discs of radius ``r_lo..r_hi`` in ``im`` (pyramid ``level``), those
-        found by their outlines first, then those found by the holes their rims enclose
-        (:meth:`_hole_candidates`); each with whether it is a hole's, and its dark component."""
+    def _candidates(self, im: np.ndarray, level: int, r_lo: float, r_hi: float):
+        """Candidate ellipses of discs of radius ``r_lo..r_hi`` in ``im`` (pyramid ``level``) found
+        by their outlines, ``[(ellipse, dark component)]``, and the context in which
+        :meth:`_hole_candidates` searches the holes of the components that passed the lenient ring
+        test (None when there are none or ``hole_candidates`` is off)."""
         o = self.options
         block = o.threshold_block
         # Black top-hat: how much darker a pixel is than the brightest of its neighbourhood's
@@ -392,12 +409,10 @@ class TagDetector:
         # default algorithm (measured on the benchmark's photos), with the same components.
         n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(dark, 8, cv2.CV_32S, cv2.CCL_BBDT)
         if n <= 1:
-            return []
+            return [], None
         outlined, ringed = self._outline_candidates(im, labels, stats, r_lo, r_hi)
-        found = [(Ellipse(*c), False, i) for c, i in outlined]
-        if o.hole_candidates and len(ringed):
-            found += [(Ellipse(*c), True, i) for c, i in self._hole_candidates(im, level, labels, stats, ringed, r_lo, r_hi)]
-        return found
+        ctx = (im, level, labels, stats, ringed, r_lo, r_hi) if o.hole_candidates and len(ringed) else None
+        return [(Ellipse(*c), i) for c, i in outlined], ctx
 
     def _outline_candidates(self, im: np.ndarray, labels, stats, r_lo: float, r_hi: float):
         """``((cx, cy, a, b, angle), component)`` of the ellipses fitted to the outlines of
@@ -432,9 +447,10 @@ class TagDetector:
         return list(zip(map(tuple, E[passed].tolist()), idx[ok][passed].tolist())), idx
 
     def _hole_candidates(self, im: np.ndarray, level: int, labels, stats, comps: np.ndarray, r_lo: float,
-                         r_hi: float) -> list[tuple]:
-        """``((cx, cy, a, b, angle), component)`` of discs found by the holes of the dark
-        components ``comps`` (those whose boxes passed the lenient ring test).
+                         r_hi: float, read: set[int], results: list) -> list[Ellipse]:
+        """Ellipses (at full resolution) of discs found by the holes of the dark components
+        ``comps`` of pyramid ``level`` (those whose boxes passed the lenient ring test), leaving
+        out the components in ``read`` and the holes inside a disc of ``results``.
 
         Where dark background or clutter touches a rim, the component's outline takes it in and
         its ellipse is too large to pass the screening; but the rim still encloses the code region,
@@ -447,6 +463,21 @@ class TagDetector:
         On the benchmark (seeds 0 and 1, 12-32 px), searching every component of a plausible size
         instead of these found one more of the 320 discs, for three times the time.
         """
+        k = 2.0 ** level
+        discs = [(e.cx / k, e.cy / k, e.a / k) for e, _ in results]
+        if read or discs:
+            # A component whose box lies inside a disc already read is its rim or a dark ring of
+            # its payload (a box of clutter joining the rim to another disc reaches beyond it).
+            # Plain loops: there are a few components and discs, too few for array calls to pay.
+            keep = []
+            for c, (x, y, bw, bh) in zip(comps.tolist(), stats[comps + 1, :4].tolist()):
+                cx, cy, half = x + 0.5 * bw, y + 0.5 * bh, 0.5 * max(bw, bh)
+                if c not in read and not any(math.hypot(cx - dx, cy - dy) < r and half <= 1.2 * r
+                                             for dx, dy, r in discs):
+                    keep.append(c)
+            if not keep:
+                return []
+            comps = np.array(keep, np.int64)
         holes = np.empty((len(comps), 7))
         m = _kernels.component_holes(labels, stats, np.ascontiguousarray(comps, np.int64), 4.0, holes)
         if m == 0:
@@ -454,6 +485,9 @@ class TagDetector:
         hs = holes[:m]
         ab = (hs[:, 4:6] + _HOLE_INSET) / self.family.rim_inner
         good = (ab[:, 0] >= 0.9 * r_lo) & (ab[:, 0] <= 1.15 * r_hi) & (ab[:, 1] >= 0.4 * ab[:, 0])
+        for j, (hx, hy) in enumerate(hs[:, 2:4].tolist()):
+            if good[j] and any(math.hypot(hx - dx, hy - dy) < r for dx, dy, r in discs):
+                good[j] = False
         if not good.any():
             return []
         hs, ab = hs[good], ab[good]
@@ -471,7 +505,7 @@ class TagDetector:
             return []
         C = S[np.flatnonzero(keep) * ks + best[keep]]
         quiet = self._surround_spread(C, level) <= _HOLE_SURROUND_SCREEN * max(self._noise, _NOISE_FLOOR)
-        return list(zip(map(tuple, C[quiet].tolist()), hs[keep, 0][quiet].astype(int).tolist()))
+        return [Ellipse(*c).scaled(k) for c in C[quiet].tolist()]
 
     def _surround_spread(self, E: np.ndarray, level: int) -> np.ndarray:
         """Standard deviation of the samples on the surround rings (``_HOLE_SURROUND_RHOS``) of each

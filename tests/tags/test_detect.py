@@ -327,6 +327,30 @@ def test_holes_in_clutter_are_not_reported_where_the_surround_is_busy(monkeypatc
     assert sum(len(unscreened.detect(fr.image)) for fr in frames) >= 3
 
 
+def test_holes_inside_a_disc_already_read_are_not_fitted(monkeypatch):
+    """The dark rings of a payload enclose holes too, and a disc is seen at two pyramid levels;
+    once a disc is read, no hole inside it is fitted again (on the environments' 320x240 frames
+    such fits had taken a fifth of the detector's time)."""
+    import hri_sim.tags.detect as detect_module
+
+    fits = []
+    fit_tag = detect_module.fit_tag
+    monkeypatch.setattr(detect_module, "fit_tag", lambda *a, **k: fits.append(1) or fit_tag(*a, **k))
+    outline_only = TagDetector(hole_candidates=False)
+    for v in (85, 170, 201):
+        for size in (32, 48, 64):
+            canvas = np.full((120, 160), 60, np.uint8)
+            card = _card(v, size)
+            _paste(canvas, card, (160 - card.shape[1]) // 2, (120 - card.shape[0]) // 2)
+            canvas = cv2.GaussianBlur(canvas, (0, 0), 0.8)
+            fits.clear()
+            assert [d.value for d in DET.detect(canvas)] == [v]
+            n_with = len(fits)
+            fits.clear()
+            outline_only.detect(canvas)
+            assert n_with == len(fits), (v, size)
+
+
 def test_no_detection_in_a_uniform_or_noise_frame():
     rng = np.random.default_rng(3)
     assert DET.detect(np.full((240, 320), 128, np.uint8)) == []
