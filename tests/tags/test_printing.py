@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import math
 import re
-import shutil
-import subprocess
 import xml.etree.ElementTree as ET
 import zlib
 
@@ -139,16 +137,18 @@ def test_pdf_page_size_and_disc_size(tmp_path):
 
 
 def test_pdf_rasterises_at_physical_size(tmp_path):
-    if shutil.which("pdftoppm") is None:
-        pytest.skip("pdftoppm (poppler-utils) is not installed: cannot rasterise the PDF")
+    # PDFium (Chromium's PDF renderer, through pypdfium2) rasterises the sheet as a viewer or
+    # printer driver would.
+    import pypdfium2 as pdfium
+
     out = tmp_path / "big.pdf"
     print_sheet([210], out, diameter_mm=200, page="A2")
     dpi = 100
-    subprocess.run(["pdftoppm", "-gray", "-r", str(dpi), "-png", "-singlefile", str(out), str(tmp_path / "r")],
-                   check=True, capture_output=True)
-    import imageio.v3 as iio
-
-    img = iio.imread(tmp_path / "r.png")
+    pdf = pdfium.PdfDocument(out)
+    try:
+        img = pdf[0].render(scale=dpi / 72, grayscale=True).to_numpy()
+    finally:
+        pdf.close()
     img = img[..., 0] if img.ndim == 3 else img
     assert img.shape[0] == pytest.approx(594 / 25.4 * dpi, abs=1)
     assert img.shape[1] == pytest.approx(420 / 25.4 * dpi, abs=1)
