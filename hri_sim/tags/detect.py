@@ -33,6 +33,11 @@ __all__ = ["TagDetector", "DetectorOptions"]
 # (px at the level searched: the blurred rim's darkening reaches inwards past the top-hat's
 # threshold); median over the benchmark's discs of 12-24 px (seeds 0 and 1), within 0.3 px at each.
 _HOLE_INSET = 1.75
+# Least radius (px, full resolution) of a disc found by its hole. A hole of an 8 px disc is a few
+# pixels, whose moments start the fit far from the disc's geometry, where a disc that small has
+# other minima: on the benchmark's seeds 0-13 such starts read 13 bits at 8 px, and vouched one
+# wrong bit (seed 6), where the outlines' starts vouched none.
+_HOLE_MIN_RADIUS = 5.0
 # Radii tried around a hole's estimate, as fractions of it (its spread is about 10 %).
 _HOLE_SCALES = (0.88, 0.94, 1.0, 1.06, 1.12)
 _HOLE_SCALE_ARRAY = np.array(_HOLE_SCALES)
@@ -347,8 +352,8 @@ class TagDetector:
         if by_hole and not self._quiet_surround(fit.ellipse, dl):
             return None
         e = fit.ellipse.scaled(2 ** dl) if dl else fit.ellipse
-        if e.a < o.min_radius:  # the refinement shrank it below what is searched
-            return None
+        if e.a < (max(o.min_radius, _HOLE_MIN_RADIUS) if by_hole else o.min_radius):
+            return None  # the refinement shrank it below what is searched
         return e, fit
 
     def _screen(self, im: np.ndarray, ell: Ellipse):
@@ -484,6 +489,7 @@ class TagDetector:
             return []
         hs = holes[:m]
         ab = (hs[:, 4:6] + _HOLE_INSET) / self.family.rim_inner
+        r_lo = max(r_lo, _HOLE_MIN_RADIUS / k)
         good = (ab[:, 0] >= 0.9 * r_lo) & (ab[:, 0] <= 1.15 * r_hi) & (ab[:, 1] >= 0.4 * ab[:, 0])
         for j, (hx, hy) in enumerate(hs[:, 2:4].tolist()):
             if good[j] and any(math.hypot(hx - dx, hy - dy) < r for dx, dy, r in discs):

@@ -313,6 +313,16 @@ def test_a_rim_touching_clutter_is_found_by_its_hole():
     assert extra_bits >= 8
 
 
+def test_a_disc_too_small_for_its_hole_to_start_the_fit_is_not_read_by_it():
+    """The hole of an 8 px disc is a few pixels; a fit started from its moments settled in
+    another minimum of this bench disc (seed 6, trial 31) and vouched a wrong second bit, 11 for
+    10. Discs under _HOLE_MIN_RADIUS are found by their outlines only."""
+    from hri_sim.bench.tags import iter_bench_frames, score_fourier
+
+    fr = next(f for j, f in enumerate(iter_bench_frames("fourier", footprints=(8,), trials=32, seed=6)) if j == 31)
+    assert score_fourier(DET.detect(fr.image), fr).wrong_bits == 0
+
+
 def test_holes_in_clutter_are_not_reported_where_the_surround_is_busy(monkeypatch):
     """Holes of the tag-free photos' clutter (letters in a line of text, mostly) make discs that
     the model fits; their surround rings are busy, where a card's is uniform grey, so none is
