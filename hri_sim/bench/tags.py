@@ -15,7 +15,9 @@ What is counted, per footprint:
   the detection nearest the true centre within ``max(2 px, footprint / 4)`` is the reading;
   its vouched bits are compared with the true payload's MSB-first prefix. Reported: the fraction
   of frames where the tag was found, the mean number of vouched bits (0 when not found), the
-  total number of wrong vouched bits, and the fraction of full-value decodes.
+  total number of wrong vouched bits, and the fraction of full-value decodes; and the detections
+  centred outside the true disc (false detections in a frame that holds a tag), with how many
+  of them vouched a bit.
 * AprilTag 36h11 (pupil-apriltags, ``quad_decimate=1``, one thread) and ArUco 4x4_50 (OpenCV's
   ``ArucoDetector``, default parameters): a decode is a detection of the true id whose centre is
   within the same tolerance; detections of any other id are counted as wrong ids.
@@ -289,6 +291,11 @@ class FourierScore:
         The matched detection reported the true full value.
     wrong_value : bool
         The matched detection reported a full value that is not the truth.
+    others : int
+        Detections centred outside the true disc (farther than the larger of its radius and
+        :func:`match_tolerance`): false detections in a frame that holds a tag.
+    others_with_bits : int
+        Of those, how many vouched for at least one bit.
     """
 
     found: bool
@@ -296,6 +303,8 @@ class FourierScore:
     wrong_bits: int
     full: bool
     wrong_value: bool
+    others: int = 0
+    others_with_bits: int = 0
 
 
 def _nearest(points: Sequence[tuple[float, float]], center: tuple[float, float], tol: float) -> int | None:
@@ -310,14 +319,19 @@ def _nearest(points: Sequence[tuple[float, float]], center: tuple[float, float],
 def score_fourier(detections: Sequence, frame: BenchFrame, *, family: TagFamily = DEFAULT_FAMILY) -> FourierScore:
     """Score Fourier detections against a frame's truth: the detection nearest the true centre
     within :func:`match_tolerance` is the reading; its vouched bits are compared bit by bit."""
+    reach = max(match_tolerance(frame.footprint), frame.footprint / 2.0)
+    others = [d for d in detections
+              if math.hypot(d.center[0] - frame.center[0], d.center[1] - frame.center[1]) > reach]
+    n_others, n_others_bits = len(others), sum(1 for d in others if d.bits)
     i = _nearest([d.center for d in detections], frame.center, match_tolerance(frame.footprint))
     if i is None:
-        return FourierScore(False, 0, 0, False, False)
+        return FourierScore(False, 0, 0, False, False, n_others, n_others_bits)
     d = detections[i]
     truth = "".join(str(int(b)) for b in family.bits_of(frame.value))
     wrong = sum(a != b for a, b in zip(d.bits, truth)) + max(len(d.bits) - len(truth), 0)
     return FourierScore(found=True, bits=len(d.bits), wrong_bits=int(wrong), full=d.value == frame.value,
-                        wrong_value=d.value is not None and d.value != frame.value)
+                        wrong_value=d.value is not None and d.value != frame.value,
+                        others=n_others, others_with_bits=n_others_bits)
 
 
 def score_square(detections: Sequence[tuple[float, float, int]], frame: BenchFrame) -> tuple[bool, int]:
@@ -376,6 +390,8 @@ class TagsBenchResult:
     fourier_wrong_bits: tuple[int, ...]       # total vouched bits that differ from the truth
     fourier_full: tuple[float, ...]           # fraction decoded to the true full value
     fourier_wrong_values: tuple[int, ...]     # full values reported that were not the truth
+    fourier_others: tuple[int, ...]           # detections outside the true disc (false ones in tag frames)
+    fourier_others_bits: tuple[int, ...]      # of those, how many vouched >= 1 bit
     seeded_bits: tuple[float, ...]            # mean bits the decoder vouches started at the true centre
     seeded_wrong_bits: tuple[int, ...]        # total wrong bits of those readings
     decoded: dict[str, tuple[float, ...]]     # "apriltag"/"aruco": fraction with the true id at the tag
@@ -414,7 +430,7 @@ def measure_tags(*, seed: int = 0, trials: int | None = None, quick: bool = Fals
         det = _Detectors(family)
         times: dict[str, list[float]] = {k: [] for k in MARKERS}
         n = len(fps)
-        found, bits, wrong_b, full, wrong_v, s_bits, s_wrong = (np.zeros(n) for _ in range(7))
+        found, bits, wrong_b, full, wrong_v, s_bits, s_wrong, others, others_b = (np.zeros(n) for _ in range(9))
         decoded = {k: np.zeros(n) for k in MARKERS[1:]}
         wrong_ids = {k: np.zeros(n, int) for k in MARKERS[1:]}
         counter = 0
@@ -441,6 +457,8 @@ def measure_tags(*, seed: int = 0, trials: int | None = None, quick: bool = Fals
                     wrong_b[i] += sc.wrong_bits
                     full[i] += sc.full
                     wrong_v[i] += sc.wrong_value
+                    others[i] += sc.others
+                    others_b[i] += sc.others_with_bits
                     # The decoder alone, started at the true centre and radius: what the pixels
                     # allow once the disc is found, which separates detection from decoding.
                     seeded = fit_tag(family, fr.image.astype(np.float32) / 255.0,
@@ -476,6 +494,7 @@ def measure_tags(*, seed: int = 0, trials: int | None = None, quick: bool = Fals
         fourier_found=tuple(found / t), fourier_bits=tuple(bits / t),
         fourier_wrong_bits=tuple(int(x) for x in wrong_b), fourier_full=tuple(full / t),
         fourier_wrong_values=tuple(int(x) for x in wrong_v),
+        fourier_others=tuple(int(x) for x in others), fourier_others_bits=tuple(int(x) for x in others_b),
         seeded_bits=tuple(s_bits / t), seeded_wrong_bits=tuple(int(x) for x in s_wrong),
         decoded={k: tuple(v / t) for k, v in decoded.items()},
         wrong_ids={k: tuple(int(x) for x in v) for k, v in wrong_ids.items()},
@@ -510,6 +529,8 @@ def format_tags_table(r: TagsBenchResult) -> str:
         row("Fourier: wrong vouched bits (total)", r.fourier_wrong_bits, str),
         row("Fourier: full value decoded", r.fourier_full, f2),
         row("Fourier: wrong full values (total)", r.fourier_wrong_values, str),
+        row("Fourier: other detections in the tag's frames (total)", r.fourier_others, str),
+        row("Fourier: of those, with >= 1 bit vouched", r.fourier_others_bits, str),
         row("Fourier target: mean bits, 0 wrong", r.footprints, target),
         row("Fourier decoder alone, from the true centre: mean bits", r.seeded_bits, f2),
         row("Fourier decoder alone: wrong bits (total)", r.seeded_wrong_bits, str),

@@ -40,7 +40,18 @@ def test_score_fourier_counts_vouched_and_wrong_bits_of_the_nearest_detection():
     assert s.full and not s.wrong_value and s.bits == 8 and s.wrong_bits == 0
     s = score_fourier([_det((100.5, 80.5), "11010011", 211)], fr)
     assert s.wrong_value and not s.full and s.wrong_bits == 1
-    assert score_fourier([], fr) == score_fourier([far], fr)
+    assert score_fourier([], fr) == score_fourier([far], fr)  # far from the centre, but inside the disc
+
+
+def test_score_fourier_counts_detections_outside_the_true_disc():
+    fr = _frame(value=210, footprint=16.0)  # radius 8, tolerance 4
+    inside = _det((100.5 + 6.0, 80.5), "")  # a second reading of the same disc, not a false one
+    elsewhere = _det((200.5, 80.5), "10")
+    elsewhere_no_bits = _det((100.5, 180.5), "")
+    s = score_fourier([_det((100.5, 80.5), "110"), inside, elsewhere, elsewhere_no_bits], fr)
+    assert (s.found, s.bits, s.others, s.others_with_bits) == (True, 3, 2, 1)
+    s = score_fourier([elsewhere], fr)
+    assert (s.found, s.others, s.others_with_bits) == (False, 1, 1)
 
 
 def test_score_square_needs_the_true_id_at_the_true_centre():
@@ -65,6 +76,7 @@ def test_quick_bench_end_to_end():
         assert 0 <= r.fourier_full[i] <= r.fourier_found[i] <= 1
         assert 0 <= r.fourier_bits[i] <= DEFAULT_FAMILY.payload_bits * r.fourier_found[i]
         assert r.fourier_wrong_bits[i] <= r.fourier_bits[i] * r.trials
+        assert 0 <= r.fourier_others_bits[i] <= r.fourier_others[i]
     # Square markers at 48 px through this chain are always read (the peers' published behaviour).
     assert r.decoded["apriltag"][1] == 1.0 and r.decoded["aruco"][1] == 1.0
     assert all(r.ms_per_frame[k] > 0 for k in MARKERS)
@@ -74,6 +86,7 @@ def test_quick_bench_end_to_end():
     assert _row(table, "footprint px") == ["12", "48"]
     assert _row(table, "Fourier: mean bits vouched") == [f"{x:.2f}" for x in r.fourier_bits]
     assert _row(table, "ArUco 4x4_50 decoded")[1] == "1.00"
+    assert _row(table, "Fourier: other detections in the tag's frames (total)") == [str(x) for x in r.fourier_others]
     assert _row(table, "Fourier target: mean bits, 0 wrong") == [">= 2", ">= 8"]
     ms = _row(table, "Fourier tag (hri_sim TagDetector)")[0]
     assert re.fullmatch(r"\d+\.\d", ms)
