@@ -786,10 +786,7 @@ def outline_ellipses(labels, stats, comps, out):
     hy = np.empty(4 * h_max + 2, np.float64)
     for j in range(comps.shape[0]):
         label = comps[j] + 1
-        x0 = stats[label, 0]
-        y0 = stats[label, 1]
-        bw = stats[label, 2]
-        bh = stats[label, 3]
+        x0, y0, bw, bh = stats[label, 0], stats[label, 1], stats[label, 2], stats[label, 3]
         # Row extremes, sorted by (x, y) for the chain: left ends top to bottom are not sorted by
         # x, so collect them and sort.
         n = 0
@@ -924,10 +921,7 @@ def component_holes(labels, stats, comps, min_hole, out):
     m = 0
     for j in range(comps.shape[0]):
         label = comps[j] + 1
-        x0 = stats[label, 0]
-        y0 = stats[label, 1]
-        bw = stats[label, 2]
-        bh = stats[label, 3]
+        x0, y0, bw, bh = stats[label, 0], stats[label, 1], stats[label, 2], stats[label, 3]
         if stats[label, 4] >= bw * bh:
             continue
         n_gaps = 0
@@ -1031,6 +1025,18 @@ def _mean_var(rings, r0, r1):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _angle_tables(n_angles):
+    """Cosines and sines of ``n_angles`` equally spaced angles from 0, once per batch of rings."""
+    cos_t = np.empty(n_angles)
+    sin_t = np.empty(n_angles)
+    for k in range(n_angles):
+        t = 2.0 * math.pi * k / n_angles
+        cos_t[k] = math.cos(t)
+        sin_t[k] = math.sin(t)
+    return cos_t, sin_t
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
     """Ring statistics of candidate ellipses ``E[c] = (cx, cy, a, b, angle)``.
 
@@ -1041,12 +1047,7 @@ def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
     """
     n_r = rhos.shape[0]
     rings = np.empty((n_r, n_angles))
-    cos_t = np.empty(n_angles)
-    sin_t = np.empty(n_angles)
-    for k in range(n_angles):
-        t = 2.0 * math.pi * k / n_angles
-        cos_t[k] = math.cos(t)
-        sin_t[k] = math.sin(t)
+    cos_t, sin_t = _angle_tables(n_angles)
     for c in range(E.shape[0]):
         _sample_rings(im, E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4], rhos, cos_t, sin_t, rings)
         rim_mean, worst = _mean_var(rings, 0, 1)
@@ -1065,12 +1066,7 @@ def ring_spread(im, E, rhos, n_angles, spread):
     together."""
     n_r = rhos.shape[0]
     rings = np.empty((n_r, n_angles))
-    cos_t = np.empty(n_angles)
-    sin_t = np.empty(n_angles)
-    for k in range(n_angles):
-        t = 2.0 * math.pi * k / n_angles
-        cos_t[k] = math.cos(t)
-        sin_t[k] = math.sin(t)
+    cos_t, sin_t = _angle_tables(n_angles)
     for c in range(E.shape[0]):
         _sample_rings(im, E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4], rhos, cos_t, sin_t, rings)
         spread[c] = math.sqrt(_mean_var(rings, 0, n_r)[1])
