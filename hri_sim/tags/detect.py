@@ -38,6 +38,11 @@ _HOLE_INSET = 1.75
 # other minima: on the benchmark's seeds 0-13 such starts read 13 bits at 8 px, and vouched one
 # wrong bit (seed 6), where the outlines' starts vouched none.
 _HOLE_MIN_RADIUS = 5.0
+# Least minor-to-major axis ratio of a disc's ellipse, for candidates and fits alike: a disc tilted
+# by more than about 66 degrees, beyond the 60 the detector is made for. The refinement lets a
+# fit go as far as 0.3; on the benchmark's seeds 0-13 the two fits that ended below 0.4 (0.32)
+# were of clutter, none of a tag.
+_MIN_AXIS_RATIO = 0.4
 # Radii tried around a hole's estimate, as fractions of it (its spread is about 10 %).
 _HOLE_SCALES = (0.88, 0.94, 1.0, 1.06, 1.12)
 _HOLE_SCALE_ARRAY = np.array(_HOLE_SCALES)
@@ -391,6 +396,7 @@ class TagDetector:
     def _accept(self, fit: FitResult) -> bool:
         o = self.options
         return (fit.contrast > 0 and fit.contrast_snr >= o.min_contrast_snr and fit.r2 >= o.min_r2
+                and fit.ellipse.b >= _MIN_AXIS_RATIO * fit.ellipse.a
                 and fit.surround_resid <= o.max_surround_resid and fit.sigma <= o.max_sigma
                 and self._plausible(fit.black, fit.contrast)
                 # A reading that vouches bits has passed a stricter test than this one.
@@ -440,7 +446,7 @@ class TagDetector:
         fits = np.empty((len(idx), 6))
         _kernels.outline_ellipses(labels, stats, np.ascontiguousarray(idx, np.int64), fits)
         a, b = fits[:, 3], fits[:, 4]
-        ok = (fits[:, 0] >= 5) & (a >= 0.9 * r_lo) & (a <= 1.15 * r_hi) & (b >= 0.4 * a)
+        ok = (fits[:, 0] >= 5) & (a >= 0.9 * r_lo) & (a <= 1.15 * r_hi) & (b >= _MIN_AXIS_RATIO * a)
         if not ok.any():
             return [], idx
         # Pixel centres are at +0.5. The hull runs through the outermost dark pixels, which the
@@ -490,7 +496,7 @@ class TagDetector:
         hs = holes[:m]
         ab = (hs[:, 4:6] + _HOLE_INSET) / self.family.rim_inner
         r_lo = max(r_lo, _HOLE_MIN_RADIUS / k)
-        good = (ab[:, 0] >= 0.9 * r_lo) & (ab[:, 0] <= 1.15 * r_hi) & (ab[:, 1] >= 0.4 * ab[:, 0])
+        good = (ab[:, 0] >= 0.9 * r_lo) & (ab[:, 0] <= 1.15 * r_hi) & (ab[:, 1] >= _MIN_AXIS_RATIO * ab[:, 0])
         for j, (hx, hy) in enumerate(hs[:, 2:4].tolist()):
             if good[j] and any(math.hypot(hx - dx, hy - dy) < r for dx, dy, r in discs):
                 good[j] = False

@@ -323,6 +323,17 @@ def test_a_disc_too_small_for_its_hole_to_start_the_fit_is_not_read_by_it():
     assert score_fourier(DET.detect(fr.image), fr).wrong_bits == 0
 
 
+def test_a_fit_flattened_beyond_the_tilt_a_disc_can_have_is_not_reported():
+    """In this bench frame (seed 6, 20 px, trial 27) a blob of the photo beside the tag fitted
+    as a disc squashed to b/a 0.32, some 71 degrees of tilt; a fit must keep b >= 0.4 a."""
+    from hri_sim.bench.tags import iter_bench_frames, score_fourier
+
+    fr = next(f for j, f in enumerate(iter_bench_frames("fourier", footprints=(20,), trials=28, seed=6)) if j == 27)
+    found = DET.detect(fr.image)
+    assert score_fourier(found, fr).found
+    assert len(found) == 1 and all(d.axes[1] >= 0.4 * d.axes[0] for d in found)
+
+
 def test_holes_in_clutter_are_not_reported_where_the_surround_is_busy(monkeypatch):
     """Holes of the tag-free photos' clutter (letters in a line of text, mostly) make discs that
     the model fits; their surround rings are busy, where a card's is uniform grey, so none is
