@@ -134,7 +134,10 @@ class DetectorOptions:
         Also look for discs by the hole their rim encloses in a dark component
         (:meth:`TagDetector._hole_candidates`): where dark background or clutter touches the rim,
         the component's outline is too large to screen, yet the code region is still a hole in it.
-        Such a disc is reported only where its surround is quiet (``max_hole_surround``).
+        Searched after every pyramid level's outlines, only in components whose outline read no
+        disc, never inside a disc already read, and for discs of at least 5 px radius (a smaller
+        disc's hole is too few pixels to start its fit). Such a disc is reported only where its
+        surround is quiet (``max_hole_surround``).
     max_hole_surround : float
         Largest spread of a disc's surround rings (1.2 and 1.35 radii, fitted ellipse), in units of
         the image's pixel noise, for a disc found by its hole to be reported. A card's surround is
