@@ -483,15 +483,15 @@ class TagDetector:
             # A component whose box lies inside a disc already read is its rim or a dark ring of
             # its payload (a box of clutter joining the rim to another disc reaches beyond it).
             # Plain loops: there are a few components and discs, too few for array calls to pay.
-            keep = []
+            searched = []
             for c, (x, y, bw, bh) in zip(comps.tolist(), stats[comps + 1, :4].tolist()):
                 cx, cy, half = x + 0.5 * bw, y + 0.5 * bh, 0.5 * max(bw, bh)
                 if c not in read and not any(math.hypot(cx - dx, cy - dy) < r and half <= 1.2 * r
                                              for dx, dy, r in discs):
-                    keep.append(c)
-            if not keep:
+                    searched.append(c)
+            if not searched:
                 return []
-            comps = np.array(keep, np.int64)
+            comps = np.array(searched, np.int64)
         holes = np.empty((len(comps), 7))
         m = _kernels.component_holes(labels, stats, np.ascontiguousarray(comps, np.int64), 4.0, holes)
         if m == 0:
