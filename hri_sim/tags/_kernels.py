@@ -632,10 +632,46 @@ def _damped_step(H, g, lam, step):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _project_out(X, Xt, p, Jt, m, n, G, c, w):
+    """Replace each of the first ``m`` rows of ``Jt`` (Jacobian columns, transposed) by its
+    residual after least squares on the ``p`` columns of ``X``: ``J - X (X^T X)^-1 X^T J``.
+    ``Xt``, ``G``, ``c``, ``w`` are work arrays. False when ``X^T X`` is not numerically positive
+    definite."""
+    for i in range(n):
+        for j in range(p):
+            Xt[j, i] = X[i, j]
+    _gram(Xt, p, n, G)
+    if not _cholesky(G, 1e-13):
+        return False
+    for k in range(m):
+        row = Jt[k]
+        for j in range(p):
+            c[j] = _dot(Xt[j], row, n)
+        _cholesky_substitute(G, c, w)
+        for j in range(p):
+            wj = w[j]
+            xr = Xt[j]
+            for i in range(n):
+                row[i] -= xr[i] * wj
+    return True
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_max, s_lo, s_hi, log_s0,
-                    s_scale, one_blur_spread, log_sigma_lo, log_sigma_hi, k_max):
+                    s_scale, one_blur_spread, log_sigma_lo, log_sigma_hi, k_max, project):
     """Levenberg–Marquardt on the first ``n_free`` entries of ``p`` (updated in place), with the
-    linear coefficients solved at every trial. See ``decode.refine``."""
+    linear coefficients solved at every trial. See ``decode.refine``.
+
+    With ``project`` the Gauss-Newton matrix is built from the Jacobian's part that the design
+    cannot absorb (variable projection): the true curvature of the residual once the linear
+    coefficients are solved again. Without it, the Jacobian at fixed coefficients overstates the
+    curvature along the valley where the radius trades against the blur and the amplitudes, and
+    the steps crawl along it (on a clean 16 px disc, 8 iterations reached a blur of 0.879 px where
+    the truth was 0.850; projected, one iteration reached 0.856). The detector's first refinement
+    of a candidate does not project: on discs of a few pixels the longer steps leave the
+    candidate's basin (seed 0 at 12 px found 0.65 of the discs instead of 0.90), and elsewhere
+    the bits read were the same. The full fits of readings (``decode._reading_refit``) do.
+    """
     n = xs.shape[0]
     n_cols = 3 + table.shape[2]
     X = np.empty((n, n_cols))
@@ -643,6 +679,10 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
     r = np.empty(n)
     J = np.empty((n, 8))
     Jt = np.empty((8, n))
+    Xt = np.empty((n_cols, n))
+    G_x = np.empty((n_cols, n_cols))
+    c_x = np.empty(n_cols)
+    w_x = np.empty(n_cols)
     b1 = np.empty(n_cols)
     r1 = np.empty(n)
     n_r = table.shape[1]
@@ -666,12 +706,24 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
     gain = 0.0
     for _ in range(iterations):
         cx, cy, a, b, ang, k1, k2, sg = ellipse_of(p)
+        # The Jacobian is taken in the canonical parameters (a >= b, angle wrapped), so the
+        # parameters stepped must be those: a near-round disc's axes cross during the fit.
+        p[2] = a
+        p[3] = b
+        p[4] = ang
+        p[6] = k1
+        p[7] = k2
         _fill_jacobian(d_rho, d_logs, a, b, ang, k1, k2, sg, beta, cur[0], cur[1], cur[2], cur[3], tally, s_lo,
                        s_hi, log_s0, s_scale, one_blur_spread, J)
         # Gauss-Newton normal equations, each entry one contiguous dot product.
         for q in range(n):
             for i in range(n_free):
                 Jt[i, q] = J[q, i]
+        # With ``project``, variable projection (Kaufman's form): the linear coefficients are
+        # solved again at every trial, so only the part of each Jacobian column that the design
+        # cannot absorb moves the residual.
+        if project and not _project_out(X, Xt, n_cols, Jt, n_free, n, G_x, c_x, w_x):
+            break
         _gram(Jt, n_free, n, H)
         for i in range(n_free):
             g[i] = _dot(Jt[i], r, n)

@@ -53,6 +53,12 @@ _WILD_Z = 5.0
 _THIN_RIM = 0.75
 # Starts (radius factor, blur factor) from which small discs are also refined.
 _SMALL_DISC_STARTS = ((1.1, 0.5), (0.9, 0.5))
+# Where a bit's linearised likelihood ratio lies within fit_tag's full_fit_band of what it needs,
+# the rivals that differ there are fitted in full, the best ones first, at most this many (the
+# next one's linearised residual then bounds the rest).
+_RIVAL_REFITS = 3
+# Levenberg-Marquardt iterations of such a fit (variable projection: it converges in a few).
+_REFIT_ITERATIONS = 8
 # Residual increase (in units of the noise variance) beyond which a blur is ruled out.
 _BLUR_MARGIN = 9.0
 # Normalised blur widths tabulated (Gaussian sigma in units of the disc radius).
@@ -291,7 +297,7 @@ def refine(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, *, iteratio
     _kernels.refine_geometry(basis_table(family), d_rho, d_logs, np.ascontiguousarray(xs, float),
                              np.ascontiguousarray(ys, float), np.ascontiguousarray(y, float), p,
                              8 if perspective else 6, int(iterations), *_TABLE_AXES, math.log(0.2), math.log(6.0),
-                             0.5)
+                             0.5, False)
     return _from_params(p)
 
 
@@ -318,21 +324,78 @@ def _reading_gram(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, beta
     return G
 
 
-def _reading_rss(family: TagFamily, xs, ys, y, fits, grams: dict, n_read: int, m: int) -> np.ndarray | None:
+def _reading_rss(family: TagFamily, xs, ys, y, fits, grams: dict, n_read: int, m: int):
     """Each reading's least residual over ``fits`` (:func:`hri_sim.tags._kernels.reading_rss` of
-    each fit's :func:`_reading_gram`, those in ``grams`` by the fit's id reused), or None where
-    some fit's cannot be evaluated (an explanation that cannot be evaluated is not ruled out)."""
+    each fit's :func:`_reading_gram`, those in ``grams`` by the fit's id reused) and the index of
+    the fit that gave it, or None where some fit's cannot be evaluated (an explanation that cannot
+    be evaluated is not ruled out)."""
     rss = np.full(1 << n_read, np.inf)
+    where = np.zeros(1 << n_read, np.int64)
     out = np.empty(1 << n_read)
-    for f in fits:
+    for i, f in enumerate(fits):
         _, sg, b, _, _, _, ef = f
         G = grams.get(id(f))
         if G is None:
             G = _reading_gram(family, xs, ys, y, ef, sg, b, m)
         if not _kernels.reading_rss(G, len(b), n_read, m, 1.0 / family.grey, out):
             return None
+        better = out < rss
+        where[better] = i
         np.minimum(rss, out, out=rss)
-    return rss if np.isfinite(rss).all() else None
+    return (rss, where) if np.isfinite(rss).all() else None
+
+
+@lru_cache(maxsize=32)
+def _reading_tables(family: TagFamily, code: int, n_read: int):
+    """The model of one reading as a one-column table (and its derivative tables): the grey
+    indicator plus each "on" harmonic of the reading's ``n_read`` bits, in units of the contrast
+    (the model :func:`hri_sim.tags._kernels.reading_rss` scores, further harmonics left out)."""
+    w = np.array([((code >> (n_read - 1 - k)) & 1) / family.grey for k in range(n_read)])
+    out = []
+    for t in _column_major_tables(family):
+        one = t[0].copy()
+        for k in range(n_read):
+            if w[k]:
+                one += w[k] * t[1 + k]
+        one = one[..., None]
+        one.setflags(write=False)
+        out.append(one)
+    return tuple(out)
+
+
+@lru_cache(maxsize=8)
+def _column_major_tables(family: TagFamily) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`basis_table` and its derivative tables with the column first: ``(1 + bits, S, rho)``
+    contiguous, so that a reading's combination of columns is a few contiguous additions."""
+    out = []
+    for t in (basis_table(family), *_derivative_tables(family)):
+        c = np.ascontiguousarray(np.moveaxis(t, 2, 0))
+        c.setflags(write=False)
+        out.append(c)
+    return tuple(out)
+
+
+def _reading_refit(family: TagFamily, xs, ys, y, code: int, n_read: int, ell: Ellipse, sigma: float,
+                   perspective: bool) -> float:
+    """Least residual of reading ``code`` of ``n_read`` bits with its geometry and blur fitted,
+    not linearised: Levenberg–Marquardt from ``(ell, sigma)`` on the reading's own model (the
+    plane, the contrast and the geometry free, each bit's harmonic tied to 0 or 1 times the
+    contrast, further harmonics left out), with the linear coefficients projected out so that it
+    converges in a few iterations. A negative contrast explains nothing: then the residual of the
+    plane alone."""
+    table, d_rho, d_logs = _reading_tables(family, code, n_read)
+    xs, ys, y = (np.ascontiguousarray(v, float) for v in (xs, ys, y))
+    p = _params(ell, sigma)
+    _kernels.refine_geometry(table, d_rho, d_logs, xs, ys, y, p, 8 if perspective else 6, _REFIT_ITERATIONS,
+                             *_TABLE_AXES, math.log(0.2), math.log(6.0), 0.5, True)
+    e, sg = _from_params(p)
+    X = np.empty((len(xs), 4))
+    rho = np.empty(len(xs))
+    _kernels.design_matrix(table, xs, ys, *_geometry_args(e), float(sg), *_TABLE_AXES, X, rho)
+    beta, resid, _ = _solve(X, y)
+    if not beta[3] > 0:
+        _, resid, _ = _solve(X, y, 3)
+    return float(resid @ resid)
 
 
 def _covariance(G: np.ndarray, p: int, m: int) -> np.ndarray:
@@ -383,7 +446,8 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             sigmas: tuple[float, ...] = (0.45, 0.9, 1.6),
             z_vouch: float = 2.5, llr_vouch: float = 9.0, noise_inflation: float = 1.1,
             min_response: float = 0.12, min_r2: float = 0.86,
-            refine_geometry: bool = True, prescreen=None) -> FitResult | None:
+            refine_geometry: bool = True, prescreen=None,
+            full_fit_band: tuple[float, float] | None = (0.5, 1.5)) -> FitResult | None:
     """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1], or uint8 read as
     /255) and read its bits.
 
@@ -417,6 +481,15 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     both 0 and 1: if that is the MSB or the next bit, if two or more are, or if any amplitude
     lies more than five standard errors beyond [0, 1], the disc is not read at all; if it is one
     later, less determined harmonic, the reading stops before it.
+
+    The likelihood ratios are those of readings whose geometry is linearised about each plausible
+    fit, and near a threshold that can be off either way: on small discs the best rival's
+    geometry step may leave the region where the linearisation holds (a ratio of 20 can be 2 in
+    full), and it can also understate a rival's residual. So where a bit's linearised ratio lies
+    within ``full_fit_band`` (``(low, high)``) times what the bit needs (the larger of the two
+    thresholds above), the most likely reading and the best rivals that differ there are fitted
+    in full (:func:`_reading_refit`, each from the plausible fit that explained it best) and
+    their residuals decide; ``None`` keeps the linearised ratios everywhere.
 
     ``prescreen``, if given, is called as ``prescreen(black, contrast, sigma)`` (image units, px)
     on the refined geometry, before the costlier checks; where it returns False the fit stops and
@@ -534,8 +607,9 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     if one_late:
         n_read = min(n_read, first_bad)
     consistent = (one_late or not bad.any()) and r2 >= min_r2
-    rss = _reading_rss(family, sx, sy, sv, plausible, grams, n_read, m) if consistent and n_read > 0 else None
-    if rss is not None:
+    scored = _reading_rss(family, sx, sy, sv, plausible, grams, n_read, m) if consistent and n_read > 0 else None
+    if scored is not None:
+        rss, where = scored
         rss *= len(y) / len(sv)
         codes = np.arange(1 << n_read)
         # The most likely reading, and for each bit the best reading that differs there: their
@@ -547,10 +621,38 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         # union bound keeps the chance that noise alone lets one of them lose by the threshold
         # the same for any n_read, if the threshold grows by ln 2 for each further bit.
         threshold = llr_vouch + (n_read - 1) * math.log(2.0)
+        needed = max(threshold, 2.0 * z_vouch ** 2)
+        band_lo, band_hi = full_fit_band if full_fit_band is not None else (0.0, 0.0)
+        refits: dict[int, float] = {}
+
+        def refit(code: int) -> float:
+            # A reading's residual with its geometry fitted, from the plausible fit that
+            # explained it best, on the same pixels and scale as ``rss``.
+            if code not in refits:
+                f = plausible[int(where[code])]
+                refits[code] = _reading_refit(family, sx, sy, sv, code, n_read, f[6], f[1],
+                                              perspective) * (len(y) / len(sv))
+            return refits[code]
+
         for k in range(n_read):
             bit = (ml >> (n_read - 1 - k)) & 1
             flipped = ((codes >> (n_read - 1 - k)) & 1) != bit
             llr = (float(rss[flipped].min()) - float(rss[ml])) / max(denom, 1e-300)
+            if band_lo * needed <= llr < band_hi * needed:
+                # Near the threshold the linearised ratio would decide the bit, and it can be off
+                # either way (the best rival's geometry step leaves the region where the
+                # linearisation holds): the most likely reading and its best rivals are fitted in
+                # full, and their residuals decide.
+                rival = math.inf
+                for c in np.flatnonzero(flipped)[np.argsort(rss[flipped])][:_RIVAL_REFITS]:
+                    if rss[c] >= rival:
+                        break
+                    rival = min(rival, refit(int(c)))
+                else:
+                    rest = np.sort(rss[flipped])
+                    if len(rest) > _RIVAL_REFITS:
+                        rival = min(rival, float(rest[_RIVAL_REFITS]))
+                llr = (rival - refit(ml)) / max(denom, 1e-300)
             z = math.sqrt(max(llr, 0.0) / 2.0)  # half the two readings' distance, in noise units
             if not (llr >= threshold and z >= z_vouch):
                 break

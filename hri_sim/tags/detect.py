@@ -101,6 +101,15 @@ class DetectorOptions:
     noise_inflation : float
         Factor on the least-squares standard errors that accounts for correlated errors (JPEG
         blocks, a slightly wrong blur or centre) which the per-pixel residual underestimates.
+    full_fit_band : (float, float) or None
+        Where a bit's likelihood ratio, computed with each reading's geometry linearised, lies
+        within ``(low, high)`` times what the bit needs, the most likely reading and its best
+        rivals are fitted in full and their residuals decide
+        (:func:`hri_sim.tags.decode.fit_tag`). On the benchmark (seeds 0 and 1, and the
+        environments' frames) the full fit disagreed with the linearised ratio on 17 % of the
+        bits it would have vouched at 1-1.5 times the need and on 0.3 % of those at 1.5-4 times
+        (once at 20 against 2); and 12 % of those at 0.5-1 times passed in full. ``None`` keeps
+        the linearised ratios (faster: about 0.6 ms less per 160x120 frame of the environments).
     min_contrast_snr : float
         Smallest rim-to-grey contrast, in units of the fit's residual noise, to report a disc.
     min_r2 : float
@@ -165,6 +174,7 @@ class DetectorOptions:
     quick_retry_radii: tuple[float, ...] = (0.94,)
     hole_candidates: bool = True
     max_hole_surround: float = 2.0
+    full_fit_band: tuple[float, float] | None = (0.5, 1.5)
 
     def __post_init__(self) -> None:
         def bad(name, value, allowed):
@@ -187,6 +197,13 @@ class DetectorOptions:
         if not (isinstance(radii, tuple) and all(
                 isinstance(k, (int, float)) and not isinstance(k, bool) and 0.5 <= k <= 1.5 for k in radii)):
             bad("quick_retry_radii", radii, "a tuple of numbers in [0.5, 1.5] (fractions of the radius), or ()")
+        band = self.full_fit_band
+        if band is not None and not (
+                isinstance(band, tuple) and len(band) == 2
+                and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in band)
+                and 0 <= band[0] <= band[1]):
+            bad("full_fit_band", band, "None or a tuple (low, high) of finite numbers with 0 <= low <= high "
+                "(multiples of the likelihood ratio a bit needs)")
         if not isinstance(self.hole_candidates, bool):
             bad("hole_candidates", self.hole_candidates, "True or False")
         for name in ("min_r2", "max_surround_resid", "min_quick_r2"):
@@ -198,7 +215,7 @@ class DetectorOptions:
         """The keyword arguments of :func:`hri_sim.tags.decode.fit_tag` that these options set
         (how bits are vouched), for fitting a disc as the detector would."""
         return {"z_vouch": self.z_vouch, "llr_vouch": self.llr_vouch, "noise_inflation": self.noise_inflation,
-                "min_r2": self.min_r2}
+                "min_r2": self.min_r2, "full_fit_band": self.full_fit_band}
 
 
 # A candidate whose quick fit explains at least this much of its window, though less than

@@ -286,3 +286,67 @@ def test_no_tag_free_photo_yields_a_detection_with_an_impossible_amplitude():
             assert d.bits or excursion_z(np.array(d.spectrum), np.array(d.spectrum_std)) <= det.options.max_excursion_z
         rejected += len(loose) - len(kept)
     assert rejected >= 1
+
+
+def _clean_disc(value: int, footprint: float, sigma: float, center=(24.23, 23.83), size: int = 48, ss: int = 8):
+    """A disc blurred by an exact Gaussian of ``sigma`` px and sampled at pixel centres, in
+    [0.1, 0.9]: the decoder's model with nothing left out."""
+    import cv2
+
+    g = (np.arange(size * ss) + 0.5) / ss
+    X, Y = np.meshgrid(g, g)
+    hi = DEFAULT_FAMILY.profile(value, np.hypot(X - center[0], Y - center[1]) / (footprint / 2))
+    b = cv2.GaussianBlur(hi, (0, 0), sigma * ss)
+    # Pixel centres lie halfway between two fine samples.
+    im = 0.5 * (b[ss // 2 - 1::ss, ss // 2 - 1::ss] + b[ss // 2::ss, ss // 2::ss])
+    return im * 0.8 + 0.1
+
+
+def test_projected_refinement_converges_along_the_radius_blur_valley():
+    """Started 6 % too blurred on a clean 16 px disc, the refinement with the linear coefficients
+    projected out reaches the true blur within 1 % in two iterations; at fixed coefficients the
+    steps crawl along the valley where the radius trades against the blur and the amplitudes."""
+    from hri_sim.tags import _kernels
+    from hri_sim.tags.decode import WINDOW, _TABLE_AXES, _derivative_tables, _window_pixels, basis_table
+
+    truth = Ellipse(24.23, 23.83, 8.0, 8.0, 0.0)
+    im = _clean_disc(0b10110010, 16.0, 0.85)
+    xs, ys, y = _window_pixels(im, truth, WINDOW)
+    d_rho, d_logs = _derivative_tables(DEFAULT_FAMILY)
+
+    def refined(project, iterations):
+        p = _params(truth, 0.9)
+        _kernels.refine_geometry(basis_table(DEFAULT_FAMILY), d_rho, d_logs, xs, ys, y, p, 6, iterations,
+                                 *_TABLE_AXES, math.log(0.2), math.log(6.0), 0.5, project)
+        return _from_params(p)
+
+    ell, sigma = refined(True, 2)
+    assert abs(sigma / 0.85 - 1) < 0.01 and abs(ell.a - 8.0) < 0.02
+    _, crawled = refined(False, 2)
+    assert abs(crawled / 0.85 - 1) > 0.02
+
+
+def test_a_reading_fitted_in_full_converges_and_ranks_the_truth_first():
+    """The full fit of one reading (its bits tied, plane, contrast, geometry and blur free): from
+    two different starts near a clean disc it reaches the same residual, never more than at its
+    start, and the true reading leaves the least residual of all."""
+    from hri_sim.tags.decode import WINDOW, _reading_refit, _rss, _reading_tables, _window_pixels
+    from hri_sim.tags import _kernels
+    from hri_sim.tags.decode import _TABLE_AXES, _geometry_args
+
+    value, n_read = 0b10110010, 4
+    truth = Ellipse(24.23, 23.83, 8.0, 8.0, 0.0)
+    im = _clean_disc(value, 16.0, 0.85)
+    xs, ys, y = _window_pixels(im, truth, WINDOW)
+    code = value >> (8 - n_read)
+    starts = [(Ellipse(24.5, 23.6, 8.3, 8.1, 0.2), 0.95), (Ellipse(24.0, 24.0, 7.7, 7.8, -0.4), 0.75)]
+    got = [_reading_refit(DEFAULT_FAMILY, xs, ys, y, code, n_read, e, s, False) for e, s in starts]
+    assert math.isclose(got[0], got[1], rel_tol=1e-3, abs_tol=1e-9)
+    for (e, s), v in zip(starts, got):
+        table = _reading_tables(DEFAULT_FAMILY, code, n_read)[0]
+        X, rho = np.empty((len(xs), 4)), np.empty(len(xs))
+        _kernels.design_matrix(table, xs, ys, *_geometry_args(e), float(s), *_TABLE_AXES, X, rho)
+        assert v <= _rss(X, y) + 1e-12
+    others = [_reading_refit(DEFAULT_FAMILY, xs, ys, y, c, n_read, truth, 0.85, False)
+              for c in range(1 << n_read) if c != code]
+    assert min(others) > 10 * max(got[0], 1e-8)

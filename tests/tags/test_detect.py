@@ -190,6 +190,28 @@ def test_bad_options_are_named():
         TagDetector(hole_candidates=1)
     with pytest.raises(ValueError, match="max_hole_surround"):
         TagDetector(max_hole_surround=0.0)
+    for band in ((1.5, 0.5), (0.5,), [0.5, 1.5], (-1.0, 1.0), (0.5, float("inf")), (True, 2.0)):
+        with pytest.raises(ValueError, match="full_fit_band"):
+            TagDetector(full_fit_band=band)
+    assert TagDetector(full_fit_band=None).options.full_fit_band is None
+
+
+def test_near_the_threshold_the_full_fit_of_the_readings_decides():
+    """Where a bit's linearised likelihood ratio is near what it needs, the readings are fitted in
+    full and decide. On the bench's 16 px discs of seed 0 that vouches a bit more on some discs
+    (the linearisation had understated the rival's residual) and a bit less on others (it had
+    overstated it); none is wrong either way, and without the band nothing changes."""
+    from hri_sim.bench.tags import iter_bench_frames, score_fourier
+
+    full, linear = TagDetector(), TagDetector(full_fit_band=None)
+    more = fewer = 0
+    for fr in iter_bench_frames("fourier", footprints=(16,), trials=40, seed=0):
+        a, b = score_fourier(full.detect(fr.image), fr), score_fourier(linear.detect(fr.image), fr)
+        assert a.wrong_bits == 0 and b.wrong_bits == 0
+        assert a.found == b.found
+        more += a.bits > b.bits
+        fewer += a.bits < b.bits
+    assert more >= 3 and fewer >= 1, (more, fewer)
 
 
 def test_a_contour_too_large_is_screened_again_at_smaller_radii():
