@@ -106,10 +106,10 @@ class DetectorOptions:
         within ``(low, high)`` times what the bit needs, the most likely reading and its best
         rivals are fitted in full and their residuals decide
         (:func:`hri_sim.tags.decode.fit_tag`). On the benchmark (seeds 0 and 1, and the
-        environments' frames) the full fit disagreed with the linearised ratio on 17 % of the
-        bits it would have vouched at 1-1.5 times the need and on 0.3 % of those at 1.5-4 times
-        (once at 20 against 2); and 12 % of those at 0.5-1 times passed in full. ``None`` keeps
-        the linearised ratios (faster: about 0.6 ms less per 160x120 frame of the environments).
+        environments' frames) the full fit turned down 38 of the 229 bits the linearised ratio
+        vouched at 1-1.5 times the need and 3 of the 722 at 1.5-4 times (one of 20 against 2),
+        and passed 34 of the 294 it turned down at 0.5-1 times. ``None`` keeps the linearised
+        ratios (faster: about 0.5 ms less per 160x120 frame of the environments).
     min_contrast_snr : float
         Smallest rim-to-grey contrast, in units of the fit's residual noise, to report a disc.
     min_r2 : float
