@@ -307,7 +307,13 @@ def test_projected_refinement_converges_along_the_radius_blur_valley():
     projected out reaches the true blur within 1 % in two iterations; at fixed coefficients the
     steps crawl along the valley where the radius trades against the blur and the amplitudes."""
     from hri_sim.tags import _kernels
-    from hri_sim.tags.decode import WINDOW, _TABLE_AXES, _derivative_tables, _window_pixels, basis_table
+    from hri_sim.tags.decode import (
+        _TABLE_AXES,
+        WINDOW,
+        _derivative_tables,
+        _window_pixels,
+        basis_table,
+    )
 
     truth = Ellipse(24.23, 23.83, 8.0, 8.0, 0.0)
     im = _clean_disc(0b10110010, 16.0, 0.85)
@@ -330,9 +336,16 @@ def test_a_reading_fitted_in_full_converges_and_ranks_the_truth_first():
     """The full fit of one reading (its bits tied, plane, contrast, geometry and blur free): from
     two different starts near a clean disc it reaches the same residual, never more than at its
     start, and the true reading leaves the least residual of all."""
-    from hri_sim.tags.decode import WINDOW, _reading_refit, _rss, _reading_tables, _window_pixels
     from hri_sim.tags import _kernels
-    from hri_sim.tags.decode import _TABLE_AXES, _geometry_args
+    from hri_sim.tags.decode import (
+        _TABLE_AXES,
+        WINDOW,
+        _geometry_args,
+        _reading_refit,
+        _reading_tables,
+        _rss,
+        _window_pixels,
+    )
 
     value, n_read = 0b10110010, 4
     truth = Ellipse(24.23, 23.83, 8.0, 8.0, 0.0)
