@@ -345,11 +345,12 @@ def _reading_rss(family: TagFamily, xs, ys, y, fits, grams: dict, n_read: int, m
     return (rss, where) if np.isfinite(rss).all() else None
 
 
-@lru_cache(maxsize=32)
+@lru_cache(maxsize=16)
 def _reading_tables(family: TagFamily, code: int, n_read: int):
     """The model of one reading as a one-column table (and its derivative tables): the grey
     indicator plus each "on" harmonic of the reading's ``n_read`` bits, in units of the contrast
-    (the model :func:`hri_sim.tags._kernels.reading_rss` scores, further harmonics left out)."""
+    (the model :func:`hri_sim.tags._kernels.reading_rss` scores, further harmonics left out).
+    Kept for the last few readings (250 kB each): a card in view is read frame after frame."""
     w = np.array([((code >> (n_read - 1 - k)) & 1) / family.grey for k in range(n_read)])
     out = []
     for t in _column_major_tables(family):
