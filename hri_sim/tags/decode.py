@@ -25,7 +25,7 @@ import numpy as np
 from hri_sim.tags import _kernels
 from hri_sim.tags.family import TagFamily
 
-__all__ = ["Ellipse", "FitResult", "fit_tag", "basis_table", "excursion_z"]
+__all__ = ["Ellipse", "FitResult", "fit_tag", "basis_table", "excursion_z", "check_full_fit_band"]
 
 # Normalised radius sampled by the model tables, and the outer radius of the fitted window.
 _RHO_MAX = 1.6
@@ -345,6 +345,18 @@ def _reading_rss(family: TagFamily, xs, ys, y, fits, grams: dict, n_read: int, m
     return (rss, where) if np.isfinite(rss).all() else None
 
 
+def check_full_fit_band(band, *, owner: str = "") -> None:
+    """Raise ValueError unless ``band`` is None or ``(low, high)``, finite, ``0 <= low <= high``
+    (multiples of the likelihood ratio a bit needs; see :func:`fit_tag`)."""
+    if band is None:
+        return
+    if not (isinstance(band, tuple) and len(band) == 2
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in band)
+            and 0 <= band[0] <= band[1]):
+        raise ValueError(f"{owner}full_fit_band must be None or a tuple (low, high) of finite numbers with "
+                         f"0 <= low <= high (multiples of the likelihood ratio a bit needs), got {band!r}")
+
+
 @lru_cache(maxsize=16)
 def _reading_tables(family: TagFamily, code: int, n_read: int):
     """The model of one reading as a one-column table (and its derivative tables): the grey
@@ -499,6 +511,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     Returns ``None`` where the window leaves the image or the model is degenerate there.
     """
     n = family.payload_bits
+    check_full_fit_band(full_fit_band, owner="fit_tag: ")
     if not all(math.isfinite(v) for v in (ell.cx, ell.cy, ell.a, ell.b, ell.angle, ell.k1, ell.k2)) or ell.a <= 0 \
             or ell.b <= 0:
         raise ValueError(f"fit_tag: ell must have finite fields and positive axes, got {ell!r}")

@@ -23,7 +23,14 @@ import numpy as np
 
 from hri_sim._checks import check_number
 from hri_sim.tags import _kernels
-from hri_sim.tags.decode import Ellipse, FitResult, excursion_z, fit_tag, quick_fit
+from hri_sim.tags.decode import (
+    Ellipse,
+    FitResult,
+    check_full_fit_band,
+    excursion_z,
+    fit_tag,
+    quick_fit,
+)
 from hri_sim.tags.detection import TagDetection
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 
@@ -197,13 +204,7 @@ class DetectorOptions:
         if not (isinstance(radii, tuple) and all(
                 isinstance(k, (int, float)) and not isinstance(k, bool) and 0.5 <= k <= 1.5 for k in radii)):
             bad("quick_retry_radii", radii, "a tuple of numbers in [0.5, 1.5] (fractions of the radius), or ()")
-        band = self.full_fit_band
-        if band is not None and not (
-                isinstance(band, tuple) and len(band) == 2
-                and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in band)
-                and 0 <= band[0] <= band[1]):
-            bad("full_fit_band", band, "None or a tuple (low, high) of finite numbers with 0 <= low <= high "
-                "(multiples of the likelihood ratio a bit needs)")
+        check_full_fit_band(self.full_fit_band, owner="TagDetector: ")
         if not isinstance(self.hole_candidates, bool):
             bad("hole_candidates", self.hole_candidates, "True or False")
         for name in ("min_r2", "max_surround_resid", "min_quick_r2"):
