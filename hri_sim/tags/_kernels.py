@@ -660,7 +660,9 @@ def _project_out(X, Xt, p, Jt, m, n, G, c, w):
 def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_max, s_lo, s_hi, log_s0,
                     s_scale, one_blur_spread, log_sigma_lo, log_sigma_hi, k_max, project):
     """Levenberg–Marquardt on the first ``n_free`` entries of ``p`` (updated in place), with the
-    linear coefficients solved at every trial. See ``decode.refine``.
+    linear coefficients solved at every trial. See ``decode.refine``. Returns the final residual
+    sum of squares and the coefficient of the fourth column (the contrast), or ``(-1, 0)`` where
+    the first least-squares solve fails (``p`` is then left as it was).
 
     With ``project`` the Gauss-Newton matrix is built from the Jacobian's part that the design
     cannot absorb (variable projection): the true curvature of the residual once the linear
@@ -697,7 +699,7 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
                  X)
     cost = least_squares(X, y, n_cols, beta, r)
     if cost < 0:
-        return
+        return -1.0, 0.0
     lam = 1e-3
     H = np.empty((n_free, n_free))
     g = np.empty(n_free)
@@ -768,6 +770,7 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
                 small = False
         if not improved or (small and gain < 1e-4):
             break
+    return cost, beta[3]
 
 
 @njit(cache=True, fastmath=False, nogil=True)

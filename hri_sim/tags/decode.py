@@ -399,8 +399,11 @@ def _reading_refit(family: TagFamily, xs, ys, y, code: int, n_read: int, ell: El
     table, d_rho, d_logs = _reading_tables(family, code, n_read)
     xs, ys, y = (np.ascontiguousarray(v, float) for v in (xs, ys, y))
     p = _params(ell, sigma)
-    _kernels.refine_geometry(table, d_rho, d_logs, xs, ys, y, p, 8 if perspective else 6, _REFIT_ITERATIONS,
-                             *_TABLE_AXES, math.log(0.2), math.log(6.0), 0.5, True)
+    cost, contrast = _kernels.refine_geometry(table, d_rho, d_logs, xs, ys, y, p, 8 if perspective else 6,
+                                              _REFIT_ITERATIONS, *_TABLE_AXES, math.log(0.2), math.log(6.0), 0.5,
+                                              True)
+    if cost >= 0 and contrast > 0:
+        return float(cost)
     e, sg = _from_params(p)
     X = np.empty((len(xs), 4))
     rho = np.empty(len(xs))
