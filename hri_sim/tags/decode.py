@@ -660,15 +660,15 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
                 # either way (the best rival's geometry step leaves the region where the
                 # linearisation holds): the most likely reading and its best rivals are fitted in
                 # full, and their residuals decide.
+                order = np.flatnonzero(flipped)[np.argsort(rss[flipped])]
                 rival = math.inf
-                for c in np.flatnonzero(flipped)[np.argsort(rss[flipped])][:_RIVAL_REFITS]:
+                for c in order[:_RIVAL_REFITS]:
                     if rss[c] >= rival:
                         break
                     rival = min(rival, refit(int(c)))
                 else:
-                    rest = np.sort(rss[flipped])
-                    if len(rest) > _RIVAL_REFITS:
-                        rival = min(rival, float(rest[_RIVAL_REFITS]))
+                    if len(order) > _RIVAL_REFITS:
+                        rival = min(rival, float(rss[order[_RIVAL_REFITS]]))
                 llr = (rival - refit(ml)) / max(denom, 1e-300)
             z = math.sqrt(max(llr, 0.0) / 2.0)  # half the two readings' distance, in noise units
             if not (llr >= threshold and z >= z_vouch):
