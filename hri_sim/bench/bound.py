@@ -6,30 +6,43 @@ harmonic, and gain and blur are linear. So on the frame of trial *j* at footprin
 scene as :func:`hri_sim.bench.tags.measure_tags`) the noise-free image of every payload is known
 exactly, by rendering each bit's harmonic alone through the same pose, gain and blur. The ideal
 reader works on the decoder's window (pixels within 1.3 disc radii of the true centre) and on the
-frame's real noise (the degraded frame minus the noise-free one: sensor noise, 8-bit rounding,
-JPEG). It scores every payload by its residual, takes the most likely one and vouches its bits
-MSB first with the decoder's rule (:func:`hri_sim.tags.decode.fit_tag`): bit *k* when every
-payload that differs there is less likely by ``llr_vouch + (n - 1) ln 2`` (here *n* is the whole
-payload) and the two lie ``2 z_vouch`` noise units apart, at the true noise level.
+frame's real error (the degraded frame minus the noise-free one: sensor noise, 8-bit rounding,
+JPEG). It scores every payload, takes the most likely one and vouches its bits MSB first with the
+decoder's rule (:func:`hri_sim.tags.decode.fit_tag`): bit *k* when every payload that differs
+there is less likely by ``llr_vouch + (n - 1) ln 2`` and the two lie ``2 z_vouch`` noise units
+apart. As in the decoder, *n* is the number of harmonics the blur leaves (a transfer of at least
+0.12 under the chain's optics and pixel aperture at the disc's mean radius), or ``k + 1`` for
+the bit ``k`` if that is more.
 
-Two readers are measured:
+Four readers are measured, every combination of what they know of the geometry and of the error:
 
 * **known**: the pose, blur, gain, offset and background are known; only the bits are not.
 * **nuisance**: the offset, a plane, the contrast, the centre, the scale, the tilt, its axis and
   the blur are unknown too, linearised at the truth (their derivatives, by rendering, are
   projected out of the pixels and of every payload's image).
+* **white** error: Gaussian, independent from pixel to pixel, with the variance measured on the
+  frame's window (what the decoder assumes).
+* **calibrated** error: JPEG quantises the disc's own block transform, so its error lies along
+  the harmonics far more than white noise of the same variance would. These readers know the
+  error's real mean and covariance along the harmonics at the true payload, from
+  ``calibration_samples`` draws of the sensor noise pushed through the chain's rounding and JPEG
+  (on the 8x8-aligned blocks that hold the window, which JPEG quantises as it does in the whole
+  frame), and score each payload by its Mahalanobis distance in the harmonics' coefficients.
 
-Neither is a decoder (both know the truth's neighbourhood), so what they read bounds what the
-pixels hold for this family, up to the linearisation. Run ``python -m hri_sim.bench.bound``.
+None is a decoder (each knows the truth's neighbourhood, and the calibrated ones also how JPEG
+errs at the truth), so what they read bounds what the pixels hold for this family and rule, up
+to the linearisation and, for the calibrated readers, a Gaussian model of the error. Run
+``python -m hri_sim.bench.bound`` (``--seeds N`` pools seeds ``--seed`` to ``--seed + N - 1``).
 """
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from hri_sim.bench import photos
@@ -42,47 +55,101 @@ from hri_sim.bench.tags import (
     _value_rng,
 )
 from hri_sim.tags import DEFAULT_FAMILY, TagFamily
+from hri_sim.tags.decode import _n_resolvable
 from hri_sim.tags.printing import card_half_side
 
-__all__ = ["BoundRow", "format_bound_table", "reading_bound"]
+__all__ = ["READERS", "BoundRow", "ReaderStats", "format_bound_table", "pool_rows", "reading_bound"]
 
 #: Footprints (px) the bound is measured at by default.
 BOUND_FOOTPRINTS = (8, 12, 16, 20, 24, 32)
+#: The readers, by what they know of the geometry and of the error (module docstring).
+READERS = ("known", "nuisance", "known_calibrated", "nuisance_calibrated")
 # The decoder's window, in disc radii.
 _WINDOW = 1.3
+# The decoder's least modulation transfer of a harmonic it reads (decode.fit_tag's min_response).
+_MIN_RESPONSE = 0.12
+# JPEG's block side, px.
+_BLOCK = 8
+
+
+@dataclass(frozen=True)
+class ReaderStats:
+    """One reader at one footprint: the bits it vouched on each trial, and how many were wrong."""
+
+    bits: tuple[int, ...]
+    wrong: int
+
+    @property
+    def mean(self) -> float:
+        """Mean bits vouched per trial."""
+        return float(np.mean(self.bits)) if self.bits else math.nan
+
+    @property
+    def se(self) -> float:
+        """Standard error of :attr:`mean` (the trials' spread over the square root of their number)."""
+        n = len(self.bits)
+        return float(np.std(self.bits, ddof=1) / math.sqrt(n)) if n > 1 else math.nan
 
 
 @dataclass(frozen=True)
 class BoundRow:
-    """Mean bits vouched at one footprint by the two ideal readers, and their wrong bits."""
+    """The ideal readers at one footprint (:data:`READERS`), and the window's error sd per trial."""
 
     footprint: float
-    known: float
-    nuisance: float
-    wrong_known: int
-    wrong_nuisance: int
-    noise: float  # median noise sd on the window, grey levels
+    readers: Mapping[str, ReaderStats]
+    noises: tuple[float, ...]
+
+    @property
+    def noise(self) -> float:
+        """Median error sd on the window, grey levels."""
+        return float(np.median(self.noises))
+
+    @property
+    def known(self) -> float:
+        return self.readers["known"].mean
+
+    @property
+    def nuisance(self) -> float:
+        return self.readers["nuisance"].mean
+
+    @property
+    def wrong_known(self) -> int:
+        return self.readers["known"].wrong
+
+    @property
+    def wrong_nuisance(self) -> int:
+        return self.readers["nuisance"].wrong
 
 
-def _vouched(rss: np.ndarray, codes_bits: np.ndarray, truth: np.ndarray, noise: float, threshold: float,
+def _vouched(score: np.ndarray, codes_bits: np.ndarray, truth: np.ndarray, thresholds: np.ndarray,
              z_vouch: float) -> tuple[int, int]:
-    """Bits vouched and wrong bits of the most likely payload (residuals ``rss``)."""
-    ml = int(np.argmin(rss))
-    n = codes_bits.shape[1]
+    """Bits vouched and wrong bits of the most likely payload; ``score`` is each payload's
+    negative log-likelihood up to a constant, ``thresholds[k]`` what bit ``k``'s ratio must reach."""
+    ml = int(np.argmin(score))
     read = wrong = 0
-    for k in range(n):
-        rival = float(rss[codes_bits[:, k] != codes_bits[ml, k]].min())
-        llr = (rival - float(rss[ml])) / (2.0 * noise ** 2)
-        if not (llr >= threshold and math.sqrt(max(llr, 0.0) / 2.0) >= z_vouch):
+    for k in range(codes_bits.shape[1]):
+        llr = float(score[codes_bits[:, k] != codes_bits[ml, k]].min()) - float(score[ml])
+        if not (llr >= thresholds[k] and math.sqrt(max(llr, 0.0) / 2.0) >= z_vouch):
             break
         read += 1
         wrong += int(codes_bits[ml, k] != truth[k])
     return read, wrong
 
 
-def _frame_bound(scene, value: int, fp: float, family: TagFamily, codes_bits: np.ndarray, threshold: float,
-                 z_vouch: float) -> tuple[float, dict]:
-    """The window's noise sd and, per reader, ``(bits vouched, wrong bits)`` on one frame."""
+def _thresholds(family: TagFamily, scene, fp: float, llr_vouch: float) -> np.ndarray:
+    """Each bit's likelihood-ratio threshold by the decoder's rule: ``llr_vouch + (n - 1) ln 2``
+    with ``n`` the harmonics the chain's blur leaves at the disc's mean radius, or ``k + 1`` for
+    bit ``k`` if more."""
+    blur = math.hypot(photos.BLUR_SIGMA, math.sqrt(1.0 / 12.0))  # optics and pixel aperture
+    mean_radius = 0.5 * fp * math.sqrt(math.cos(scene.tilt))
+    n_read = _n_resolvable(family, blur / mean_radius, _MIN_RESPONSE)
+    k = np.arange(family.payload_bits)
+    return llr_vouch + (np.maximum(n_read, k + 1) - 1) * math.log(2.0)
+
+
+def _frame_bound(scene, value: int, fp: float, family: TagFamily, codes_bits: np.ndarray, thresholds: np.ndarray,
+                 z_vouch: float, rng: np.random.Generator, samples: int) -> tuple[float, dict]:
+    """The window's error sd and, per reader, ``(bits vouched, wrong bits)`` on one frame."""
     n = family.payload_bits
     ss = photos.supersampling(fp)
 
@@ -104,9 +171,10 @@ def _frame_bound(scene, value: int, fp: float, family: TagFamily, codes_bits: np
     base = render(scene, 0)
     # Each bit's harmonic alone, through the chain's gain and blur.
     D = np.array([crop(photos.optics_blur((render(scene, 1 << (n - 1 - k)) - base) * scene.gain)) for k in range(n)]).T
-    clean = photos.optics_blur(full * scene.gain + scene.offset)
-    noise_px = crop(photos.degrade(full, scene).astype(float) - clean)
-    noise = float(np.std(noise_px))
+    clean_frame = photos.optics_blur(full * scene.gain + scene.offset)
+    clean = crop(clean_frame)
+    error = crop(photos.degrade(full, scene).astype(float)) - clean
+    noise = float(np.std(error))
     gained = full * scene.gain
 
     def derivative(**step):
@@ -124,79 +192,147 @@ def _frame_bound(scene, value: int, fp: float, family: TagFamily, codes_bits: np
         crop((photos.optics_blur(gained, photos.BLUR_SIGMA * 1.02) - photos.optics_blur(gained, photos.BLUR_SIGMA / 1.02)) / 2.0),
     ])
     q, _ = np.linalg.qr(nuisance)
+    # The error of fresh sensor noise through rounding and JPEG, on the 8x8 blocks that hold the
+    # window (JPEG quantises each block on its own, so these are the whole frame's blocks).
+    by0, bx0 = y0 // _BLOCK * _BLOCK, x0 // _BLOCK * _BLOCK
+    by1, bx1 = min(-(-y1 // _BLOCK) * _BLOCK, photos.FRAME_HEIGHT), min(-(-x1 // _BLOCK) * _BLOCK, photos.FRAME_WIDTH)
+    blocks = clean_frame[by0:by1, bx0:bx1]
+    drawn = np.empty((samples, len(clean)))
+    decoded = np.zeros_like(clean_frame)
+    for i in range(samples):
+        noisy = np.clip(np.round(blocks + rng.normal(0.0, photos.NOISE_SIGMA, blocks.shape)), 0, 255).astype(np.uint8)
+        ok, buf = cv2.imencode(".jpg", noisy, [cv2.IMWRITE_JPEG_QUALITY, photos.JPEG_QUALITY])
+        if not ok:
+            raise RuntimeError("OpenCV failed to encode a JPEG")
+        decoded[by0:by1, bx0:bx1] = cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
+        drawn[i] = crop(decoded) - clean
     truth = codes_bits[value]
-    diff = (codes_bits - truth).T  # each payload's bits minus the truth's, (n, 2**n)
     results = {}
-    for name, (Dm, e) in (("known", (D, noise_px)),
-                          ("nuisance", (D - q @ (q.T @ D), noise_px - q @ (q.T @ noise_px)))):
-        resid = e[:, None] - Dm @ diff  # payload c's residual: the noise less its image's difference
-        results[name] = _vouched((resid ** 2).sum(axis=0), codes_bits, truth, noise, threshold, z_vouch)
+    for geometry, Q in (("known", None), ("nuisance", q)):
+        def project(v, Q=Q):
+            return v if Q is None else v - Q @ (Q.T @ v)
+
+        Dm = project(D)
+        pinv = np.linalg.pinv(Dm)
+        # The error in the harmonics' coefficients (bit units): observed, and of the draws.
+        z = pinv @ project(error)
+        Z = project(drawn.T).T @ pinv.T
+        models = {geometry: (noise ** 2 * np.linalg.inv(Dm.T @ Dm), np.zeros(n)),
+                  f"{geometry}_calibrated": (np.cov(Z, rowvar=False), Z.mean(axis=0))}
+        for name, (cov, mean) in models.items():
+            d = (z + truth - mean)[None, :] - codes_bits  # each payload's coefficients' misfit
+            score = 0.5 * np.einsum("ci,ij,cj->c", d, np.linalg.inv(cov), d)
+            results[name] = _vouched(score, codes_bits, truth, thresholds, z_vouch)
     return noise, results
 
 
 def reading_bound(*, seed: int = 0, trials: int = 40, footprints: Sequence[float] = BOUND_FOOTPRINTS,
-                  family: TagFamily = DEFAULT_FAMILY, llr_vouch: float = 9.0, z_vouch: float = 2.5) -> list[BoundRow]:
-    """Bits the two ideal readers of the module docstring vouch on the bench's frames.
+                  family: TagFamily = DEFAULT_FAMILY, llr_vouch: float = 9.0, z_vouch: float = 2.5,
+                  calibration_samples: int = 48) -> list[BoundRow]:
+    """Bits the ideal readers of the module docstring vouch on the bench's frames.
 
     Parameters
     ----------
     seed, trials, footprints
-        As in :func:`hri_sim.bench.tags.measure_tags` (the same scenes and values).
+        As in :func:`hri_sim.bench.tags.measure_tags` (the same scenes and values). The
+        calibration's noise is drawn from a generator keyed by the seed, footprint and trial.
     family : TagFamily
     llr_vouch, z_vouch : float
         The decoder's vouching thresholds (:class:`hri_sim.tags.DetectorOptions`).
+    calibration_samples : int
+        Draws of the sensor noise from which the calibrated readers learn the error's mean and
+        covariance along the harmonics (at least ``2 * payload_bits``).
     """
     fps = _check_footprints(footprints)
     trials = _check_count("trials", trials)
     n = family.payload_bits
     if n > 12:
         raise ValueError(f"family: the bound scores every payload, so at most 12 payload bits, got {n}")
+    samples = _check_count("calibration_samples", calibration_samples)
+    if samples < 2 * n:
+        raise ValueError(f"calibration_samples must be at least 2 * payload_bits = {2 * n} for a covariance "
+                         f"of the {n} harmonics, got {calibration_samples!r}")
+    for name, v in (("llr_vouch", llr_vouch), ("z_vouch", z_vouch)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
     codes = np.arange(1 << n)
     codes_bits = ((codes[:, None] >> (n - 1 - np.arange(n))) & 1).astype(float)
-    threshold = llr_vouch + (n - 1) * math.log(2.0)
     reach = max(_SCENE_HALF_EXTENT, card_half_side(family) / 2.0)
     rows = []
     for fp in fps:
-        read = {"known": [], "nuisance": []}
-        wrong = {"known": 0, "nuisance": 0}
+        bits = {name: [] for name in READERS}
+        wrong = dict.fromkeys(READERS, 0)
         noises = []
         for j in range(trials):
             scene = photos.random_scene(_scene_rng(seed, fp, j), fp, half_extent=reach, max_tilt=photos.MAX_TILT)
             value = int(_value_rng(seed, "fourier", fp, j).integers(1 << n))
-            noise, results = _frame_bound(scene, value, float(fp), family, codes_bits, threshold, z_vouch)
+            rng = np.random.default_rng([int(seed), round(fp * 1000), j, 0xCA1])
+            noise, results = _frame_bound(scene, value, float(fp), family, codes_bits,
+                                          _thresholds(family, scene, float(fp), float(llr_vouch)), float(z_vouch),
+                                          rng, samples)
             noises.append(noise)
             for name, (k_read, k_wrong) in results.items():
-                read[name].append(k_read)
+                bits[name].append(k_read)
                 wrong[name] += k_wrong
-        rows.append(BoundRow(footprint=float(fp), known=float(np.mean(read["known"])),
-                             nuisance=float(np.mean(read["nuisance"])), wrong_known=wrong["known"],
-                             wrong_nuisance=wrong["nuisance"], noise=float(np.median(noises))))
+        rows.append(BoundRow(footprint=float(fp),
+                             readers={name: ReaderStats(tuple(bits[name]), wrong[name]) for name in READERS},
+                             noises=tuple(noises)))
     return rows
 
 
+def pool_rows(runs: Sequence[Sequence[BoundRow]]) -> list[BoundRow]:
+    """One row per footprint over several runs of :func:`reading_bound` (e.g. several seeds) with
+    the same footprints: their trials taken together."""
+    runs = [list(r) for r in runs]
+    if not runs:
+        raise ValueError("runs must hold at least one run of reading_bound")
+    fps = [r.footprint for r in runs[0]]
+    if any([r.footprint for r in run] != fps for run in runs):
+        raise ValueError(f"runs must share their footprints, got {[[r.footprint for r in run] for run in runs]}")
+    return [BoundRow(footprint=fp,
+                     readers={name: ReaderStats(tuple(b for run in runs for b in run[i].readers[name].bits),
+                                                sum(run[i].readers[name].wrong for run in runs)) for name in READERS},
+                     noises=tuple(x for run in runs for x in run[i].noises))
+            for i, fp in enumerate(fps)]
+
+
 def format_bound_table(rows: Sequence[BoundRow]) -> str:
-    """A Markdown table of :func:`reading_bound`'s rows."""
+    """A Markdown table of :func:`reading_bound`'s rows: each reader's mean bits ± standard error."""
     head = "| footprint px | " + " | ".join(f"{r.footprint:g}" for r in rows) + " |"
     sep = "|---|" + "---:|" * len(rows)
+    labels = {"known": "geometry known, white error", "nuisance": "geometry linearised, white error",
+              "known_calibrated": "geometry known, JPEG's error calibrated",
+              "nuisance_calibrated": "geometry linearised, JPEG's error calibrated"}
 
     def line(name, vals):
         return f"| {name} | " + " | ".join(vals) + " |"
 
     return "\n".join([
         head, sep,
-        line("ideal reader, geometry known: mean bits", [f"{r.known:.2f}" for r in rows]),
-        line("ideal reader, geometry linearised: mean bits", [f"{r.nuisance:.2f}" for r in rows]),
-        line("wrong bits (known / linearised)", [f"{r.wrong_known} / {r.wrong_nuisance}" for r in rows]),
-        line("noise sd on the window, grey levels", [f"{r.noise:.2f}" for r in rows]),
+        *(line(f"ideal reader, {labels[name]}: mean bits",
+               [f"{r.readers[name].mean:.2f} ± {r.readers[name].se:.2f}" for r in rows]) for name in READERS),
+        line("wrong bits (" + " / ".join(READERS) + ")",
+             [" / ".join(str(r.readers[name].wrong) for name in READERS) for r in rows]),
+        line("trials", [str(len(r.noises)) for r in rows]),
+        line("error sd on the window, grey levels", [f"{r.noise:.2f}" for r in rows]),
     ])
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hri_sim.bench.bound", description=__doc__.splitlines()[0])
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--trials", type=int, default=40)
+    parser.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    parser.add_argument("--seeds", type=int, default=1, help="how many seeds from --seed to pool (default 1)")
+    parser.add_argument("--trials", type=int, default=40, help="trials per footprint and seed (default 40)")
+    parser.add_argument("--llr-vouch", type=float, default=9.0, help="the vouching rule's ratio (default 9)")
     args = parser.parse_args(argv)
-    print(format_bound_table(reading_bound(seed=args.seed, trials=args.trials)))
+    if args.seeds < 1:
+        parser.error(f"--seeds must be at least 1, got {args.seeds}")
+    try:
+        runs = [reading_bound(seed=s, trials=args.trials, llr_vouch=args.llr_vouch)
+                for s in range(args.seed, args.seed + args.seeds)]
+    except ValueError as exc:
+        parser.error(str(exc))
+    print(format_bound_table(pool_rows(runs)))
     return 0
 
 
