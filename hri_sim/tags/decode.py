@@ -25,7 +25,8 @@ import numpy as np
 from hri_sim.tags import _kernels
 from hri_sim.tags.family import TagFamily
 
-__all__ = ["Ellipse", "FitResult", "fit_tag", "basis_table", "excursion_z", "check_full_fit_band"]
+__all__ = ["Ellipse", "FitResult", "fit_tag", "basis_table", "excursion_z", "check_full_fit_band",
+           "check_full_fit_radius"]
 
 # Normalised radius sampled by the model tables, and the outer radius of the fitted window.
 _RHO_MAX = 1.6
@@ -59,6 +60,12 @@ _SMALL_DISC_STARTS = ((1.1, 0.5), (0.9, 0.5))
 _RIVAL_REFITS = 3
 # Levenberg-Marquardt iterations of such a fit (variable projection: it converges in a few).
 _REFIT_ITERATIONS = 8
+# On discs under fit_tag's full_fit_radius that resolve at most this many bits, every reading is
+# fitted in full (2**_FULL_READING_BITS fits at most).
+_FULL_READING_BITS = 4
+# Chi-square(n) quantiles at 0.999, n = 1.._FULL_READING_BITS: how much more than the free fit's
+# residual (noise variances) the most likely reading fitted in full may leave and still be read.
+_CHI2_999 = (10.83, 13.82, 16.27, 18.47)
 # Residual increase (in units of the noise variance) beyond which a blur is ruled out.
 _BLUR_MARGIN = 9.0
 # Normalised blur widths tabulated (Gaussian sigma in units of the disc radius).
@@ -414,6 +421,24 @@ def _reading_refit(family: TagFamily, xs, ys, y, code: int, n_read: int, ell: El
     return float(resid @ resid)
 
 
+def _full_readings(family: TagFamily, xs, ys, y, fits, n_read: int, m: int) -> np.ndarray:
+    """Every reading's residual with its geometry fitted in full (:func:`_reading_refit`), each from
+    the fit of ``fits`` under which its linearised residual is least (:func:`_reading_rss`), or
+    from the first where those cannot be evaluated."""
+    got = _reading_rss(family, xs, ys, y, fits, {}, n_read, m)
+    where = got[1] if got is not None else np.zeros(1 << n_read, np.int64)
+    perspective = m > 6
+    return np.array([_reading_refit(family, xs, ys, y, code, n_read, fits[int(where[code])][6],
+                                    fits[int(where[code])][1], perspective) for code in range(1 << n_read)])
+
+
+def check_full_fit_radius(radius, *, owner: str = "") -> None:
+    """Raise ValueError unless ``radius`` is a finite number >= 0 (px; see :func:`fit_tag`)."""
+    if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not math.isfinite(radius) or radius < 0:
+        raise ValueError(f"{owner}full_fit_radius must be a finite number >= 0 (px; 0 turns the full fits of "
+                         f"small discs' readings off), got {radius!r}")
+
+
 def _covariance(G: np.ndarray, p: int, m: int) -> np.ndarray:
     """Covariance (per unit noise variance) of the ``p`` linear coefficients with the geometry
     free, from :func:`_reading_gram`'s matrix."""
@@ -463,7 +488,8 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             z_vouch: float = 2.5, llr_vouch: float = 9.0, noise_inflation: float = 1.1,
             min_response: float = 0.12, min_r2: float = 0.86,
             refine_geometry: bool = True, prescreen=None,
-            full_fit_band: tuple[float, float] | None = (0.5, 1.5)) -> FitResult | None:
+            full_fit_band: tuple[float, float] | None = (0.5, 1.5),
+            full_fit_radius: float = 7.0) -> FitResult | None:
     """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1], or uint8 read as
     /255) and read its bits.
 
@@ -507,6 +533,16 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     in full (:func:`_reading_refit`, each from the plausible fit that explained it best) and
     their residuals decide; ``None`` keeps the linearised ratios everywhere.
 
+    On a disc under ``full_fit_radius`` px (semi-major axis) whose blur leaves at most
+    ``_FULL_READING_BITS`` bits, every reading is fitted in full (:func:`_full_readings`). There the
+    free fit often settles in a wrong minimum of radius and blur: its amplitudes then lie far from
+    0 and 1 (the consistency tests above would condemn the disc), while the reading with the
+    right bits, its amplitudes tied, finds the right minimum. Such a disc is read when the most
+    likely reading fitted in full leaves no more than a chi-square(n) margin at 0.999 above the
+    free fit's residual, and no amplitude of the free fit lies more than ``_WILD_Z`` standard
+    errors beyond [0, 1] (the printed letter *o* does, at the third harmonic); the likelihood
+    ratios are then those of the full fits. ``0`` keeps the linearised readings on every disc.
+
     ``prescreen``, if given, is called as ``prescreen(black, contrast, sigma)`` (image units, px)
     on the refined geometry, before the costlier checks; where it returns False the fit stops and
     ``None`` is returned (the detector passes the tests it would apply to the result anyway).
@@ -515,6 +551,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     """
     n = family.payload_bits
     check_full_fit_band(full_fit_band, owner="fit_tag: ")
+    check_full_fit_radius(full_fit_radius, owner="fit_tag: ")
     if not all(math.isfinite(v) for v in (ell.cx, ell.cy, ell.a, ell.b, ell.angle, ell.k1, ell.k2)) or ell.a <= 0 \
             or ell.b <= 0:
         raise ValueError(f"fit_tag: ell must have finite fields and positive axes, got {ell!r}")
@@ -624,10 +661,22 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     if one_late:
         n_read = min(n_read, first_bad)
     consistent = (one_late or not bad.any()) and r2 >= min_r2
-    scored = _reading_rss(family, sx, sy, sv, plausible, grams, n_read, m) if consistent and n_read > 0 else None
+    # On a small disc, every reading of the bits every plausible fit resolves, fitted in full.
+    n_full = min(len(f[2]) for f in plausible) - 4
+    wild = bool(resolved.any()) and float(np.max(outside / np.maximum(sd, 1e-12))) > _WILD_Z
+    full = (bool(modes) and ell.a < full_fit_radius and 0 < n_full <= _FULL_READING_BITS and r2 >= min_r2
+            and not wild)
+    if full:
+        n_read = n_full
+        rss = _full_readings(family, sx, sy, sv, plausible, n_read, m) * (len(y) / len(sv))
+        margin = _CHI2_999[n_read - 1] * min(f[4] for f in plausible) * noise_inflation ** 2
+        scored = (rss, None) if float(rss.min()) - rss_min <= margin else None
+    else:
+        scored = _reading_rss(family, sx, sy, sv, plausible, grams, n_read, m) if consistent and n_read > 0 else None
+        if scored is not None:
+            scored = (scored[0] * (len(y) / len(sv)), scored[1])
     if scored is not None:
         rss, where = scored
-        rss *= len(y) / len(sv)
         codes = np.arange(1 << n_read)
         # The most likely reading, and for each bit the best reading that differs there: their
         # log-likelihood ratio (Gaussian noise of the best fits' variance) vouches for the bit.
@@ -655,7 +704,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             bit = (ml >> (n_read - 1 - k)) & 1
             flipped = ((codes >> (n_read - 1 - k)) & 1) != bit
             llr = (float(rss[flipped].min()) - float(rss[ml])) / max(denom, 1e-300)
-            if band_lo * needed <= llr < band_hi * needed:
+            if not full and band_lo * needed <= llr < band_hi * needed:
                 # Near the threshold the linearised ratio would decide the bit, and it can be off
                 # either way (the best rival's geometry step leaves the region where the
                 # linearisation holds): the most likely reading and its best rivals are fitted in

@@ -27,6 +27,7 @@ from hri_sim.tags.decode import (
     Ellipse,
     FitResult,
     check_full_fit_band,
+    check_full_fit_radius,
     excursion_z,
     fit_tag,
     quick_fit,
@@ -117,6 +118,13 @@ class DetectorOptions:
         vouched at 1-1.5 times the need and 3 of the 722 at 1.5-4 times (one of 20 against 2),
         and passed 34 of the 294 it turned down at 0.5-1 times. ``None`` keeps the linearised
         ratios (faster: about 0.5 ms less per 160x120 frame of the environments).
+    full_fit_radius : float
+        On discs under this radius (px) whose blur leaves at most four bits, every reading is
+        fitted in full and the full fits' residuals vouch (:func:`hri_sim.tags.decode.fit_tag`):
+        there the free fit often settles in a wrong minimum of radius and blur, whose amplitudes
+        condemn a disc the tied readings read. On the benchmark's 12 px discs (6 px radius) this
+        read 1.64 bits instead of 1.54 (seeds 0-5), none wrong. ``0`` turns it off. Discs of 7-9
+        px radius read as many bits either way, so they keep the cheaper linearised readings.
     min_contrast_snr : float
         Smallest rim-to-grey contrast, in units of the fit's residual noise, to report a disc.
     min_r2 : float
@@ -182,6 +190,7 @@ class DetectorOptions:
     hole_candidates: bool = True
     max_hole_surround: float = 2.0
     full_fit_band: tuple[float, float] | None = (0.5, 1.5)
+    full_fit_radius: float = 7.0
 
     def __post_init__(self) -> None:
         def bad(name, value, allowed):
@@ -205,6 +214,7 @@ class DetectorOptions:
                 isinstance(k, (int, float)) and not isinstance(k, bool) and 0.5 <= k <= 1.5 for k in radii)):
             bad("quick_retry_radii", radii, "a tuple of numbers in [0.5, 1.5] (fractions of the radius), or ()")
         check_full_fit_band(self.full_fit_band, owner="TagDetector: ")
+        check_full_fit_radius(self.full_fit_radius, owner="TagDetector: ")
         if not isinstance(self.hole_candidates, bool):
             bad("hole_candidates", self.hole_candidates, "True or False")
         for name in ("min_r2", "max_surround_resid", "min_quick_r2"):
@@ -216,7 +226,7 @@ class DetectorOptions:
         """The keyword arguments of :func:`hri_sim.tags.decode.fit_tag` that these options set
         (how bits are vouched), for fitting a disc as the detector would."""
         return {"z_vouch": self.z_vouch, "llr_vouch": self.llr_vouch, "noise_inflation": self.noise_inflation,
-                "min_r2": self.min_r2, "full_fit_band": self.full_fit_band}
+                "min_r2": self.min_r2, "full_fit_band": self.full_fit_band, "full_fit_radius": self.full_fit_radius}
 
 
 # A candidate whose quick fit explains at least this much of its window, though less than

@@ -85,6 +85,9 @@ def test_fit_tag_rejects_non_finite_input_by_name():
         fit_tag(DEFAULT_FAMILY, img, Ellipse(math.nan, 32.0, 20.0, 20.0, 0.0))
     with pytest.raises(ValueError, match="full_fit_band"):
         fit_tag(DEFAULT_FAMILY, np.full((32, 32), 0.5), Ellipse(16, 16, 6, 6, 0.0), full_fit_band=(1.5, 0.5))
+    for radius in (-1.0, math.nan, True, "7"):
+        with pytest.raises(ValueError, match="full_fit_radius"):
+            fit_tag(DEFAULT_FAMILY, np.full((32, 32), 0.5), Ellipse(16, 16, 6, 6, 0.0), full_fit_radius=radius)
 
 
 def test_compiled_least_squares_gram_and_inverse_match_numpy():

@@ -194,6 +194,9 @@ def test_bad_options_are_named():
         with pytest.raises(ValueError, match="full_fit_band"):
             TagDetector(full_fit_band=band)
     assert TagDetector(full_fit_band=None).options.full_fit_band is None
+    for radius in (-1.0, float("inf"), False, None):
+        with pytest.raises(ValueError, match="full_fit_radius"):
+            TagDetector(full_fit_radius=radius)
 
 
 def test_near_the_threshold_the_full_fit_of_the_readings_decides():
@@ -212,6 +215,24 @@ def test_near_the_threshold_the_full_fit_of_the_readings_decides():
         more += a.bits > b.bits
         fewer += a.bits < b.bits
     assert more >= 3 and fewer >= 1, (more, fewer)
+
+
+def test_on_small_discs_every_reading_fitted_in_full_reads_what_the_free_fit_condemns():
+    """On a disc of a few pixels the free fit often settles in a wrong minimum of radius and blur,
+    and its amplitudes then condemn the disc. With every reading fitted in full, the bench's
+    12 px discs of seed 0 read more bits: some of them on discs that read none before. None is
+    wrong, and with ``full_fit_radius=0`` nothing changes."""
+    from hri_sim.bench.tags import iter_bench_frames, score_fourier
+
+    full, linear = TagDetector(), TagDetector(full_fit_radius=0.0)
+    gained = rescued = lost = 0
+    for fr in iter_bench_frames("fourier", footprints=(12,), trials=40, seed=0):
+        a, b = score_fourier(full.detect(fr.image), fr), score_fourier(linear.detect(fr.image), fr)
+        assert a.wrong_bits == 0 and b.wrong_bits == 0
+        gained += max(a.bits - b.bits, 0)
+        lost += max(b.bits - a.bits, 0)
+        rescued += a.bits > 0 and b.found and b.bits == 0
+    assert rescued >= 2 and gained >= lost + 2, (gained, lost, rescued)
 
 
 def test_a_contour_too_large_is_screened_again_at_smaller_radii():
