@@ -428,3 +428,19 @@ def test_no_detection_in_a_uniform_or_noise_frame():
 def test_detect_never_raises_on_valid_images(img):
     for d in DET.detect(img):
         assert len(d.confidence) == len(d.bits)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), fill=st.floats(0.02, 0.6), h=st.integers(1, 90), w=st.integers(1, 90))
+def test_compiled_component_statistics_are_opencvs(seed, fill, h, w):
+    """The detector's boxes and areas of the dark components, from its own pass over OpenCV's
+    labels, equal OpenCV's own statistics (background row aside) on masks of any shape."""
+    from hri_sim.tags import _kernels
+
+    rng = np.random.default_rng(seed)
+    mask = np.where(rng.random((h, w)) < fill, 255, 0).astype(np.uint8)
+    n, labels, expected, _ = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_BBDT)
+    stats = np.empty((n, 5), np.int32)
+    _kernels.component_stats(labels, n, stats)
+    assert np.array_equal(stats[1:], expected[1:])
+    assert not stats[0].any()
