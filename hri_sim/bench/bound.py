@@ -324,11 +324,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=1, help="how many seeds from --seed to pool (default 1)")
     parser.add_argument("--trials", type=int, default=40, help="trials per footprint and seed (default 40)")
     parser.add_argument("--llr-vouch", type=float, default=9.0, help="the vouching rule's ratio (default 9)")
+    parser.add_argument("--z-vouch", type=float, default=2.5,
+                        help="the vouching rule's separation, in noise units either side (default 2.5)")
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be at least 1, got {args.seeds}")
     try:
-        runs = [reading_bound(seed=s, trials=args.trials, llr_vouch=args.llr_vouch)
+        runs = [reading_bound(seed=s, trials=args.trials, llr_vouch=args.llr_vouch, z_vouch=args.z_vouch)
                 for s in range(args.seed, args.seed + args.seeds)]
     except ValueError as exc:
         parser.error(str(exc))
