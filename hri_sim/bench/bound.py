@@ -104,22 +104,6 @@ class BoundRow:
         """Median error sd on the window, grey levels."""
         return float(np.median(self.noises))
 
-    @property
-    def known(self) -> float:
-        return self.readers["known"].mean
-
-    @property
-    def nuisance(self) -> float:
-        return self.readers["nuisance"].mean
-
-    @property
-    def wrong_known(self) -> int:
-        return self.readers["known"].wrong
-
-    @property
-    def wrong_nuisance(self) -> int:
-        return self.readers["nuisance"].wrong
-
 
 def _vouched(score: np.ndarray, codes_bits: np.ndarray, truth: np.ndarray, thresholds: np.ndarray,
              z_vouch: float) -> tuple[int, int]:

@@ -30,7 +30,6 @@ def test_ideal_readers_read_more_on_larger_discs_and_never_lie():
         assert 2.0 < r.noise < 4.0  # sensor sigma 3, less what JPEG smooths
     for name in READERS:
         assert large.readers[name].mean >= small.readers[name].mean + 3
-    assert (small.known, small.nuisance) == (small.readers["known"].mean, small.readers["nuisance"].mean)
     table = format_bound_table(rows)
     assert "geometry linearised, JPEG's error calibrated" in table and "±" in table
 
