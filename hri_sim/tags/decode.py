@@ -533,14 +533,14 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     in full (:func:`_reading_refit`, each from the plausible fit that explained it best) and
     their residuals decide; ``None`` keeps the linearised ratios everywhere.
 
-    On a disc under ``full_fit_radius`` px (semi-major axis) whose blur leaves at most
-    ``_FULL_READING_BITS`` bits, every reading is fitted in full (:func:`_full_readings`). There the
+    On a disc under ``full_fit_radius`` px (semi-major axis) whose blur leaves at most four bits,
+    every reading is fitted in full (:func:`_full_readings`, at most 16 fits). There the
     free fit often settles in a wrong minimum of radius and blur: its amplitudes then lie far from
     0 and 1 (the consistency tests above would condemn the disc), while the reading with the
     right bits, its amplitudes tied, finds the right minimum. Such a disc is read when the most
     likely reading fitted in full leaves no more than a chi-square(n) margin at 0.999 above the
-    free fit's residual, and no amplitude of the free fit lies more than ``_WILD_Z`` standard
-    errors beyond [0, 1] (the printed letter *o* does, at the third harmonic); the likelihood
+    free fit's residual, and no amplitude of the free fit lies more than 5 standard errors
+    beyond [0, 1] (the printed letter *o* does, at the third harmonic); the likelihood
     ratios are then those of the full fits. ``0`` keeps the linearised readings on every disc.
 
     ``prescreen``, if given, is called as ``prescreen(black, contrast, sigma)`` (image units, px)
