@@ -93,11 +93,19 @@ class ReaderStats:
 
 @dataclass(frozen=True)
 class BoundRow:
-    """The ideal readers at one footprint (:data:`READERS`), and the window's error sd per trial."""
+    """The ideal readers at one footprint (:data:`READERS`), the window's error sd per trial, and
+    per trial the variance of the chain's error along each harmonic's coefficient over what white
+    noise of the window's variance would give (the geometry known; 1 for white noise)."""
 
     footprint: float
     readers: Mapping[str, ReaderStats]
     noises: tuple[float, ...]
+    error_ratios: tuple[tuple[float, ...], ...] = ()
+
+    @property
+    def error_ratio(self) -> tuple[float, ...]:
+        """Mean over the trials of :attr:`error_ratios`, per harmonic (MSB first)."""
+        return tuple(float(v) for v in np.mean(self.error_ratios, axis=0)) if self.error_ratios else ()
 
     @property
     def noise(self) -> float:
@@ -133,7 +141,8 @@ def _thresholds(family: TagFamily, scene, fp: float, llr_vouch: float) -> np.nda
 
 def _frame_bound(scene, value: int, fp: float, family: TagFamily, codes_bits: np.ndarray, thresholds: np.ndarray,
                  z_vouch: float, rng: np.random.Generator, samples: int) -> tuple[float, dict]:
-    """The window's error sd and, per reader, ``(bits vouched, wrong bits)`` on one frame."""
+    """The window's error sd, per reader ``(bits vouched, wrong bits)`` on one frame, and the
+    error's variance along each harmonic over white noise's (the geometry known)."""
     n = family.payload_bits
     ss = photos.supersampling(fp)
 
@@ -203,11 +212,13 @@ def _frame_bound(scene, value: int, fp: float, family: TagFamily, codes_bits: np
         Z = project(drawn.T).T @ pinv.T
         models = {geometry: (noise ** 2 * np.linalg.inv(Dm.T @ Dm), np.zeros(n)),
                   f"{geometry}_calibrated": (np.cov(Z, rowvar=False), Z.mean(axis=0))}
+        if Q is None:
+            ratio = tuple(float(v) for v in np.diag(models["known_calibrated"][0]) / np.diag(models["known"][0]))
         for name, (cov, mean) in models.items():
             d = (z + truth - mean)[None, :] - codes_bits  # each payload's coefficients' misfit
             score = 0.5 * np.einsum("ci,ij,cj->c", d, np.linalg.inv(cov), d)
             results[name] = _vouched(score, codes_bits, truth, thresholds, z_vouch)
-    return noise, results
+    return noise, results, ratio
 
 
 def reading_bound(*, seed: int = 0, trials: int = 40, footprints: Sequence[float] = BOUND_FOOTPRINTS,
@@ -246,21 +257,22 @@ def reading_bound(*, seed: int = 0, trials: int = 40, footprints: Sequence[float
     for fp in fps:
         bits = {name: [] for name in READERS}
         wrong = dict.fromkeys(READERS, 0)
-        noises = []
+        noises, ratios = [], []
         for j in range(trials):
             scene = photos.random_scene(_scene_rng(seed, fp, j), fp, half_extent=reach, max_tilt=photos.MAX_TILT)
             value = int(_value_rng(seed, "fourier", fp, j).integers(1 << n))
             rng = np.random.default_rng([int(seed), round(fp * 1000), j, 0xCA1])
-            noise, results = _frame_bound(scene, value, float(fp), family, codes_bits,
+            noise, results, ratio = _frame_bound(scene, value, float(fp), family, codes_bits,
                                           _thresholds(family, scene, float(fp), float(llr_vouch)), float(z_vouch),
                                           rng, samples)
             noises.append(noise)
+            ratios.append(ratio)
             for name, (k_read, k_wrong) in results.items():
                 bits[name].append(k_read)
                 wrong[name] += k_wrong
         rows.append(BoundRow(footprint=float(fp),
                              readers={name: ReaderStats(tuple(bits[name]), wrong[name]) for name in READERS},
-                             noises=tuple(noises)))
+                             noises=tuple(noises), error_ratios=tuple(ratios)))
     return rows
 
 
@@ -276,12 +288,15 @@ def pool_rows(runs: Sequence[Sequence[BoundRow]]) -> list[BoundRow]:
     return [BoundRow(footprint=fp,
                      readers={name: ReaderStats(tuple(b for run in runs for b in run[i].readers[name].bits),
                                                 sum(run[i].readers[name].wrong for run in runs)) for name in READERS},
-                     noises=tuple(x for run in runs for x in run[i].noises))
+                     noises=tuple(x for run in runs for x in run[i].noises),
+                     error_ratios=tuple(x for run in runs for x in run[i].error_ratios))
             for i, fp in enumerate(fps)]
 
 
-def format_bound_table(rows: Sequence[BoundRow]) -> str:
-    """A Markdown table of :func:`reading_bound`'s rows: each reader's mean bits ± standard error."""
+def format_bound_table(rows: Sequence[BoundRow], family: TagFamily = DEFAULT_FAMILY) -> str:
+    """Markdown tables of :func:`reading_bound`'s rows: each reader's mean bits ± standard error,
+    then the chain's error variance along each harmonic the blur leaves on a face-on disc, over
+    white noise's."""
     head = "| footprint px | " + " | ".join(f"{r.footprint:g}" for r in rows) + " |"
     sep = "|---|" + "---:|" * len(rows)
     labels = {"known": "geometry known, white error", "nuisance": "geometry linearised, white error",
@@ -299,7 +314,23 @@ def format_bound_table(rows: Sequence[BoundRow]) -> str:
              [" / ".join(str(r.readers[name].wrong) for name in READERS) for r in rows]),
         line("trials", [str(len(r.noises)) for r in rows]),
         line("error sd on the window, grey levels", [f"{r.noise:.2f}" for r in rows]),
+        "",
+        _ratio_table(rows, family),
     ])
+
+
+def _ratio_table(rows: Sequence[BoundRow], family: TagFamily) -> str:
+    n = family.payload_bits
+    blur = math.hypot(photos.BLUR_SIGMA, math.sqrt(1.0 / 12.0))
+    out = ["| error variance along harmonic k / white noise's (geometry known), footprint px | "
+           + " | ".join(str(k + 1) for k in range(n)) + " |", "|---|" + "---:|" * n]
+    for r in rows:
+        if not r.error_ratios:
+            continue
+        n_read = _n_resolvable(family, blur / (0.5 * r.footprint), _MIN_RESPONSE)
+        out.append(f"| {r.footprint:g} | " + " | ".join(f"{v:.2f}" if k < n_read else "–"
+                                                         for k, v in enumerate(r.error_ratio)) + " |")
+    return "\n".join(out)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

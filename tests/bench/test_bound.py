@@ -34,6 +34,18 @@ def test_ideal_readers_read_more_on_larger_discs_and_never_lie():
     assert "geometry linearised, JPEG's error calibrated" in table and "±" in table
 
 
+def test_jpegs_error_lies_along_the_harmonics():
+    """JPEG quantises the disc's own block transform, so along the first harmonics its error has
+    more variance than white noise of the window's variance would (the ratio is 1 for white
+    noise); the table reports it."""
+    rows = reading_bound(seed=0, trials=3, footprints=(16,), calibration_samples=24)
+    (row,) = rows
+    assert len(row.error_ratios) == 3 and all(len(r) == 8 for r in row.error_ratios)
+    assert all(0.0 < v < 10.0 for r in row.error_ratios for v in r)
+    assert np.mean(row.error_ratio[:4]) > 1.2
+    assert "error variance along harmonic k" in format_bound_table(rows)
+
+
 def test_pooled_rows_hold_every_trial_of_each_run():
     a = reading_bound(seed=0, trials=2, footprints=(16,), calibration_samples=16)
     b = reading_bound(seed=1, trials=2, footprints=(16,), calibration_samples=16)
@@ -42,6 +54,7 @@ def test_pooled_rows_hold_every_trial_of_each_run():
         assert pooled.readers[name].bits == a[0].readers[name].bits + b[0].readers[name].bits
         assert math.isclose(pooled.readers[name].mean, (a[0].readers[name].mean + b[0].readers[name].mean) / 2)
     assert len(pooled.noises) == 4
+    assert pooled.error_ratios == a[0].error_ratios + b[0].error_ratios
     with pytest.raises(ValueError, match="footprints"):
         pool_rows([a, reading_bound(seed=0, trials=1, footprints=(20,), calibration_samples=16)])
     with pytest.raises(ValueError, match="at least one run"):
