@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from hri_sim._checks import check_number
 from hri_sim.bench import photos
 from hri_sim.bench.tags import (
     _SCENE_HALF_EXTENT,
@@ -70,6 +71,8 @@ _WINDOW = 1.3
 _MIN_RESPONSE = 0.12
 # JPEG's block side, px.
 _BLOCK = 8
+# The chain's blur as the decoder models it (optics and pixel aperture), px.
+_CHAIN_BLUR = math.hypot(photos.BLUR_SIGMA, math.sqrt(1.0 / 12.0))
 
 
 @dataclass(frozen=True)
@@ -132,9 +135,8 @@ def _thresholds(family: TagFamily, scene, fp: float, llr_vouch: float) -> np.nda
     """Each bit's likelihood-ratio threshold by the decoder's rule: ``llr_vouch + (n - 1) ln 2``
     with ``n`` the harmonics the chain's blur leaves at the disc's mean radius, or ``k + 1`` for
     bit ``k`` if more."""
-    blur = math.hypot(photos.BLUR_SIGMA, math.sqrt(1.0 / 12.0))  # optics and pixel aperture
     mean_radius = 0.5 * fp * math.sqrt(math.cos(scene.tilt))
-    n_read = _n_resolvable(family, blur / mean_radius, _MIN_RESPONSE)
+    n_read = _n_resolvable(family, _CHAIN_BLUR / mean_radius, _MIN_RESPONSE)
     k = np.arange(family.payload_bits)
     return llr_vouch + (np.maximum(n_read, k + 1) - 1) * math.log(2.0)
 
@@ -247,9 +249,8 @@ def reading_bound(*, seed: int = 0, trials: int = 40, footprints: Sequence[float
     if samples < 2 * n:
         raise ValueError(f"calibration_samples must be at least 2 * payload_bits = {2 * n} for a covariance "
                          f"of the {n} harmonics, got {calibration_samples!r}")
-    for name, v in (("llr_vouch", llr_vouch), ("z_vouch", z_vouch)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-            raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+    llr_vouch = check_number("llr_vouch", llr_vouch, inclusive=True)
+    z_vouch = check_number("z_vouch", z_vouch, inclusive=True)
     codes = np.arange(1 << n)
     codes_bits = ((codes[:, None] >> (n - 1 - np.arange(n))) & 1).astype(float)
     reach = max(_SCENE_HALF_EXTENT, card_half_side(family) / 2.0)
@@ -263,7 +264,7 @@ def reading_bound(*, seed: int = 0, trials: int = 40, footprints: Sequence[float
             value = int(_value_rng(seed, "fourier", fp, j).integers(1 << n))
             rng = np.random.default_rng([int(seed), round(fp * 1000), j, 0xCA1])
             noise, results, ratio = _frame_bound(scene, value, float(fp), family, codes_bits,
-                                          _thresholds(family, scene, float(fp), float(llr_vouch)), float(z_vouch),
+                                          _thresholds(family, scene, float(fp), llr_vouch), z_vouch,
                                           rng, samples)
             noises.append(noise)
             ratios.append(ratio)
@@ -321,13 +322,12 @@ def format_bound_table(rows: Sequence[BoundRow], family: TagFamily = DEFAULT_FAM
 
 def _ratio_table(rows: Sequence[BoundRow], family: TagFamily) -> str:
     n = family.payload_bits
-    blur = math.hypot(photos.BLUR_SIGMA, math.sqrt(1.0 / 12.0))
     out = ["| error variance along harmonic k / white noise's (geometry known), footprint px | "
            + " | ".join(str(k + 1) for k in range(n)) + " |", "|---|" + "---:|" * n]
     for r in rows:
         if not r.error_ratios:
             continue
-        n_read = _n_resolvable(family, blur / (0.5 * r.footprint), _MIN_RESPONSE)
+        n_read = _n_resolvable(family, _CHAIN_BLUR / (0.5 * r.footprint), _MIN_RESPONSE)
         out.append(f"| {r.footprint:g} | " + " | ".join(f"{v:.2f}" if k < n_read else "–"
                                                          for k, v in enumerate(r.error_ratio)) + " |")
     return "\n".join(out)

@@ -22,6 +22,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from hri_sim._checks import check_number
 from hri_sim.tags import _kernels
 from hri_sim.tags.family import TagFamily
 
@@ -421,11 +422,11 @@ def _reading_refit(family: TagFamily, xs, ys, y, code: int, n_read: int, ell: El
     return float(resid @ resid)
 
 
-def _full_readings(family: TagFamily, xs, ys, y, fits, n_read: int, m: int) -> np.ndarray:
+def _full_readings(family: TagFamily, xs, ys, y, fits, grams: dict, n_read: int, m: int) -> np.ndarray:
     """Every reading's residual with its geometry fitted in full (:func:`_reading_refit`), each from
-    the fit of ``fits`` under which its linearised residual is least (:func:`_reading_rss`), or
-    from the first where those cannot be evaluated."""
-    got = _reading_rss(family, xs, ys, y, fits, {}, n_read, m)
+    the fit of ``fits`` under which its linearised residual is least (:func:`_reading_rss`, with
+    the Gram matrices of ``grams`` reused), or from the first where those cannot be evaluated."""
+    got = _reading_rss(family, xs, ys, y, fits, grams, n_read, m)
     where = got[1] if got is not None else np.zeros(1 << n_read, np.int64)
     perspective = m > 6
     return np.array([_reading_refit(family, xs, ys, y, code, n_read, fits[int(where[code])][6],
@@ -434,9 +435,8 @@ def _full_readings(family: TagFamily, xs, ys, y, fits, n_read: int, m: int) -> n
 
 def check_full_fit_radius(radius, *, owner: str = "") -> None:
     """Raise ValueError unless ``radius`` is a finite number >= 0 (px; see :func:`fit_tag`)."""
-    if isinstance(radius, bool) or not isinstance(radius, (int, float)) or not math.isfinite(radius) or radius < 0:
-        raise ValueError(f"{owner}full_fit_radius must be a finite number >= 0 (px; 0 turns the full fits of "
-                         f"small discs' readings off), got {radius!r}")
+    check_number("full_fit_radius", radius, inclusive=True, owner=owner,
+                 unit=" px (0 turns the full fits of small discs' readings off)")
 
 
 def _covariance(G: np.ndarray, p: int, m: int) -> np.ndarray:
@@ -648,7 +648,10 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
                   else (outside > 0.45) & (sd < 0.15))
     bad = (off > _CONSISTENCY + 2.5 * sd) | impossible
     # The bits a reading can decide: those every plausible fit resolves (the blur leaves them).
-    n_read = min(len(f[2]) for f in plausible) - 4
+    n_resolved = min(len(f[2]) for f in plausible) - 4
+    n_read = n_resolved
+    # The largest excursion beyond [0, 1] of a free amplitude, in its standard errors.
+    worst_z = float(np.max(outside / np.maximum(sd, 1e-12))) if resolved.any() else 0.0
     # Where a single later harmonic is off, and by a few standard errors (the last resolvable ones
     # are the least determined, and model error at high frequencies is largest relative to their
     # transfer), the reading is taken up to it: that harmonic and those after it are not seen.
@@ -656,21 +659,19 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # bad MSB or second bit still condemn it (a spectrum off in several places is not a tag's, or
     # not the model's).
     first_bad = int(np.argmax(bad)) if bad.any() else len(bad)
-    one_late = (int(bad.sum()) == 1 and first_bad >= _TRUNCATE_FROM
-                and float(np.max(outside / np.maximum(sd, 1e-12))) <= _WILD_Z)
+    one_late = int(bad.sum()) == 1 and first_bad >= _TRUNCATE_FROM and worst_z <= _WILD_Z
     if one_late:
         n_read = min(n_read, first_bad)
     consistent = (one_late or not bad.any()) and r2 >= min_r2
+    # Noise variance of the best fits, inflated: the unit of the likelihood ratios below.
+    noise_var = min(f[4] for f in plausible) * noise_inflation ** 2
     # On a small disc, every reading of the bits every plausible fit resolves, fitted in full.
-    n_full = min(len(f[2]) for f in plausible) - 4
-    wild = bool(resolved.any()) and float(np.max(outside / np.maximum(sd, 1e-12))) > _WILD_Z
-    full = (bool(modes) and ell.a < full_fit_radius and 0 < n_full <= _FULL_READING_BITS and r2 >= min_r2
-            and not wild)
+    full = (bool(modes) and ell.a < full_fit_radius and 0 < n_resolved <= _FULL_READING_BITS and r2 >= min_r2
+            and worst_z <= _WILD_Z)
     if full:
-        n_read = n_full
-        rss = _full_readings(family, sx, sy, sv, plausible, n_read, m) * (len(y) / len(sv))
-        margin = _CHI2_999[n_read - 1] * min(f[4] for f in plausible) * noise_inflation ** 2
-        scored = (rss, None) if float(rss.min()) - rss_min <= margin else None
+        n_read = n_resolved
+        rss = _full_readings(family, sx, sy, sv, plausible, grams, n_read, m) * (len(y) / len(sv))
+        scored = (rss, None) if float(rss.min()) - rss_min <= _CHI2_999[n_read - 1] * noise_var else None
     else:
         scored = _reading_rss(family, sx, sy, sv, plausible, grams, n_read, m) if consistent and n_read > 0 else None
         if scored is not None:
@@ -682,7 +683,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         # log-likelihood ratio (Gaussian noise of the best fits' variance) vouches for the bit.
         ml = int(np.argmin(rss))
         thin_rim = (1.0 - family.rim_inner) * ell.b < _THIN_RIM
-        denom = 2.0 * min(f[4] for f in plausible) * noise_inflation ** 2
+        denom = 2.0 * noise_var
         # The best of 2**(n_read - 1) differing readings competes with the most likely one: a
         # union bound keeps the chance that noise alone lets one of them lose by the threshold
         # the same for any n_read, if the threshold grows by ln 2 for each further bit.
