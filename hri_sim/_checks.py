@@ -4,6 +4,7 @@ same things (booleans, NaN, infinities, values below their bound) with the same 
 from __future__ import annotations
 
 import math
+import numbers
 
 __all__ = ["check_number", "check_count"]
 
@@ -22,8 +23,9 @@ def check_number(name: str, value, *, bound: float = 0.0, inclusive: bool = Fals
 
 
 def check_count(name: str, value, *, at_least: int = 1, owner: str = "", unit: str = "") -> int:
-    """``value`` if it is an int (not a bool) of at least ``at_least``; otherwise a ValueError
-    ``"{owner}{name} must be an int >= {at_least}{unit}, got {value!r}"``."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < at_least:
+    """``value`` as an int if it is an integer (a Python or NumPy one, not a bool) of at least
+    ``at_least``; otherwise a ValueError ``"{owner}{name} must be an int >= {at_least}{unit}, got
+    {value!r}"``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < at_least:
         raise ValueError(f"{owner}{name} must be an int >= {at_least}{unit}, got {value!r}")
-    return value
+    return int(value)

@@ -1,6 +1,8 @@
 """The numeric-option checks every stage's configuration shares."""
 import math
+import re
 
+import numpy as np
 import pytest
 
 from hri_sim._checks import check_count, check_number
@@ -21,8 +23,10 @@ def test_check_number_bounds_and_message():
 def test_check_count_bounds_and_message():
     assert check_count("frames", 3) == 3
     assert check_count("seed", 0, at_least=0) == 0
-    for bad in (0, 2.0, True, None):
-        with pytest.raises(ValueError, match=rf"^frames must be an int >= 1, got {bad!r}$"):
+    # NumPy's integers are integers (a count read from an array); what comes back is a Python int.
+    assert check_count("frames", np.int64(4)) == 4 and type(check_count("frames", np.int64(4))) is int
+    for bad in (0, 2.0, True, None, np.float64(3.0), np.True_, np.int32(0)):
+        with pytest.raises(ValueError, match="^" + re.escape(f"frames must be an int >= 1, got {bad!r}") + "$"):
             check_count("frames", bad)
 
 

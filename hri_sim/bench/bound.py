@@ -45,12 +45,11 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from hri_sim._checks import check_number
+from hri_sim._checks import check_count, check_number
 from hri_sim.bench import photos
 from hri_sim.bench.tags import (
     _SCENE_HALF_EXTENT,
     PlanarMarker,
-    _check_count,
     _check_footprints,
     _scene_rng,
     _value_rng,
@@ -241,11 +240,11 @@ def reading_bound(*, seed: int = 0, trials: int = 40, footprints: Sequence[float
         covariance along the harmonics (at least ``2 * payload_bits``).
     """
     fps = _check_footprints(footprints)
-    trials = _check_count("trials", trials)
+    trials = check_count("trials", trials)
     n = family.payload_bits
     if n > 12:
         raise ValueError(f"family: the bound scores every payload, so at most 12 payload bits, got {n}")
-    samples = _check_count("calibration_samples", calibration_samples)
+    samples = check_count("calibration_samples", calibration_samples)
     if samples < 2 * n:
         raise ValueError(f"calibration_samples must be at least 2 * payload_bits = {2 * n} for a covariance "
                          f"of the {n} harmonics, got {calibration_samples!r}")

@@ -39,6 +39,7 @@ from typing import Iterator, Sequence
 import cv2
 import numpy as np
 
+from hri_sim._checks import check_count
 from hri_sim.bench.photos import (
     BLUR_SIGMA, JPEG_QUALITY, MAX_TILT, NOISE_SIGMA, PHOTO_NAMES, Scene,
     degrade, random_scene, render_scene,
@@ -182,12 +183,6 @@ def _check_footprints(footprints) -> tuple[float, ...]:
     return tuple(float(f) for f in fps)
 
 
-def _check_count(name: str, n) -> int:
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"{name} must be an int >= 1, got {n!r}")
-    return int(n)
-
-
 def iter_bench_frames(marker: str, *, footprints: Sequence[float] = FOOTPRINTS, trials: int = DEFAULT_TRIALS,
                       seed: int = 0, degraded: bool = True, family: TagFamily = DEFAULT_FAMILY,
                       max_tilt: float = MAX_TILT) -> Iterator[BenchFrame]:
@@ -195,7 +190,7 @@ def iter_bench_frames(marker: str, *, footprints: Sequence[float] = FOOTPRINTS, 
     if marker not in MARKERS:
         raise ValueError(f"marker must be one of {', '.join(MARKERS)}, got {marker!r}")
     fps = _check_footprints(footprints)
-    trials = _check_count("trials", trials)
+    trials = check_count("trials", trials)
     if not 0 <= max_tilt < math.pi / 2:
         raise ValueError(f"max_tilt must be in [0, pi/2) radians, got {max_tilt!r}")
     n_values = _marker_values(marker, family)
@@ -249,7 +244,7 @@ def make_free_frames(*, seed: int = 0, variants: int = FREE_VARIANTS,
 
     Returns ``len(photos) * variants`` frames with ``marker="none"``.
     """
-    variants = _check_count("variants", variants)
+    variants = check_count("variants", variants)
     out = []
     for p, name in enumerate(photos):
         for k in range(variants):
@@ -422,7 +417,7 @@ def measure_tags(*, seed: int = 0, trials: int | None = None, quick: bool = Fals
     family : TagFamily, keyword-only
         Fourier tag family.
     """
-    trials = (QUICK_TRIALS if quick else DEFAULT_TRIALS) if trials is None else _check_count("trials", trials)
+    trials = (QUICK_TRIALS if quick else DEFAULT_TRIALS) if trials is None else check_count("trials", trials)
     fps = _check_footprints(footprints)
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
