@@ -444,3 +444,73 @@ def test_compiled_component_statistics_are_opencvs(seed, fill, h, w):
     _kernels.component_stats(labels, n, stats)
     assert np.array_equal(stats[1:], expected[1:])
     assert not stats[0].any()
+
+
+def _faint_and_loud_frames():
+    """A faint tag in quiet noise, and a frame of loud noise whose noise estimate alone would
+    raise the faint tag's dark threshold far above its rim."""
+    rng = np.random.default_rng(7)
+    faint = np.full((160, 160), 128.0)
+    tag = _card(150, 48).astype(float)
+    y = x = (160 - tag.shape[0]) // 2
+    faint[y:y + tag.shape[0], x:x + tag.shape[1]] = 128.0 + 0.3 * (tag - 128.0)
+    faint = np.clip(faint + rng.normal(0, 1.5, faint.shape), 0, 255).astype(np.uint8)
+    loud = np.clip(128.0 + rng.normal(0, 25, (160, 160)), 0, 255).astype(np.uint8)
+    return faint, loud
+
+
+def _reading(detections):
+    return [(round(d.center[0], 6), round(d.center[1], 6), d.bits) for d in detections]
+
+
+def test_one_detector_serves_two_threads_at_once(monkeypatch):
+    """Two threads inside one detector's detect() at the same time each read their own frame as
+    a thread alone does. The threads are made to overlap where it matters: the first waits, with
+    its frame's state made, until the second has made its own, then reads on."""
+    import threading
+
+    det = TagDetector()
+    faint, loud = _faint_and_loud_frames()
+    alone = {"faint": _reading(det.detect(faint)), "loud": _reading(det.detect(loud))}
+    (reading,) = alone["faint"]
+    assert reading[2] and _truth(150).startswith(reading[2])  # alone, the faint tag is read
+
+    first_in, second_in = threading.Event(), threading.Event()
+    original = TagDetector._candidates
+
+    def overlapping(self, im, level, r_lo, r_hi):
+        if level == 0:
+            if threading.current_thread().name == "faint":
+                first_in.set()
+                assert second_in.wait(30)
+            else:
+                assert first_in.wait(30)
+                second_in.set()
+        return original(self, im, level, r_lo, r_hi)
+
+    monkeypatch.setattr(TagDetector, "_candidates", overlapping)
+    got, errors = {}, []
+
+    def run(name, img):
+        try:
+            got[name] = _reading(det.detect(img))
+        except Exception as e:  # noqa: BLE001  (reported by the assertion below)
+            errors.append(repr(e))
+
+    threads = [threading.Thread(target=run, args=(n, img), name=n) for n, img in (("faint", faint), ("loud", loud))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert not errors and got == alone
+
+
+def test_a_detector_pickles_with_its_options():
+    import pickle
+
+    det = TagDetector(z_vouch=3.0)
+    det.detect(_faint_and_loud_frames()[0])
+    copy = pickle.loads(pickle.dumps(det))
+    assert copy.options == det.options and copy.family == det.family
+    faint, _ = _faint_and_loud_frames()
+    assert _reading(copy.detect(faint)) == _reading(det.detect(faint))
