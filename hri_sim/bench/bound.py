@@ -55,7 +55,7 @@ from hri_sim.bench.tags import (
     _value_rng,
 )
 from hri_sim.tags import DEFAULT_FAMILY, TagFamily
-from hri_sim.tags.decode import _n_resolvable
+from hri_sim.tags.decode import _MIN_RESPONSE, _n_resolvable
 from hri_sim.tags.printing import card_half_side
 
 __all__ = ["READERS", "BoundRow", "ReaderStats", "format_bound_table", "pool_rows", "reading_bound"]
@@ -66,8 +66,6 @@ BOUND_FOOTPRINTS = (8, 12, 16, 20, 24, 32)
 READERS = ("known", "nuisance", "known_calibrated", "nuisance_calibrated")
 # The decoder's window, in disc radii.
 _WINDOW = 1.3
-# The decoder's least modulation transfer of a harmonic it reads (decode.fit_tag's min_response).
-_MIN_RESPONSE = 0.12
 # JPEG's block side, px.
 _BLOCK = 8
 # The chain's blur as the decoder models it (optics and pixel aperture), px.

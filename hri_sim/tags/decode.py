@@ -36,6 +36,9 @@ WINDOW = 1.3
 # Discs at least this large (px) also get the perspective terms refined; on smaller ones they
 # are not determined by the pixels and would only trade against the centre.
 _PERSPECTIVE_RADIUS = 12.0
+# Least modulation transfer of a harmonic that is fitted and read (the default min_response of
+# quick_fit and fit_tag; hri_sim.bench.bound counts the resolvable harmonics with it too).
+_MIN_RESPONSE = 0.12
 # Pixels a candidate's quick screening fit works on at least (a regular grid of larger windows).
 _QUICK_PIXELS = 300
 # Pixels the geometry refinement works on at most (a regular subsample of larger windows).
@@ -249,7 +252,12 @@ def _columns(family: TagFamily, xs, ys, ell: Ellipse, sigma: float) -> tuple[np.
     ``sqrt(a² cos² + b² sin²)`` of its angle, magnified where the plane comes nearer (w < 1).
     Returns ``(X, rho)``; ``x, y`` are offsets from the centre over ``max(a, 1)``.
     """
-    table = basis_table(family)
+    return _design(basis_table(family), xs, ys, ell, sigma)
+
+
+def _design(table: np.ndarray, xs, ys, ell: Ellipse, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_columns` for any model table ``(S, R, C)``: ``[1, x, y, table columns]`` and
+    ``rho`` (a reading's one-column table from :func:`_reading_tables` too)."""
     X = np.empty((len(xs), 3 + table.shape[2]))
     rho = np.empty(len(xs))
     _kernels.design_matrix(table, np.ascontiguousarray(xs, float), np.ascontiguousarray(ys, float),
@@ -412,10 +420,7 @@ def _reading_refit(family: TagFamily, xs, ys, y, code: int, n_read: int, ell: El
                                               True)
     if cost >= 0 and contrast > 0:
         return float(cost)
-    e, sg = _from_params(p)
-    X = np.empty((len(xs), 4))
-    rho = np.empty(len(xs))
-    _kernels.design_matrix(table, xs, ys, *_geometry_args(e), float(sg), *_TABLE_AXES, X, rho)
+    X, _ = _design(table, xs, ys, *_from_params(p))
     beta, resid, _ = _solve(X, y)
     if not beta[3] > 0:
         _, resid, _ = _solve(X, y, 3)
@@ -463,7 +468,7 @@ def _phi(z: float) -> float:
 
 
 def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float = 0.6,
-              min_response: float = 0.12) -> tuple[float, float, float] | None:
+              min_response: float = _MIN_RESPONSE) -> tuple[float, float, float] | None:
     """One linear fit at the given geometry and one blur, with the harmonics that blur leaves:
     ``(r2, black, contrast)``, cheap enough to screen every candidate (one compiled pass over
     a regular grid of at least ``_QUICK_PIXELS`` of the window's pixels; a degenerate fit gives
@@ -486,7 +491,7 @@ def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float
 def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             sigmas: tuple[float, ...] = (0.45, 0.9, 1.6),
             z_vouch: float = 2.5, llr_vouch: float = 9.0, noise_inflation: float = 1.1,
-            min_response: float = 0.12, min_r2: float = 0.86,
+            min_response: float = _MIN_RESPONSE, min_r2: float = 0.86,
             refine_geometry: bool = True, prescreen=None,
             full_fit_band: tuple[float, float] | None = (0.5, 1.5),
             full_fit_radius: float = 7.0) -> FitResult | None:

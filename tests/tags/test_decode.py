@@ -341,11 +341,9 @@ def test_a_reading_fitted_in_full_converges_and_ranks_the_truth_first():
     """The full fit of one reading (its bits tied, plane, contrast, geometry and blur free): from
     two different starts near a clean disc it reaches the same residual, never more than at its
     start, and the true reading leaves the least residual of all."""
-    from hri_sim.tags import _kernels
     from hri_sim.tags.decode import (
-        _TABLE_AXES,
         WINDOW,
-        _geometry_args,
+        _design,
         _reading_refit,
         _reading_tables,
         _rss,
@@ -361,9 +359,7 @@ def test_a_reading_fitted_in_full_converges_and_ranks_the_truth_first():
     got = [_reading_refit(DEFAULT_FAMILY, xs, ys, y, code, n_read, e, s, False) for e, s in starts]
     assert math.isclose(got[0], got[1], rel_tol=1e-3, abs_tol=1e-9)
     for (e, s), v in zip(starts, got):
-        table = _reading_tables(DEFAULT_FAMILY, code, n_read)[0]
-        X, rho = np.empty((len(xs), 4)), np.empty(len(xs))
-        _kernels.design_matrix(table, xs, ys, *_geometry_args(e), float(s), *_TABLE_AXES, X, rho)
+        X, _ = _design(_reading_tables(DEFAULT_FAMILY, code, n_read)[0], xs, ys, e, s)
         assert v <= _rss(X, y) + 1e-12
     others = [_reading_refit(DEFAULT_FAMILY, xs, ys, y, c, n_read, truth, 0.85, False)
               for c in range(1 << n_read) if c != code]

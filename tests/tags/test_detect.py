@@ -509,8 +509,8 @@ def test_a_detector_pickles_with_its_options():
     import pickle
 
     det = TagDetector(z_vouch=3.0)
-    det.detect(_faint_and_loud_frames()[0])
+    faint, _ = _faint_and_loud_frames()
+    alone = _reading(det.detect(faint))  # a detector that has read a frame, its per-thread state made
     copy = pickle.loads(pickle.dumps(det))
     assert copy.options == det.options and copy.family == det.family
-    faint, _ = _faint_and_loud_frames()
-    assert _reading(copy.detect(faint)) == _reading(det.detect(faint))
+    assert _reading(copy.detect(faint)) == alone
