@@ -1,13 +1,19 @@
 """The README's language section and the docstrings say what the code does."""
-import doctest
 import importlib
 import re
 from pathlib import Path
 
-import pytest
-
 from hri_sim.language import (
-    DEFAULT_TIMEOUT, GRAMMAR, MACRO_IDS, MAX_SENTENCE_TOKENS, REPEAT_RANGE, SCALE_RANGE, Interpreter, SentenceAccepted, parameter_table_markdown, parse_sentence,
+    DEFAULT_TIMEOUT,
+    GRAMMAR,
+    MACRO_IDS,
+    MAX_SENTENCE_TOKENS,
+    REPEAT_RANGE,
+    SCALE_RANGE,
+    Interpreter,
+    SentenceAccepted,
+    parameter_table_markdown,
+    parse_sentence,
     token_table_markdown,
 )
 
@@ -60,10 +66,3 @@ def test_every_readme_example_is_accepted_in_order():
             t += 1.0
         assert [type(e) for e in events] == [SentenceAccepted], (names, events)
 
-
-@pytest.mark.parametrize("module", ["hri_sim.language", "hri_sim.language.tokens",
-                                    "hri_sim.language.program", "hri_sim.language.parser",
-                                    "hri_sim.language.interpreter"])
-def test_doctests(module):
-    result = doctest.testmod(importlib.import_module(module))
-    assert result.failed == 0

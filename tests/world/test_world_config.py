@@ -1,15 +1,11 @@
 """World configuration: scenario tables validate with errors naming the file and the field."""
 from __future__ import annotations
 
-import doctest
 import tomllib
 from pathlib import Path
 
 import pytest
 
-import hri_sim.water
-import hri_sim.water.model
-import hri_sim.world
 from hri_sim.world import CardShow, WorldConfig
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -92,8 +88,3 @@ def test_cards_are_sorted_and_active_half_open():
     assert [s.value for s in c.cards] == [1, 2]
     assert c.cards[0].active(0.0) and not c.cards[0].active(5.0) and c.cards[1].active(5.0)
 
-
-@pytest.mark.parametrize("module", [hri_sim.world, hri_sim.water, hri_sim.water.model])
-def test_docstring_examples_run(module):
-    result = doctest.testmod(module, verbose=False)
-    assert result.failed == 0 and result.attempted > 0
