@@ -7,6 +7,7 @@ that had a detection.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -88,7 +89,8 @@ def _open_source(args):
     if (args.source is None) == (args.camera is None):
         raise ValueError("give exactly one of SOURCE (image or video file) or --camera N")
     if args.camera is not None:
-        cap = cv2.VideoCapture(args.camera)
+        with _opencv_quiet():  # its back ends log each failed attempt; the error below says it once
+            cap = cv2.VideoCapture(args.camera)
         if not cap.isOpened():
             raise ValueError(f"cannot open camera device {args.camera}")
         return _frames_from_capture(cap), f"camera {args.camera}"
@@ -102,13 +104,28 @@ def _open_source(args):
         if img is None:
             raise ValueError(f"cannot read {args.source} as an image")
         return iter([cv2.cvtColor(img, cv2.COLOR_BGR2RGB)]), str(path)
-    cap = cv2.VideoCapture(str(path))
+    with _opencv_quiet():
+        cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
         raise ValueError(f"cannot read {args.source}: not an image or video OpenCV can decode")
     ok, first = cap.read()
     if not ok:
         raise ValueError(f"cannot read {args.source}: no frames")
     return _chain(first, _frames_from_capture(cap)), str(path)
+
+
+@contextlib.contextmanager
+def _opencv_quiet():
+    """OpenCV's own log silenced for the block (its level restored after)."""
+    import cv2
+
+    log = cv2.utils.logging
+    level = log.getLogLevel()
+    log.setLogLevel(log.LOG_LEVEL_SILENT)
+    try:
+        yield
+    finally:
+        log.setLogLevel(level)
 
 
 def _chain(first, rest):

@@ -62,6 +62,13 @@ def test_missing_or_unreadable_file_exits_2_with_one_line(tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr and "cannot read" in r.stderr
 
 
+def test_a_camera_that_does_not_open_exits_2_with_one_line():
+    # Device 63 exists on no test machine; OpenCV's back ends would each log their failure.
+    r = run("tag", "decode", "--camera", "63")
+    assert r.returncode == 2
+    assert r.stderr.strip() == "hri-sim tag: error: cannot open camera device 63", r.stderr
+
+
 def test_bad_values_exit_2(tmp_path):
     r = run("tag", "render", "999", "--size", "64", "-o", str(tmp_path / "x.png"))
     assert r.returncode == 2 and "[0, 256)" in r.stderr
