@@ -101,9 +101,28 @@ class Ellipse:
     k1: float = 0.0
     k2: float = 0.0
 
-    def scaled(self, k: float) -> "Ellipse":
-        """The same disc in an image resized by ``k`` (pixel centres at half-integers)."""
-        return Ellipse(self.cx * k, self.cy * k, self.a * k, self.b * k, self.angle, self.k1, self.k2)
+    def from_level(self, level: int) -> "Ellipse":
+        """The disc at full resolution, from its ellipse in pyramid ``level`` (``cv2.pyrDown``
+        applied ``level`` times).
+
+        ``pyrDown`` centres output pixel ``i`` on input pixel ``2 i``, not between ``2 i`` and
+        ``2 i + 1``: a point at ``u`` (pixel corners at integers) of one level lies at ``2 u - 1/2``
+        of the level below, and at ``2**level u - (2**level - 1) / 2`` at full resolution. (Scaling
+        by ``2**level`` alone puts the centre 0.5 px off from level 1, 1.5 px from level 2.)"""
+        if level == 0:
+            return self
+        k = 2.0 ** level
+        off = (k - 1.0) / 2.0
+        return Ellipse(self.cx * k - off, self.cy * k - off, self.a * k, self.b * k, self.angle, self.k1, self.k2)
+
+    def to_level(self, level: int) -> "Ellipse":
+        """The disc in pyramid ``level``, from its ellipse at full resolution (the inverse of
+        :meth:`from_level`)."""
+        if level == 0:
+            return self
+        k = 2.0 ** level
+        off = (k - 1.0) / 2.0
+        return Ellipse((self.cx + off) / k, (self.cy + off) / k, self.a / k, self.b / k, self.angle, self.k1, self.k2)
 
     def resized(self, k: float) -> "Ellipse":
         """The disc ``k`` times larger about the same centre, same perspective."""

@@ -383,7 +383,7 @@ class TagDetector:
             outlined, ctx = self._candidates(im, lv, r_lo, r_hi)
             read: set[int] = set()
             for ell, comp in outlined:
-                got = self._read(levels, ell.scaled(k), by_hole=False)
+                got = self._read(levels, ell.from_level(lv), by_hole=False)
                 if got is not None:
                     read.add(comp)
                     results.append(got)
@@ -407,7 +407,7 @@ class TagDetector:
         dl = 0
         while full.a / 2 ** dl > o.decode_radius and dl + 1 < len(levels):
             dl += 1
-        e_dl = full.scaled(1 / 2 ** dl) if dl else full
+        e_dl = full.to_level(dl)
         q, e_dl = self._screen(levels[dl], e_dl)
         if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
             return None
@@ -416,7 +416,7 @@ class TagDetector:
             return None
         if by_hole and not self._quiet_surround(fit.ellipse, dl):
             return None
-        e = fit.ellipse.scaled(2 ** dl) if dl else fit.ellipse
+        e = fit.ellipse.from_level(dl)
         if e.a < (max(o.min_radius, _HOLE_MIN_RADIUS) if by_hole else o.min_radius):
             return None  # the refinement shrank it below what is searched
         return e, fit
@@ -539,7 +539,7 @@ class TagDetector:
         instead of these found one more of the 320 discs, for three times the time.
         """
         k = 2.0 ** level
-        discs = [(e.cx / k, e.cy / k, e.a / k) for e, _ in results]
+        discs = [(d.cx, d.cy, d.a) for d in (e.to_level(level) for e, _ in results)]
         if read or discs:
             # A component whose box lies inside a disc already read is its rim or a dark ring of
             # its payload (a box of clutter joining the rim to another disc reaches beyond it).
@@ -581,15 +581,17 @@ class TagDetector:
             return []
         C = S[np.flatnonzero(keep) * ks + best[keep]]
         quiet = self._surround_spread(C, level) <= _HOLE_SURROUND_SCREEN * max(self._noise, _NOISE_FLOOR)
-        return [Ellipse(*c).scaled(k) for c in C[quiet].tolist()]
+        return [Ellipse(*c).from_level(level) for c in C[quiet].tolist()]
 
     def _surround_spread(self, E: np.ndarray, level: int) -> np.ndarray:
         """Standard deviation of the samples on the surround rings (``_HOLE_SURROUND_RHOS``) of each
         ellipse ``E[c] = (cx, cy, a, b, angle)`` of pyramid ``level``, grey levels of the full
         frame (sampled there, so that they compare with its pixel noise)."""
         E = np.array(E, float)
-        if level:
-            E[:, :4] *= 2 ** level
+        if level:  # to full resolution, as Ellipse.from_level
+            k = 2.0 ** level
+            E[:, :4] *= k
+            E[:, :2] -= (k - 1.0) / 2.0
         spread = np.empty(len(E))
         _kernels.ring_spread(self._frame, np.ascontiguousarray(E), _HOLE_SURROUND_RHO_ARRAY, 16, spread)
         return spread
@@ -649,6 +651,7 @@ class TagDetector:
                 axes=(float(e.a), float(e.b)), angle=float(e.angle),
                 score=float(max(0.0, min(1.0, f.r2))),
                 spectrum=tuple(float(x) for x in f.amplitudes),
-                spectrum_std=tuple(float(x) for x in f.amplitude_std)))
+                spectrum_std=tuple(float(x) for x in f.amplitude_std),
+                perspective=(float(e.k1), float(e.k2))))
         out.sort(key=lambda d: -d.radius)
         return out

@@ -45,6 +45,12 @@ class TagDetection:
     (about 1 for an "on" bit, 0 for "off"); ``nan`` where the frequency is unresolvable."""
     spectrum_std: tuple[float, ...] = field(default=(), repr=False, compare=False)
     """Standard deviation of each entry of ``spectrum``, same units."""
+    perspective: tuple[float, float] = field(default=(0.0, 0.0), repr=False, compare=False)
+    """The projective part ``(k1, k2)`` of the imaged disc (:class:`hri_sim.tags.decode.Ellipse`):
+    a pixel maps to the disc's plane by ``q0 = R(-angle) (p - center) / axes`` and then
+    ``q = q0 / (1 + k1 q0x + k2 q0y)``; ``center`` is then the image of the disc's centre, not the
+    centre of its outline. ``(0, 0)`` (an affine image) on discs under 12 px radius, where the
+    detector does not fit it. :func:`hri_sim.perception.estimate_pose` uses it."""
 
     @property
     def n_bits(self) -> int:

@@ -39,6 +39,18 @@ def test_round_trip_every_value_at_a_comfortable_size():
     assert not wrong, f"values not read back: {wrong[:10]}"
 
 
+@pytest.mark.parametrize("size", [48, 96, 200, 300])
+def test_the_centre_is_exact_whichever_pyramid_level_reads_the_disc(size):
+    # Discs of radius over decode_radius (36 px) are fitted at a coarser level of the pyramid
+    # (96 px: level 1, 200 and 300 px: level 2); pyrDown shifts a level's pixel grid by a quarter
+    # of its pixel, which mapping the fit back to full resolution must undo.
+    img = render_tag(210, size, margin=size // 4)
+    (d,) = DET.detect(img)
+    c = img.shape[0] / 2.0   # render_tag centres the disc; pixel corners at integers
+    assert math.hypot(d.center[0] - c, d.center[1] - c) < 0.1, d.center
+    assert abs(d.radius - size / 2) < 0.05 * size / 2 and d.value == 210
+
+
 def test_detection_record():
     canvas = np.full((120, 160), 128, np.uint8)
     c = _paste(canvas, _card(210, 64), 30, 10)
