@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -45,6 +46,11 @@ def register(sub) -> None:
     d.add_argument("--plot", default=None, metavar="FILE.png",
                    help="write the decode figure of the last frame with a detection")
     d.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
+    d.add_argument("--intrinsics", default=None, metavar="FX,FY,CX,CY",
+                   help="camera intrinsics, px (undistorted frames); with --diameter-m each detection "
+                        "also gets its 3-D pose")
+    d.add_argument("--diameter-m", type=float, default=None, metavar="M",
+                   help="diameter of the coded disc, metres (for the pose)")
     d.set_defaults(func=_decode)
 
 
@@ -128,6 +134,43 @@ def _opencv_quiet():
         log.setLogLevel(level)
 
 
+def _pose_options(args):
+    """``detection -> PoseEstimate`` for --intrinsics and --diameter-m, or None without them."""
+    if (args.intrinsics is None) != (args.diameter_m is None):
+        raise ValueError("give both --intrinsics FX,FY,CX,CY and --diameter-m M for poses, or neither")
+    if args.intrinsics is None:
+        return None
+    from hri_sim.perception import estimate_pose
+    from hri_sim.perception.geometry import check_intrinsics
+
+    try:
+        k = tuple(float(v) for v in args.intrinsics.split(","))
+    except ValueError:
+        k = ()
+    if len(k) != 4:
+        raise ValueError(f"--intrinsics must be four numbers FX,FY,CX,CY in pixels, got {args.intrinsics!r}")
+    check_intrinsics(k)
+    if not (args.diameter_m > 0 and args.diameter_m < float("inf")):
+        raise ValueError(f"--diameter-m must be a finite length in metres > 0, got {args.diameter_m}")
+    return lambda d: estimate_pose(d, k, card_diameter=args.diameter_m)
+
+
+def _pose_json(est) -> dict:
+    def one(p):
+        return {"position": [round(v, 5) for v in p.position], "normal": [round(v, 5) for v in p.normal],
+                "centre_error_px": round(p.centre_error_px, 3)}
+
+    return one(est.best) | {"ambiguous": est.ambiguous, "other": one(est.poses[1])}
+
+
+def _pose_text(est) -> str:
+    if est is None:
+        return ""
+    x, y, z = est.best.position
+    facing = "facing ambiguous" if est.ambiguous else f"tilt {math.degrees(est.best.tilt):.0f} deg"
+    return f" at ({x:.3f}, {y:.3f}, {z:.3f}) m, {facing}"
+
+
 def _chain(first, rest):
     import cv2
 
@@ -153,6 +196,7 @@ def _decode(args) -> int:
 
     if args.max_frames is not None and args.max_frames < 1:
         raise ValueError(f"--max-frames must be >= 1, got {args.max_frames}")
+    pose = _pose_options(args)
     frames, name = _open_source(args)
     det = TagDetector()
     last = None
@@ -162,12 +206,15 @@ def _decode(args) -> int:
         found = det.detect(frame)
         if found:
             last = (frame, found)
+        poses = [pose(d) for d in found] if pose else [None] * len(found)
         if args.json:
-            print(json.dumps({"frame": i, "detections": [d.to_json() for d in found]}), flush=True)
+            objs = [d.to_json() | ({"pose": _pose_json(e)} if e is not None else {}) for d, e in zip(found, poses)]
+            print(json.dumps({"frame": i, "detections": objs}), flush=True)
         else:
             desc = "; ".join(
                 f"({d.center[0]:.1f}, {d.center[1]:.1f}) r={d.radius:.1f} bits={d.bits or '-'}"
-                + (f" value={d.value}" if d.value is not None else "") for d in found) or "no tag"
+                + (f" value={d.value}" if d.value is not None else "") + _pose_text(e)
+                for d, e in zip(found, poses)) or "no tag"
             print(f"{name} frame {i}: {desc}", flush=True)
     if args.plot:
         if last is None:

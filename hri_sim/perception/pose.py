@@ -1,0 +1,231 @@
+"""The 3-D pose of a tag from its imaged disc: where the card is and which way it faces.
+
+A circle of known radius seen by a calibrated pinhole camera has, in general, two poses that
+image to the same outline: tilted one way or the other about the same line of sight (Shiu &
+Ahmad, *3D location of circular and spherical features by monocular model-based vision*,
+IEEE SMC 1989). The outline alone cannot tell them apart. Where the image is not affine, the
+disc's centre can: under perspective the centre images off the centre of its outline, towards
+the farther half, and the two poses put it on opposite sides. The detector fits that projective
+part on discs of 12 px radius and more (:class:`hri_sim.tags.TagDetection.perspective`), so
+there the image of the centre picks the pose; on smaller or distant discs both are returned and
+the estimate says it is ambiguous.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hri_sim.perception.geometry import check_intrinsics
+
+__all__ = ["PoseEstimate", "TagPose", "estimate_pose", "outline_conic"]
+
+# Two poses whose normals differ by less than this are one pose (a disc seen face-on), rad.
+_SAME_NORMAL = math.radians(1.0)
+
+
+@dataclass(frozen=True)
+class TagPose:
+    """One pose of a disc in the camera frame (x right, y down, z along the optical axis, as
+    OpenCV's).
+
+    Attributes
+    ----------
+    position : (float, float, float)
+        Centre of the coded disc, metres.
+    normal : (float, float, float)
+        Unit normal of the tag's printed face, pointing towards the camera.
+    centre_error_px : float
+        Distance between the disc centre the detector imaged and where this pose images it,
+        pixels: the evidence that tells the two poses apart.
+    """
+
+    position: tuple[float, float, float]
+    normal: tuple[float, float, float]
+    centre_error_px: float
+
+    @property
+    def range_m(self) -> float:
+        """Distance from the camera centre to the disc's centre, metres."""
+        return float(math.hypot(*self.position))
+
+    @property
+    def tilt(self) -> float:
+        """Angle between the face's normal and the line of sight to the disc, radians (0 when
+        the tag faces the camera squarely)."""
+        p = np.asarray(self.position) / self.range_m
+        return float(math.acos(min(1.0, max(-1.0, -float(np.dot(p, self.normal))))))
+
+    def rotation(self) -> np.ndarray:
+        """Rotation from the tag's frame to the camera frame, (3, 3): columns are the tag's x, y
+        and z axes, z out of the printed face (``normal``).
+
+        A Fourier tag is rotationally symmetric, so its turn about its own normal cannot be
+        seen; x is taken as the camera's x axis projected onto the tag's plane (or the camera's
+        y axis where the tag is seen edge-on along x)."""
+        z = np.asarray(self.normal, dtype=float)
+        ref = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        x = ref - z * float(z @ ref)
+        x /= np.linalg.norm(x)
+        return np.column_stack([x, np.cross(z, x), z])
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """Both poses of a disc, the one that explains the imaged centre best first.
+
+    Attributes
+    ----------
+    poses : (TagPose, TagPose)
+        The two poses (identical for a disc seen face-on), ordered by ``centre_error_px``.
+    ambiguous : bool
+        True when the image does not tell the two apart: their normals differ, yet the imaged
+        centre lies about as close to where either pose puts it (within ``margin_px`` of
+        :func:`estimate_pose`). Position and range are then still known; which way the tag is
+        tilted is not.
+    """
+
+    poses: tuple[TagPose, TagPose]
+    ambiguous: bool
+
+    @property
+    def best(self) -> TagPose:
+        """The pose that explains the imaged centre best (either one, if ``ambiguous``)."""
+        return self.poses[0]
+
+
+def outline_conic(center, axes, angle: float, perspective=(0.0, 0.0)) -> np.ndarray:
+    """The imaged disc's outline as a conic, (3, 3) symmetric: ``p^T C p = 0`` for its pixels
+    ``p = (x, y, 1)``.
+
+    The detector's model (:class:`hri_sim.tags.decode.Ellipse`) maps a pixel to the disc's plane
+    (unit radius) by an affine normalisation ``q0 = R(-angle) (p - center) / axes`` followed by
+    ``q = q0 / (1 + k . q0)``, ``k = perspective``. Its inverse is the homography
+    ``H = [[R(angle) diag(axes), center], [0, 0, 1]] [[1, 0, 0], [0, 1, 0], [-k1, -k2, 1]]`` from
+    the plane to the image, and the unit circle maps to ``C = H^-T diag(1, 1, -1) H^-1``.
+    """
+    cx, cy = (float(v) for v in center)
+    a, b = (float(v) for v in axes)
+    k1, k2 = (float(v) for v in perspective)
+    c, s = math.cos(angle), math.sin(angle)
+    m = np.array([[c * a, -s * b, cx], [s * a, c * b, cy], [0.0, 0.0, 1.0]])
+    n = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-k1, -k2, 1.0]])
+    h_inv = np.linalg.inv(m @ n)
+    conic = h_inv.T @ np.diag([1.0, 1.0, -1.0]) @ h_inv
+    return (conic + conic.T) / 2.0
+
+
+def _circle_poses(cone: np.ndarray, radius: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The two ``(centre, normal)`` of a circle of ``radius`` whose rays form ``cone``
+    (``d^T Q d = 0`` in normalised camera coordinates), normal towards the camera.
+
+    In the cone's eigenframe, ``l1 x^2 + l2 y^2 + l3 z^2 = 0`` with ``l1 >= l2 > 0 > l3``, and
+    ``Q - l2 I`` factors into two planes' normals ``n = (+-sqrt(l1 - l2), 0, sqrt(l2 - l3))`` and
+    ``m = (+-sqrt(l1 - l2), 0, -sqrt(l2 - l3))``. On a plane ``n . d = D`` every ray of the cone
+    then satisfies ``|d|^2 = -(D / l2) m . d``, a sphere: the section is a circle, whose centre
+    and radius follow, both proportional to ``D``.
+    """
+    w, v = np.linalg.eigh(cone)
+    if int((w > 0).sum()) == 1:
+        w, v = -w[::-1], v[:, ::-1]  # two positive eigenvalues, in decreasing order
+    else:
+        w, v = w[::-1], v[:, ::-1]
+    l1, l2, l3 = (float(x) for x in w)
+    if not (l1 >= l2 > 0 > l3):
+        raise ValueError("the outline is not the image of a circle in front of the camera "
+                         f"(cone eigenvalues {l1:.3g}, {l2:.3g}, {l3:.3g})")
+    p, q = math.sqrt(max(l1 - l2, 0.0)), math.sqrt(l2 - l3)
+    out = []
+    for sign in (1.0, -1.0):
+        n_u = np.array([sign * p, 0.0, q])
+        m_u = np.array([sign * p, 0.0, -q])
+        s = -m_u / (2.0 * l2)                       # sphere centre, for D = 1
+        norm_n = float(np.linalg.norm(n_u))
+        n_hat = n_u / norm_n
+        delta = (1.0 - float(n_u @ s)) / norm_n     # sphere centre to plane
+        centre = s + delta * n_hat
+        r1 = math.sqrt(max(float(s @ s) - delta * delta, 1e-300))
+        centre = v @ (centre * (radius / r1))
+        normal = v @ n_hat
+        if centre[2] < 0:                           # the other nappe: D < 0
+            centre = -centre
+        if float(normal @ centre) > 0:
+            normal = -normal
+        out.append((centre, normal))
+    return out
+
+
+def estimate_pose(detection, intrinsics, *, card_diameter: float = 0.20,
+                  margin_px: float = 0.25) -> PoseEstimate:
+    """Both 3-D poses of a detected tag, the likelier first.
+
+    Parameters
+    ----------
+    detection : TagDetection
+        A detection of :class:`hri_sim.tags.TagDetector` (its ``center``, ``axes``, ``angle``
+        and ``perspective``).
+    intrinsics : (fx, fy, cx, cy)
+        Pinhole intrinsics of the camera, pixels, for the frame the detection came from (see
+        :func:`hri_sim.perception.intrinsics_from_fovy`); the image undistorted.
+    card_diameter : float, keyword-only
+        Physical diameter of the coded disc (the rim's outer edge), metres, > 0.
+    margin_px : float, keyword-only
+        The poses are told apart only if the imaged centre lies closer to where one of them
+        images it than to the other's by more than this, pixels, >= 0.
+
+    Returns
+    -------
+    PoseEstimate
+        The two poses; ``ambiguous`` where the image cannot tell them apart.
+
+    Notes
+    -----
+    The outline's conic (:func:`outline_conic`) is carried into the camera's normalised
+    coordinates, where it is the cone of rays through the disc's rim, and the two circular
+    sections of that cone with the card's radius are the poses. The disc's imaged centre, which
+    the detector fits separately from the outline once the disc is large enough to show
+    perspective, is then compared with where each pose images the disc's centre.
+
+    Examples
+    --------
+    >>> from hri_sim.tags import TagDetection
+    >>> d = TagDetection((320.0, 240.0), 40.0, "", (), None, axes=(40.0, 40.0))
+    >>> est = estimate_pose(d, (500.0, 500.0, 320.0, 240.0), card_diameter=0.2)
+    >>> round(est.best.range_m, 6), round(est.best.tilt, 6), est.ambiguous
+    (1.25, 0.0, False)
+    """
+    fx, fy, cx, cy = check_intrinsics(intrinsics)
+    if isinstance(card_diameter, bool) or not isinstance(card_diameter, (int, float, np.floating)) \
+            or not math.isfinite(card_diameter) or card_diameter <= 0:
+        raise ValueError(f"card_diameter must be a finite length in metres > 0, got {card_diameter!r}")
+    if isinstance(margin_px, bool) or not isinstance(margin_px, (int, float, np.floating)) \
+            or not math.isfinite(margin_px) or margin_px < 0:
+        raise ValueError(f"margin_px must be a finite number of pixels >= 0, got {margin_px!r}")
+    try:
+        center = tuple(float(v) for v in detection.center)
+        axes = tuple(float(v) for v in detection.axes)
+        angle = float(detection.angle)
+        persp = tuple(float(v) for v in getattr(detection, "perspective", (0.0, 0.0)))
+    except (AttributeError, TypeError, ValueError):
+        raise ValueError("detection must be a TagDetection (center, axes, angle, perspective), got "
+                         f"{type(detection).__name__}") from None
+    values = (*center, *axes, angle, *persp)
+    if len(values) != 7 or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"detection must have a finite centre, axes and perspective, got {detection!r}")
+    if axes[0] <= 0:
+        raise ValueError(f"detection.axes must be positive pixels, got {axes!r}; "
+                         "a detection made by hand needs axes=(radius, radius) at least")
+    a, b = axes[0], axes[1] if axes[1] > 0 else axes[0]
+    k = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+    cone = k.T @ outline_conic(center, (a, b), angle, persp) @ k
+    cone /= np.abs(cone).max()
+    poses = []
+    for position, normal in _circle_poses(cone, card_diameter / 2.0):
+        u = k @ position
+        err = math.hypot(u[0] / u[2] - center[0], u[1] / u[2] - center[1])
+        poses.append(TagPose(tuple(float(x) for x in position), tuple(float(x) for x in normal), float(err)))
+    poses.sort(key=lambda t: t.centre_error_px)
+    apart = math.acos(min(1.0, float(np.dot(poses[0].normal, poses[1].normal)))) > _SAME_NORMAL
+    ambiguous = apart and poses[1].centre_error_px - poses[0].centre_error_px <= margin_px
+    return PoseEstimate((poses[0], poses[1]), bool(ambiguous))
