@@ -28,6 +28,30 @@ def test_render_then_decode_json_and_plot(tmp_path):
     assert plot.stat().st_size > 10_000
 
 
+def test_decode_with_intrinsics_gives_each_detection_its_pose(tmp_path, capsys):
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "210", "--size", "96", "-o", str(png)]) == 0   # 144 x 144 px
+    r = run("tag", "decode", str(png), "--json", "--intrinsics", "500,500,72,72", "--diameter-m", "0.2")
+    assert r.returncode == 0, r.stderr
+    (d,) = json.loads(r.stdout)["detections"]
+    pose = d["pose"]
+    # Face-on on the optical axis: 0.1 m radius imaged 48 px across by a 500 px focal length.
+    assert abs(pose["position"][2] - 0.1 * 500 / 48) < 0.01 and max(map(abs, pose["position"][:2])) < 0.005
+    assert pose["normal"][2] < -0.999 and set(pose["other"]) == {"position", "normal", "centre_error_px"}
+    assert isinstance(pose["ambiguous"], bool)
+    r = run("tag", "decode", str(png), "--intrinsics", "500,500,72,72", "--diameter-m", "0.2")
+    assert r.returncode == 0 and " m, " in r.stdout
+    for bad, message in [(["--intrinsics", "500,500,72"], "four numbers FX,FY,CX,CY"),
+                         (["--intrinsics", "0,500,72,72", "--diameter-m", "0.2"], "focal lengths"),
+                         (["--intrinsics", "500,500,72,72", "--diameter-m", "-1"], "--diameter-m must be"),
+                         (["--diameter-m", "0.2"], "give both --intrinsics")]:
+        if "--diameter-m" not in bad:
+            bad = [*bad, "--diameter-m", "0.2"]
+        assert main(["tag", "decode", str(png), *bad]) == 2, bad
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1, (bad, err)
+
+
 def test_decode_a_video_file(tmp_path):
     import imageio.v2 as imageio
 
