@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["design_matrix", "model_jacobian", "least_squares", "joint_gram", "reading_rss", "spd_inverse", "refine_geometry",
-           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "component_stats", "component_boxes",
+           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "component_stats", "component_boxes", "lenient_boxes",
            "component_holes", "ring_spread", "outline_ellipses"]
 
 _TINY = 1e-9
@@ -1145,6 +1145,62 @@ def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
             worst = max(worst, _mean_var(rings, r, r + 1)[1])
         contrast[c] = sur_mean - rim_mean
         spread[c] = math.sqrt(worst)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _lenient_ring(im, cx, cy, a, b, ang, noise, k_contrast, rhos, cos_t, sin_t, rings):
+    """The lenient ring test of one ellipse (rings ``rhos = (rim, surround, code)``; a contrast of
+    ``k_contrast`` times the noise, at least 4 grey levels): see ``lenient_boxes``. The code ring
+    is sampled only if the rim and surround pass."""
+    _sample_rings(im, cx, cy, a, b, ang, rhos[:2], cos_t, sin_t, rings)
+    rim_mean, rim_var = _mean_var(rings, 0, 1)
+    sur_mean, sur_var = _mean_var(rings, 1, 2)
+    contrast = sur_mean - rim_mean
+    if not contrast > max(4.0, k_contrast * noise):
+        return False
+    limit = 2.0 * (0.45 + 2.0 / a) * contrast + 3.0 * noise
+    if not math.sqrt(max(rim_var, sur_var)) < limit:
+        return False
+    _sample_rings(im, cx, cy, a, b, ang, rhos[2:], cos_t, sin_t, rings)
+    return math.sqrt(max(rim_var, sur_var, _mean_var(rings, 0, 1)[1])) < limit
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def lenient_boxes(im, rough, noise, ratio, k_tilted, rhos, out):
+    """The lenient ring test of each component box ``rough[c] = (cx, cy, a, b, angle)`` (see
+    ``component_boxes``), and of a box that fails it, as the tilted disc of axis ratio ``ratio``
+    it could hold turned either way: ``out[c]`` is 1 where the box's own ellipse passes, 2 where
+    a tilted disc in it does, else 0. An ellipse passes where its rim (``rhos[0]``) is darker
+    than its surround (``rhos[1]``) by more than twice the pixel ``noise`` (``k_tilted`` times
+    for a tilted disc), and at least 4 grey levels, and the standard deviation round each of its
+    rings (and the code ring ``rhos[2]``) is under ``2 (0.45 + 2 / a)`` times that contrast plus
+    three times the noise.
+
+    An ellipse of semi-axes ``A >= B`` at angle ``t`` has the box half-widths ``wx, wy`` with
+    ``wx^2 + wy^2 = A^2 + B^2`` and ``wx^2 - wy^2 = (A^2 - B^2) cos 2t``: for the given ratio,
+    ``A`` and ``+-t`` follow (a box too elongated for it gives ``t`` 0 or 90 degrees, the box's
+    own ellipse). The half-widths are the box's axes plus the 0.6 px ``component_boxes`` took
+    off, and the tilted disc's axes are shrunk by as much."""
+    cos_t, sin_t = _angle_tables(16)
+    rings = np.empty((2, 16))
+    for c in range(rough.shape[0]):
+        cx, cy, a, b, ang = rough[c, 0], rough[c, 1], rough[c, 2], rough[c, 3], rough[c, 4]
+        if _lenient_ring(im, cx, cy, a, b, ang, noise, 2.0, rhos, cos_t, sin_t, rings):
+            out[c] = 1
+            continue
+        out[c] = 0
+        if ang == 0.0:
+            wx, wy = a + 0.6, b + 0.6
+        else:
+            wx, wy = b + 0.6, a + 0.6
+        big = math.sqrt((wx * wx + wy * wy) / (1.0 + ratio * ratio))
+        cos2t = (wx * wx - wy * wy) / (big * big * (1.0 - ratio * ratio))
+        t = 0.5 * math.acos(min(max(cos2t, -1.0), 1.0))
+        ta = max(big - 0.6, 1.0)
+        tb = max(ratio * big - 0.6, 1.0)
+        if (_lenient_ring(im, cx, cy, ta, tb, t, noise, k_tilted, rhos, cos_t, sin_t, rings)
+                or _lenient_ring(im, cx, cy, ta, tb, -t, noise, k_tilted, rhos, cos_t, sin_t, rings)):
+            out[c] = 2
 
 
 @njit(cache=True, fastmath=False, nogil=True)

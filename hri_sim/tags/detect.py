@@ -72,6 +72,17 @@ _OUTLINE_SHRINK = 0.4
 # the benchmark's seeds 0 and 1, with every component of a plausible size searched, it kept 91 of
 # the 1209 fits of clutter and lost 3 of the 401 discs those holes gave.
 _HOLE_SURROUND_SCREEN = 3.0
+# Axis ratio (cos 60 degrees) of the tilted disc a component's box is also tested as, where the
+# box itself fails the lenient ring test (hri_sim.tags._kernels.lenient_boxes).
+_TILTED_RATIO = 0.5
+# ... and passes if its rim is darker than its surround by this many times the pixel noise (the
+# box's own test asks for 2: with 3, the benchmark's photos offer 3.0 boxes a frame as tilted
+# discs instead of 12.2, and no tilted disc of 24-96 px at 55-65 degrees is lost).
+_TILTED_CONTRAST = 3.0
+# The ring tests' normalised radii: rim, surround, code region (TagDetector._ring_scores); the
+# lenient test of the components' boxes has one surround and one code ring.
+_STRICT_RHOS = np.array((0.9, 1.2, 1.35, 0.3, 0.55, 0.75))
+_LENIENT_RHOS = np.array((0.9, 1.25, 0.55))
 
 
 @dataclass(frozen=True)
@@ -503,8 +514,16 @@ class TagDetector:
             return [], idx[:0]
         idx, rough = idx[:m], rough[:m]
         # A first, lenient ring test on the components' bounding boxes, all at once, so that only
-        # the few plausible ones pay for a contour and an ellipse fit.
-        idx = idx[self._ring_test(im, rough, lenient=True)]
+        # the few plausible ones pay for a contour and an ellipse fit. A box is a poor ellipse for
+        # a steeply tilted disc whose axes lie diagonally: a box that fails is tested again as the
+        # disc tilted 60 degrees it could hold, turned either way (found at 40-60 degrees of tilt
+        # only with it; a second ratio for 45 degrees found no more). Only boxes that pass as they
+        # are are searched for holes too (_hole_candidates).
+        flags = np.empty(len(rough), np.int64)
+        _kernels.lenient_boxes(np.ascontiguousarray(im), rough, float(self._noise), _TILTED_RATIO,
+                               _TILTED_CONTRAST, _LENIENT_RHOS, flags)
+        ringed = idx[flags == 1]
+        idx = idx[flags > 0]
         # Each component's ellipse, from the area moments of the convex hull of its pixels' row
         # extremes (one compiled pass over each box).
         fits = np.empty((len(idx), 6))
@@ -512,14 +531,14 @@ class TagDetector:
         a, b = fits[:, 3], fits[:, 4]
         ok = (fits[:, 0] >= 5) & (a >= 0.9 * r_lo) & (a <= 1.15 * r_hi) & (b >= _MIN_AXIS_RATIO * a)
         if not ok.any():
-            return [], idx
+            return [], ringed
         # Pixel centres are at +0.5. The hull runs through the outermost dark pixels, which the
         # blurred rim darkens a little beyond its edge.
         E = fits[ok, 1:6].copy()
         E[:, 0:2] += 0.5
         E[:, 2:4] = np.maximum(E[:, 2:4] - _OUTLINE_SHRINK, 1.0)
         passed = self._ring_test(im, E)
-        return list(zip(map(tuple, E[passed].tolist()), idx[ok][passed].tolist())), idx
+        return list(zip(map(tuple, E[passed].tolist()), idx[ok][passed].tolist())), ringed
 
     def _hole_candidates(self, im: np.ndarray, level: int, labels, stats, comps: np.ndarray, r_lo: float,
                          r_hi: float, read: set[int], results: list) -> list[Ellipse]:
@@ -602,7 +621,7 @@ class TagDetector:
         spread = self._surround_spread(np.array([[ell.cx, ell.cy, ell.a, ell.b, ell.angle]]), level)[0]
         return spread <= self.options.max_hole_surround * max(self._noise, _NOISE_FLOOR)
 
-    def _ring_test(self, im: np.ndarray, cands, *, lenient: bool = False) -> np.ndarray:
+    def _ring_test(self, im: np.ndarray, cands) -> np.ndarray:
         """Vectorised ring test of every candidate at once (the paper's symmetry test, §3.2).
 
         A tag's rim is darker than its surround, its surround is uniform, and at each radius inside
@@ -610,26 +629,24 @@ class TagDetector:
         bilinearly at 16 angles; a candidate passes when the rim-to-surround contrast is clear of
         the noise and the angular spread at every ring is small against that contrast.
         ``cands`` is a list of :class:`Ellipse` or an ``(n, 5)`` array of ``(cx, cy, a, b, angle)``.
+        (The components' boxes get a lenient form of it, with one surround and one code ring, a
+        contrast of twice the noise instead of three times, and twice the spread:
+        :func:`hri_sim.tags._kernels.lenient_boxes`.)
         """
-        return self._ring_scores(im, cands, lenient=lenient)[0]
+        return self._ring_scores(im, cands)[0]
 
-    def _ring_scores(self, im: np.ndarray, cands, *, lenient: bool = False):
+    def _ring_scores(self, im: np.ndarray, cands):
         """``(passed, contrast)`` of :meth:`_ring_test`, the contrast in intensity units."""
         E = (cands if isinstance(cands, np.ndarray)
              else np.array([[e.cx, e.cy, e.a, e.b, e.angle] for e in cands], float).reshape(-1, 5))
         if len(E) == 0:
             return np.zeros(0, bool), np.zeros(0)
-        # Rim, then surround, then code-region radii (normalised).
-        rim_rho, sur_rho, code_rho = (0.9, (1.25,), (0.55,)) if lenient else (0.9, (1.2, 1.35), (0.3, 0.55, 0.75))
-        rhos = np.array((rim_rho, *sur_rho, *code_rho))
         contrast, spread = np.empty(len(E)), np.empty(len(E))
-        _kernels.ring_scores(np.ascontiguousarray(im), np.ascontiguousarray(E, float), rhos, len(sur_rho), 16,
+        # Rim, then two surround, then three code-region radii (normalised).
+        _kernels.ring_scores(np.ascontiguousarray(im), np.ascontiguousarray(E, float), _STRICT_RHOS, 2, 16,
                              contrast, spread)
         # Sub-pixel errors of the first ellipse shift small discs' rings across steep gradients,
         # so the allowed spread grows as the disc shrinks.
-        if lenient:  # bounding boxes of tilted discs are rough ellipses: allow twice the spread
-            return (contrast > max(4.0, 2.0 * self._noise)) & (
-                spread < 2.0 * (0.45 + 2.0 / E[:, 2]) * contrast + 3.0 * self._noise), contrast
         return ((contrast > max(6.0, 3.0 * self._noise))
                 & (spread < (0.45 + 2.0 / E[:, 2]) * contrast + 1.5 * self._noise)), contrast
 

@@ -153,6 +153,52 @@ def test_tilted_tag_is_read(tilt_deg):
         assert d.axes[1] < d.axes[0] * math.cos(t) * 1.15
 
 
+@pytest.mark.parametrize("tilt_axis_deg", [20, 45, 70, 135])
+@pytest.mark.parametrize("footprint", [24, 48, 96])
+def test_a_disc_tilted_60_degrees_about_any_axis_is_found(footprint, tilt_axis_deg):
+    # The benchmark's chain (a real photo behind the card, blur, noise, JPEG), the disc on the
+    # optical axis so that 60 degrees is its tilt from the line of sight. A component's box is a
+    # poor ellipse for a disc squashed along a diagonal: the box is also tested as such a disc.
+    from hri_sim.bench.photos import Scene, degrade, render_scene
+    from hri_sim.bench.tags import PlanarMarker
+
+    scene = Scene(photo="moon", zoom=1.0, shift=(0.5, 0.5), flip=False, footprint=footprint, center=(320.0, 240.0),
+                  tilt=math.radians(60.0), tilt_axis=math.radians(tilt_axis_deg), roll=0.3, gain=1.0, offset=0.0,
+                  noise_seed=footprint + tilt_axis_deg)
+    marker = PlanarMarker("fourier", 173)
+    found = [d for d in DET.detect(degrade(render_scene(scene, marker.intensity, marker.half_extent), scene))
+             if math.hypot(d.center[0] - 320.0, d.center[1] - 240.0) < 2.0]
+    assert found, f"{footprint} px tilted about {tilt_axis_deg} deg: not found"
+    assert _truth(173).startswith(found[0].bits) and found[0].bits
+
+
+def test_the_compiled_lenient_test_of_boxes_is_the_ring_test_of_their_ellipses():
+    # lenient_boxes flags 1 exactly where the box's own ellipse passes the lenient ring test
+    # computed from the ring statistics, and 2 only where it does not.
+    from hri_sim.tags import _kernels
+    from hri_sim.tags.detect import _LENIENT_RHOS
+
+    rng = np.random.default_rng(2)
+    img = np.full((200, 260), 150, np.uint8)
+    for k in range(12):  # rings, tilted rings and blobs on a noisy ground
+        centre = (int(rng.integers(20, 240)), int(rng.integers(20, 180)))
+        axes = (int(rng.integers(4, 18)), int(rng.integers(3, 18)))
+        cv2.ellipse(img, centre, axes, float(rng.uniform(0, 180)), 0, 360, 40, -1 if k % 3 == 0 else 2)
+    img = np.clip(img + rng.normal(0, 3, img.shape), 0, 255).astype(np.uint8)
+    n = 400
+    rough = np.column_stack([rng.uniform(10, 250, n), rng.uniform(10, 190, n), rng.uniform(3, 20, n),
+                             rng.uniform(2, 12, n), np.where(rng.random(n) < 0.5, 0.0, math.pi / 2)])
+    rough[:, 3] = np.minimum(rough[:, 2], rough[:, 3])
+    noise = 3.0
+    flags = np.empty(n, np.int64)
+    _kernels.lenient_boxes(img, rough, noise, 0.5, 3.0, _LENIENT_RHOS, flags)
+    contrast, spread = np.empty(n), np.empty(n)
+    _kernels.ring_scores(img, rough, _LENIENT_RHOS, 1, 16, contrast, spread)
+    box = (contrast > max(4.0, 2.0 * noise)) & (spread < 2.0 * (0.45 + 2.0 / rough[:, 2]) * contrast + 3.0 * noise)
+    assert np.array_equal(flags == 1, box)
+    assert box.any() and (flags == 2).any() and not (flags == 2)[box].any()
+
+
 def test_partial_occlusion_keeps_the_prefix_honest():
     canvas = np.full((180, 180), 128, np.uint8)
     _paste(canvas, _card(201, 96), 16, 16)
