@@ -21,8 +21,11 @@ from hri_sim.perception.geometry import check_intrinsics
 
 __all__ = ["PoseEstimate", "TagPose", "estimate_pose", "outline_conic"]
 
-# Two poses whose normals differ by less than this are one pose (a disc seen face-on), rad.
-_SAME_NORMAL = math.radians(1.0)
+# Two poses whose normals differ by less than this are, for the facing, one pose, rad: a disc seen
+# nearly face-on has two poses a few degrees either side of the truth, and choosing between them
+# matters less than the normal's own error there (2-7 degrees for AprilTag's face-on squares on
+# the tilt bench, python -m hri_sim.bench.tilt).
+_SAME_NORMAL = math.radians(10.0)
 
 
 @dataclass(frozen=True)
@@ -80,10 +83,11 @@ class PoseEstimate:
     poses : (TagPose, TagPose)
         The two poses (identical for a disc seen face-on), ordered by ``centre_error_px``.
     ambiguous : bool
-        True when the image does not tell the two apart: their normals differ, yet the imaged
-        centre lies about as close to where either pose puts it (within ``margin_px`` of
-        :func:`estimate_pose`). Position and range are then still known; which way the tag is
-        tilted is not.
+        True when the image does not tell the two apart: their normals differ by more than 10
+        degrees, yet the imaged centre lies about as close to where either pose puts it (within
+        ``margin_px`` of :func:`estimate_pose`). Position and range are then still known; which
+        way the tag is tilted is not. (Nearly face-on, the two normals lie within 10 degrees of
+        each other and of the truth, and the estimate is not ambiguous.)
     """
 
     poses: tuple[TagPose, TagPose]
