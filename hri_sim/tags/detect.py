@@ -516,9 +516,10 @@ class TagDetector:
         # A first, lenient ring test on the components' bounding boxes, all at once, so that only
         # the few plausible ones pay for a contour and an ellipse fit. A box is a poor ellipse for
         # a steeply tilted disc whose axes lie diagonally: a box that fails is tested again as the
-        # disc tilted 60 degrees it could hold, turned either way (found at 40-60 degrees of tilt
-        # only with it; a second ratio for 45 degrees found no more). Only boxes that pass as they
-        # are are searched for holes too (_hole_candidates).
+        # disc tilted 60 degrees it could hold, turned either way (discs tilted 60 degrees were
+        # found in 0.45-0.78 of the tilt bench's frames without it, 0.93-1.00 with it; a second
+        # ratio, for 45 degrees, found no more). Only boxes that pass as they are are searched for
+        # holes too (_hole_candidates).
         flags = np.empty(len(rough), np.int64)
         _kernels.lenient_boxes(np.ascontiguousarray(im), rough, float(self._noise), _TILTED_RATIO,
                                _TILTED_CONTRAST, _LENIENT_RHOS, flags)
