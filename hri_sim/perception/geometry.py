@@ -57,6 +57,20 @@ def check_intrinsics(intrinsics) -> tuple[float, float, float, float]:
     return values
 
 
+def check_card_diameter(card_diameter) -> float:
+    """Validate the coded disc's physical diameter (metres, finite, > 0); return it as a float.
+
+    Raises
+    ------
+    ValueError
+        Naming ``card_diameter`` and what is allowed.
+    """
+    if isinstance(card_diameter, bool) or not isinstance(card_diameter, (int, float, np.floating)) \
+            or not math.isfinite(card_diameter) or card_diameter <= 0:
+        raise ValueError(f"card_diameter must be a finite length in metres > 0, got {card_diameter!r}")
+    return float(card_diameter)
+
+
 def intrinsics_from_fovy(fovy: float, width: int, height: int) -> tuple[float, float, float, float]:
     """Intrinsics of an ideal pinhole with square pixels, as MuJoCo cameras are specified.
 
@@ -139,9 +153,7 @@ def range_bearing(center, radius: float, intrinsics, *, card_diameter: float = 0
         raise ValueError(f"center must be finite, got {center!r}")
     if not (isinstance(radius, (int, float, np.floating, np.integer)) and math.isfinite(radius) and radius > 0):
         raise ValueError(f"radius must be a finite number of pixels > 0, got {radius!r}")
-    if isinstance(card_diameter, bool) or not isinstance(card_diameter, (int, float, np.floating)) \
-            or not math.isfinite(card_diameter) or card_diameter <= 0:
-        raise ValueError(f"card_diameter must be a finite length in metres > 0, got {card_diameter!r}")
+    check_card_diameter(card_diameter)
     ratio = 1.0
     if axes is not None:
         try:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hri_sim.perception.geometry import check_intrinsics
+from hri_sim.perception.geometry import check_card_diameter, check_intrinsics
 
 __all__ = ["PoseEstimate", "TagPose", "estimate_pose", "outline_conic"]
 
@@ -200,9 +200,7 @@ def estimate_pose(detection, intrinsics, *, card_diameter: float = 0.20,
     (1.25, 0.0, False)
     """
     fx, fy, cx, cy = check_intrinsics(intrinsics)
-    if isinstance(card_diameter, bool) or not isinstance(card_diameter, (int, float, np.floating)) \
-            or not math.isfinite(card_diameter) or card_diameter <= 0:
-        raise ValueError(f"card_diameter must be a finite length in metres > 0, got {card_diameter!r}")
+    check_card_diameter(card_diameter)
     if isinstance(margin_px, bool) or not isinstance(margin_px, (int, float, np.floating)) \
             or not math.isfinite(margin_px) or margin_px < 0:
         raise ValueError(f"margin_px must be a finite number of pixels >= 0, got {margin_px!r}")

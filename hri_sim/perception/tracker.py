@@ -28,7 +28,7 @@ from filterpy.kalman import KalmanFilter
 
 from hri_sim._checks import check_count, check_number
 from hri_sim.perception.fusion import BitFusion, FusionConfig, frame_evidence
-from hri_sim.perception.geometry import check_intrinsics, range_bearing
+from hri_sim.perception.geometry import check_card_diameter, check_intrinsics, range_bearing
 from hri_sim.tags.detection import TagDetection
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 
@@ -311,9 +311,7 @@ class TagTracker:
                  intrinsics, config: TrackerConfig = TrackerConfig()) -> None:
         if not isinstance(family, TagFamily):
             raise ValueError(f"family must be a TagFamily, got {type(family).__name__}")
-        if isinstance(card_diameter, bool) or not isinstance(card_diameter, (int, float, np.floating)) \
-                or not math.isfinite(card_diameter) or card_diameter <= 0:
-            raise ValueError(f"card_diameter must be a finite length in metres > 0, got {card_diameter!r}")
+        check_card_diameter(card_diameter)
         if not isinstance(config, TrackerConfig):
             raise ValueError(f"config must be a TrackerConfig, got {type(config).__name__}")
         self.family = family

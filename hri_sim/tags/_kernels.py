@@ -19,6 +19,9 @@ __all__ = ["design_matrix", "model_jacobian", "least_squares", "joint_gram", "re
            "component_holes", "ring_spread", "outline_ellipses"]
 
 _TINY = 1e-9
+# A component box's rough ellipse lies this far (px) inside the box's half-widths: the box runs
+# through the outermost dark pixels, which the blurred rim darkens a little beyond its edge.
+_BOX_SHRINK = 0.6
 # Sums of products may be reassociated (and so vectorised); nothing else is relaxed, so NaN and
 # infinity keep their meaning everywhere.
 _REASSOC = {"reassoc", "contract"}
@@ -846,8 +849,8 @@ def component_boxes(stats, r_lo, r_hi, idx, rough):
             idx[m] = i - 1
             rough[m, 0] = stats[i, 0] + 0.5 * bw
             rough[m, 1] = stats[i, 1] + 0.5 * bh
-            rough[m, 2] = max(0.5 * big - 0.6, 1.0)
-            rough[m, 3] = max(0.5 * small - 0.6, 1.0)
+            rough[m, 2] = max(0.5 * big - _BOX_SHRINK, 1.0)
+            rough[m, 3] = max(0.5 * small - _BOX_SHRINK, 1.0)
             rough[m, 4] = 0.0 if bw >= bh else math.pi / 2
             m += 1
     return m
@@ -1179,7 +1182,7 @@ def lenient_boxes(im, rough, noise, ratio, k_tilted, rhos, out):
     An ellipse of semi-axes ``A >= B`` at angle ``t`` has the box half-widths ``wx, wy`` with
     ``wx^2 + wy^2 = A^2 + B^2`` and ``wx^2 - wy^2 = (A^2 - B^2) cos 2t``: for the given ratio,
     ``A`` and ``+-t`` follow (a box too elongated for it gives ``t`` 0 or 90 degrees, the box's
-    own ellipse). The half-widths are the box's axes plus the 0.6 px ``component_boxes`` took
+    own ellipse). The half-widths are the box's axes plus the ``_BOX_SHRINK`` ``component_boxes`` took
     off, and the tilted disc's axes are shrunk by as much."""
     cos_t, sin_t = _angle_tables(16)
     rings = np.empty((2, 16))
@@ -1190,14 +1193,14 @@ def lenient_boxes(im, rough, noise, ratio, k_tilted, rhos, out):
             continue
         out[c] = 0
         if ang == 0.0:
-            wx, wy = a + 0.6, b + 0.6
+            wx, wy = a + _BOX_SHRINK, b + _BOX_SHRINK
         else:
-            wx, wy = b + 0.6, a + 0.6
+            wx, wy = b + _BOX_SHRINK, a + _BOX_SHRINK
         big = math.sqrt((wx * wx + wy * wy) / (1.0 + ratio * ratio))
         cos2t = (wx * wx - wy * wy) / (big * big * (1.0 - ratio * ratio))
         t = 0.5 * math.acos(min(max(cos2t, -1.0), 1.0))
-        ta = max(big - 0.6, 1.0)
-        tb = max(ratio * big - 0.6, 1.0)
+        ta = max(big - _BOX_SHRINK, 1.0)
+        tb = max(ratio * big - _BOX_SHRINK, 1.0)
         if (_lenient_ring(im, cx, cy, ta, tb, t, noise, k_tilted, rhos, cos_t, sin_t, rings)
                 or _lenient_ring(im, cx, cy, ta, tb, -t, noise, k_tilted, rhos, cos_t, sin_t, rings)):
             out[c] = 2

@@ -8,27 +8,14 @@ import pytest
 
 from hri_sim.bench.photos import FRAME_HEIGHT, FRAME_WIDTH, Scene, degrade, render_scene
 from hri_sim.bench.tags import PlanarMarker
+from hri_sim.bench.tilt import _angle_deg as angle_between
+from hri_sim.bench.tilt import _true_pose
 from hri_sim.perception import PoseEstimate, TagPose, estimate_pose
 from hri_sim.perception.pose import _circle_poses, outline_conic
 from hri_sim.tags import TagDetection, TagDetector
 
 K = (500.0, 500.0, 320.0, 240.0)
 K_MAT = np.array([[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]])
-
-
-def angle_between(u, v) -> float:
-    return math.degrees(math.acos(min(1.0, abs(float(np.dot(u, v))) / np.linalg.norm(u) / np.linalg.norm(v))))
-
-
-def true_pose(h: np.ndarray, k: np.ndarray):
-    """Position and camera-facing normal of a plane whose homography (plane units -> px) is ``h``."""
-    g = np.linalg.solve(k, h)
-    g /= np.linalg.norm(g[:, 0])
-    if g[2, 2] < 0:
-        g = -g
-    t = g[:, 2]
-    n = np.cross(g[:, 0], g[:, 1])
-    return t, n * -np.sign(n @ t)
 
 
 def test_the_two_circular_sections_of_an_exact_cone_include_the_true_pose():
@@ -97,7 +84,7 @@ def test_a_large_tilted_tag_gets_its_pose_and_which_way_it_faces(footprint, tilt
     (d,) = TagDetector().detect(image)
     assert d.perspective != (0.0, 0.0)
     est = estimate_pose(d, (k[0, 0], k[1, 1], k[0, 2], k[1, 2]), card_diameter=1.0)  # marker sizes
-    t, n = true_pose(scene.homography, k)
+    _, t, n = _true_pose(scene)
     assert not est.ambiguous
     assert np.linalg.norm(np.array(est.best.position) - t) < 0.01 * np.linalg.norm(t)
     assert angle_between(est.best.normal, n) < 1.5
@@ -110,7 +97,7 @@ def test_a_small_tilted_tag_has_its_position_but_an_ambiguous_facing():
     (d,) = TagDetector().detect(image)
     assert d.perspective == (0.0, 0.0)   # under 12 px radius the detector fits an affine image
     est = estimate_pose(d, (k[0, 0], k[1, 1], k[0, 2], k[1, 2]), card_diameter=1.0)
-    t, n = true_pose(scene.homography, k)
+    _, t, n = _true_pose(scene)
     assert est.ambiguous
     assert min(angle_between(p.normal, n) for p in est.poses) < 3.0
     assert max(angle_between(p.normal, n) for p in est.poses) > 20.0
