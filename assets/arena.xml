@@ -15,9 +15,13 @@
   <visual>
     <global offwidth="640" offheight="480"/>
     <!-- Software rendering budget: no shadow map, no multisampling (the tag pattern is a
-         mip-mapped texture, so only silhouettes alias), coarser spheres and capsules. Together
-         they cut a 640x480 frame from about 11 to 4 ms on a CPU rasteriser. -->
-    <quality shadowsize="0" offsamples="0" numslices="16" numstacks="10"/>
+         mip-mapped texture, so only silhouettes alias), coarser spheres, capsules and
+         ellipsoids. Together they cut a 640x480 frame from about 11 to 4 ms on a CPU
+         rasteriser. A rasteriser's time on a small frame is mostly the shapes' triangles:
+         12 slices and 6 stacks instead of 16 and 10 take a 160x120 robot frame from about 1.9 to
+         1.4 ms (silhouettes within 3.4 % of a limb's radius). The cards are meshes of their own,
+         round whatever these say. -->
+    <quality shadowsize="0" offsamples="0" numslices="12" numstacks="6"/>
     <!-- near plane 0.05 m, far plane 2 km (x extent 20): open water is "infinitely" far. -->
     <map znear="0.0025" zfar="100"/>
     <headlight ambient="0.28 0.28 0.28" diffuse="0.45 0.45 0.45" specular="0 0 0"/>

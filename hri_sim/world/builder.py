@@ -26,9 +26,9 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from dm_control import mjcf  # noqa: E402
 
-__all__ = ["ASSET_FILES", "BuiltModel", "CARD_FOOTPRINT_PX", "CARD_TEXTURE_PX", "CARD_WIDTH_RATIO", "added_mass",
-           "asset_path", "build_model", "load_asset", "marker_name", "marker_rotation", "set_hydrodynamics",
-           "ROLL_PITCH_DAMPING", "thruster_geometry"]
+__all__ = ["ASSET_FILES", "BuiltModel", "CARD_DISC_SEGMENTS", "CARD_FOOTPRINT_PX", "CARD_TEXTURE_PX",
+           "CARD_WIDTH_RATIO", "ROLL_PITCH_DAMPING", "added_mass", "asset_path", "build_model", "disc_mesh",
+           "load_asset", "marker_name", "marker_rotation", "set_hydrodynamics", "thruster_geometry"]
 
 #: The MJCF files the world is composed of, in the package ``hri_sim.assets``.
 ASSET_FILES = {"arena": "arena.xml", "robot": "robot.xml", "diver": "diver.xml", "card": "card.xml"}
@@ -40,6 +40,13 @@ CARD_TEXTURE_PX = 256
 CARD_FOOTPRINT_PX = 2 * int(CARD_TEXTURE_PX / (2 * (1.0 + DEFAULT_FAMILY.surround + 0.05)))
 #: Card diameter over the coded disc's diameter.
 CARD_WIDTH_RATIO = CARD_TEXTURE_PX / CARD_FOOTPRINT_PX
+#: Sides of the card's face and back meshes. Their outline lies within 1 - cos(pi / 64) = 0.12 %
+#: of the circle: under 0.1 px for a card of 80 px radius.
+CARD_DISC_SEGMENTS = 64
+#: Half-thickness of the card's face and back, m (the face is in front of the back's +z side).
+_FACE_HALF_THICKNESS, _BACK_HALF_THICKNESS = 0.001, 0.0025
+#: The back's radius over the face's: a rim of slate round the face.
+_BACK_RADIUS_RATIO = 1.02
 
 #: Linear damping of the robot's roll and pitch, N m s/rad (see set_hydrodynamics).
 ROLL_PITCH_DAMPING = 2.0
@@ -124,12 +131,62 @@ def marker_rotation(marker: TagMarker) -> np.ndarray:
     return rot_z @ base @ rot_x
 
 
+def disc_mesh(segments: int = CARD_DISC_SEGMENTS) -> dict[str, list[float] | list[int]]:
+    """A closed prism of ``segments`` sides, radius 1 and height 2 about the origin, as MJCF
+    ``<mesh>`` attributes: ``vertex``, ``normal``, ``texcoord`` and ``face`` (flat lists).
+
+    The top (+z) and bottom caps and the side have vertices of their own, with the caps'
+    normals along z and the side's radial, so that the edges stay sharp and each cap is shaded
+    as a plane. The texture coordinates spread the texture over each cap's bounding square,
+    ``(s, t) = ((x + 1) / 2, (y + 1) / 2)``, which puts texture row 0 at the -y edge, as
+    MuJoCo's own cylinder caps have it.
+
+    >>> mesh = disc_mesh(8)
+    >>> len(mesh["vertex"]) // 3, len(mesh["face"]) // 3    # 4 rings of 8 and 2 centres; 32 triangles
+    (34, 32)
+    """
+    if isinstance(segments, bool) or not isinstance(segments, int) or segments < 3:
+        raise ValueError(f"disc_mesh: segments must be an integer >= 3, got {segments!r}")
+    n = segments
+    angle = 2 * np.pi * np.arange(n) / n
+    x, y = np.cos(angle), np.sin(angle)
+    one, zero = np.ones(n), np.zeros(n)
+    # Vertices: top centre 0, top ring 1.., side's top ring, side's bottom ring, bottom ring,
+    # bottom centre.
+    rings = [(1.0, (zero, zero, one)), (1.0, (x, y, zero)), (-1.0, (x, y, zero)), (-1.0, (zero, zero, -one))]
+    vertex = [[0.0, 0.0, 1.0]]
+    normal = [[0.0, 0.0, 1.0]]
+    for z, nrm in rings:
+        vertex += np.column_stack([x, y, z * one]).tolist()
+        normal += np.column_stack(nrm).tolist()
+    vertex.append([0.0, 0.0, -1.0])
+    normal.append([0.0, 0.0, -1.0])
+    xy = np.array(vertex)[:, :2]
+    texcoord = ((xy + 1.0) / 2.0).tolist()
+    top, side_top, side_bottom, bottom = 1, 1 + n, 1 + 2 * n, 1 + 3 * n
+    centre_bottom = 1 + 4 * n
+    face = []
+    for i in range(n):
+        j = (i + 1) % n
+        face += [[0, top + i, top + j],                                   # counter-clockwise from +z
+                 [side_top + i, side_bottom + i, side_bottom + j],        # outward
+                 [side_top + i, side_bottom + j, side_top + j],
+                 [centre_bottom, bottom + j, bottom + i]]                 # counter-clockwise from -z
+    flat = lambda rows: [round(float(v), 9) for row in rows for v in row]  # noqa: E731
+    return {"vertex": flat(vertex), "normal": flat(normal), "texcoord": flat(texcoord),
+            "face": [int(v) for row in face for v in row]}
+
+
 def _size_card(card, diameter: float) -> None:
-    """Scale a card's face and back discs to a coded disc of ``diameter`` m."""
+    """Give a card's face and back their meshes, scaled to a coded disc of ``diameter`` m."""
     r_face = diameter / 2 * CARD_WIDTH_RATIO
-    face, back = card.find("geom", "face"), card.find("geom", "back")
-    face.size = [r_face, face.size[1]]
-    back.size = [r_face * 1.02, back.size[1]]
+    mesh = disc_mesh()
+    for name, radius, half in (("face_disc", r_face, _FACE_HALF_THICKNESS),
+                               ("back_disc", r_face * _BACK_RADIUS_RATIO, _BACK_HALF_THICKNESS)):
+        element = card.find("mesh", name)
+        for attr, values in mesh.items():
+            setattr(element, attr, values)
+        element.scale = [radius, radius, half]
 
 
 def build_model(config: WorldConfig, *, asset_dir: str | Path | None = None) -> BuiltModel:
@@ -156,7 +213,7 @@ def build_model(config: WorldConfig, *, asset_dir: str | Path | None = None) -> 
     _require(diver, base / ASSET_FILES["diver"], body=["torso", "upper_arm_r", "forearm_r", "hand_r"],
              joint=["shoulder_r", "elbow_r", "shoulder_l", "elbow_l", "hip_r", "knee_r", "hip_l", "knee_l"])
     _require(card, base / ASSET_FILES["card"], body=["card"], geom=["face", "back"],
-             texture=["face"], material=["face"])
+             texture=["face"], material=["face"], mesh=["face_disc", "back_disc"])
     _require(arena, base / ASSET_FILES["arena"], body=["seabed"])
 
     # Water: sea-water density and viscosity enable the fluid model; the current is its "wind".

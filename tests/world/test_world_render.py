@@ -11,9 +11,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from hri_sim.bench.sim import read_card
 from hri_sim.tags import TagDetector
-from hri_sim.world import CardShow, UnderwaterWorld, WorldConfig
-from hri_sim.world.builder import CARD_TEXTURE_PX, CARD_WIDTH_RATIO
+from hri_sim.world import CardShow, UnderwaterWorld, WorldConfig, card_ahead_config
+from hri_sim.world.builder import CARD_TEXTURE_PX, CARD_WIDTH_RATIO, disc_mesh
 
 ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = (CardShow(value=210, t_start=0.0, t_end=1.0),
@@ -198,3 +199,48 @@ def test_missing_gl_backend_is_one_clear_error(tmp_path):
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "libosmesa6" in lines[0] and "libegl1 libopengl0 libgl1-mesa-dri" in lines[0]
+
+
+def test_the_card_mesh_is_a_closed_prism_with_outward_faces():
+    mesh = disc_mesh(12)
+    v = np.reshape(mesh["vertex"], (-1, 3))
+    n = np.reshape(mesh["normal"], (-1, 3))
+    f = np.reshape(mesh["face"], (-1, 3))
+    st = np.reshape(mesh["texcoord"], (-1, 2))
+    assert len(v) == len(n) == len(st) == 4 * 12 + 2 and len(f) == 4 * 12
+    assert np.allclose(np.hypot(v[1:-1, 0], v[1:-1, 1]), 1.0) and (np.abs(v[:, 2]) == 1.0).all()
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
+    # Each triangle winds counter-clockwise seen from outside: its normal agrees with its vertices'.
+    tri = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    assert (np.einsum("ij,ij->i", tri, n[f].mean(axis=1)) > 0).all()
+    # Every edge is shared by exactly two triangles (no hole), and the texture spans the caps.
+    # Triangles sharing an edge across a cap's rim and the side have vertices of their own there
+    # (sharp edges), so the closed surface is checked on positions, not indices.
+    pos = {tuple(p): k for k, p in enumerate(np.round(v, 9).tolist())}
+    ids = np.array([[pos[tuple(p)] for p in np.round(v[t], 9).tolist()] for t in f])
+    edges = np.sort(np.concatenate([ids[:, [0, 1]], ids[:, [1, 2]], ids[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    assert (counts == 2).all()
+    assert np.allclose(st, (v[:, :2] + 1) / 2)
+    with pytest.raises(ValueError, match="segments must be an integer >= 3, got 2"):
+        disc_mesh(2)
+
+
+def test_the_card_stays_round_however_coarse_the_built_in_shapes(detector):
+    """The face and back are meshes: MuJoCo's tessellation of its own shapes (here 3 slices,
+    which make a cylinder a triangular prism) leaves the card's pixels exactly as they were."""
+    frames = {}
+    for slices, stacks in ((12, 6), (3, 2)):
+        w = UnderwaterWorld(card_ahead_config(1.0, value=210, water="I"), seed=0)
+        w.model.vis.quality.numslices, w.model.vis.quality.numstacks = slices, stacks
+        frames[slices] = w.render("robot", water=False)
+        (u, v), depth = w.project(w.card_position())
+        fx = w.camera_intrinsics()[0]
+        radius_px = fx * w.config.card_diameter / 2 * CARD_WIDTH_RATIO / depth
+        d = read_card(w, detector)
+        assert d is not None and d.value == 210, slices
+        w.close()
+    yy, xx = np.mgrid[:frames[3].shape[0], :frames[3].shape[1]]
+    inside = np.hypot(xx + 0.5 - u, yy + 0.5 - v) < 0.97 * radius_px
+    assert inside.sum() > 1000
+    assert np.array_equal(frames[3][inside], frames[12][inside])
