@@ -1,12 +1,13 @@
 """Checks of numeric options, shared by every stage's configuration so that they all reject the
-same things (booleans, NaN, infinities, values below their bound) with the same kind of message.
+same things (booleans, NaN, infinities, values below their bound) with the same kind of message;
+and the commands' check of an output folder.
 """
 from __future__ import annotations
 
 import math
 import numbers
 
-__all__ = ["check_number", "check_count"]
+__all__ = ["check_number", "check_count", "output_folder"]
 
 
 def check_number(name: str, value, *, bound: float = 0.0, inclusive: bool = False, owner: str = "",
@@ -29,3 +30,20 @@ def check_count(name: str, value, *, at_least: int = 1, owner: str = "", unit: s
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < at_least:
         raise ValueError(f"{owner}{name} must be an int >= {at_least}{unit}, got {value!r}")
     return int(value)
+
+
+def output_folder(path, *, option: str):
+    """Create the folder ``path`` (and its parents) for a command's output before any work is done,
+    so that a folder that cannot be written fails at once and no run is lost; returns it as a
+    Path. Raises ValueError naming ``option`` and why."""
+    import os  # noqa: PLC0415
+    from pathlib import Path  # noqa: PLC0415
+
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"{option}: cannot create the folder {folder}: {exc.strerror or exc}") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"{option}: the folder {folder} is not writable")
+    return folder

@@ -55,6 +55,7 @@ def _train(args) -> int:
     from pathlib import Path  # noqa: PLC0415
 
     import hri_sim  # noqa: F401, PLC0415  (registers the ids)
+    from hri_sim._checks import output_folder  # noqa: PLC0415
     from hri_sim.envs.policies import policies_dir, policy_slug  # noqa: PLC0415
     from hri_sim.envs.train import CemConfig, baselines, compare, save_artifacts, train_cem  # noqa: PLC0415
 
@@ -67,6 +68,7 @@ def _train(args) -> int:
     out = Path(args.out) if args.out else policies_dir() / f"{policy_slug(args.env_id)}_cem.json"
     if out.suffix != ".json":
         raise ValueError(f"--out must be a .json file, got {out}")
+    output_folder(out.parent, option="--out")
     result = train_cem(args.env_id, config, progress=not args.quiet)
     scores = None
     if args.eval_episodes:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from hri_sim._checks import output_folder
+
 __all__ = ["register", "DEFAULT_SCENARIO", "DEFAULT_DEMO_OUT"]
 
 #: Scenario ``hri-sim demo`` runs (relative to the working directory, else to the repository).
@@ -58,7 +60,7 @@ def _run(args) -> int:
 
     _check_seed(args.seed)
     sc = load_scenario(_resolve(args.scenario))
-    out = Path(args.out) if args.out else Path("out") / sc.name
+    out = output_folder(Path(args.out) if args.out else Path("out") / sc.name, option="--out")
     result = run_scenario(sc, out_dir=out, seed=args.seed, video=not args.no_video)
     _summary(result, sys.stdout)
     return 0 if result.passed in (True, None) else 1
@@ -69,7 +71,7 @@ def _demo(args) -> int:
 
     _check_seed(args.seed)
     sc = load_scenario(_resolve(args.scenario))
-    result = run_scenario(sc, out_dir=Path(args.out), seed=args.seed, video=True)
+    result = run_scenario(sc, out_dir=output_folder(args.out, option="--out"), seed=args.seed, video=True)
     _summary(result, sys.stdout)
     return 0 if result.passed in (True, None) else 1
 

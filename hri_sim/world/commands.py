@@ -50,15 +50,18 @@ def load_world_config(path: str | Path):
 
 
 def _scenario_world(path: str | Path):
+    """The world of a scenario file and the scenario's duration in s (None for a file of world
+    tables alone)."""
     try:
         from hri_sim.scenario import load_scenario  # noqa: PLC0415
     except ImportError as exc:
         if exc.name not in ("hri_sim.scenario", "hri_sim.scenario.spec"):
             raise
-        return load_world_config(path)
+        return load_world_config(path), None
     if not Path(path).is_file():
         raise FileNotFoundError(f"scenario file not found: {path}")
-    return load_scenario(path).world
+    scenario = load_scenario(path)
+    return scenario.world, scenario.duration
 
 
 def render_scenario(path: str | Path, *, time: float = 0.0, camera: str = "robot", water: bool = True,
@@ -70,7 +73,9 @@ def render_scenario(path: str | Path, *, time: float = 0.0, camera: str = "robot
 
     if not math.isfinite(time) or time < 0:
         raise ValueError(f"--time must be a finite number of seconds >= 0, got {time!r}")
-    config = _scenario_world(path)
+    config, duration = _scenario_world(path)
+    if duration is not None and time > duration:
+        raise ValueError(f"--time must be within the scenario's duration, [0, {duration:g}] s, got {time!r}")
     world = UnderwaterWorld(config, seed=seed)
     try:
         world.camera_id(camera)  # fail on a bad camera name before simulating

@@ -39,6 +39,8 @@ CAMERA_ALIASES = {"robot": "robot/eye", "chase": "robot/chase"}
 COMMAND_AXES = ("surge", "sway", "heave", "yaw")
 # Rows of the 6-D wrench (force xyz, torque xyz) the command axes act on.
 _COMMAND_ROWS = (0, 1, 2, 5)
+#: Most physics steps one mj_step call takes (its count is a C int).
+_MAX_STEPS_PER_CALL = 2 ** 31 - 1
 _DIVER_JOINTS = ("shoulder_r", "elbow_r", "shoulder_l", "elbow_l", "hip_r", "knee_r", "hip_l", "knee_l")
 
 
@@ -222,8 +224,10 @@ class UnderwaterWorld:
         if abs(n * dt - duration) > 1e-6 * max(1.0, duration):
             raise ValueError(f"duration should be an integer multiple of the physics timestep: got "
                              f"{duration!r} and {dt!r}")
-        if n:
-            mujoco.mj_step(self.model, self.data, nstep=n)
+        while n > 0:  # mj_step counts its steps in a C int
+            k = min(n, _MAX_STEPS_PER_CALL)
+            mujoco.mj_step(self.model, self.data, nstep=k)
+            n -= k
 
     # ------------------------------------------------------------------ state
     def robot_state(self) -> RobotState:

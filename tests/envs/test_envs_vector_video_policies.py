@@ -151,3 +151,15 @@ def test_policies_acting_before_reset_say_so():
     for pol in (ScriptedPolicy(), LinearPolicy(np.zeros((4, 3)), np.zeros(4), feature_names=("a", "b", "c"))):
         with pytest.raises(RuntimeError, match=r"call reset\(env\)"):
             pol.act(obs)
+
+
+def test_cli_train_refuses_an_output_folder_it_cannot_make_before_training(tmp_path, capsys):
+    from hri_sim.cli import main
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    out = blocker / "policies" / "p.json"
+    assert main(["train", "hri_sim/TagApproach-v0", "--iterations", "1", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == f"hri-sim train: error: --out: cannot create the folder {out.parent}: Not a directory"
+    assert "CEM" not in err   # no training was started

@@ -119,3 +119,15 @@ def test_missing_gl_backend_is_one_line_and_exit_2(tmp_path):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("hri-sim run: error: cannot create an offscreen OpenGL")
     assert "libosmesa6" in lines[0] and "libegl1 libopengl0 libgl1-mesa-dri" in lines[0]
+
+
+@pytest.mark.parametrize("command", ["run", "demo"])
+def test_an_output_folder_that_cannot_be_made_fails_before_the_episode(tmp_path, capsys, command):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    scenario = str(write(tmp_path))
+    args = ["run", scenario, "--no-video"] if command == "run" else ["demo", "--scenario", scenario]
+    assert main(args + ["--out", str(blocker / "out")]) == 2
+    err = capsys.readouterr()
+    assert err.err.strip() == f"hri-sim {command}: error: --out: cannot create the folder {blocker / 'out'}: Not a directory"
+    assert err.out == ""   # nothing simulated

@@ -42,6 +42,7 @@ def test_render_reports_a_bad_scenario_in_one_line(tmp_path, capsys, text, fragm
 @pytest.mark.parametrize("argv, fragment", [
     (["--camera", "front"], "cameras: robot, chase"),
     (["--time", "-1"], "--time"),
+    (["--time", "1e9"], "--time must be within the scenario's duration, [0, "),
     (["-o", "frame.gif"], ".png"),
 ])
 def test_render_reports_bad_options(tmp_path, capsys, argv, fragment):

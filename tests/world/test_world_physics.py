@@ -168,3 +168,17 @@ def test_direct_thruster_control(world):
     world.set_thrusters([0, 0, 0, 0, 1, 1])
     world.step(None, 2.0)
     assert world.robot_state().depth < 2.7
+
+
+def test_a_long_step_is_taken_in_calls_mj_step_can_count(monkeypatch):
+    """mj_step counts its steps in a C int; a longer hold is split, with the same result."""
+    import hri_sim.world.world as world_module
+
+    a, b = UnderwaterWorld(WorldConfig(), seed=0), UnderwaterWorld(WorldConfig(), seed=0)
+    a.step(np.array([0.5, 0.0, 0.2, 0.1]), 0.25)
+    monkeypatch.setattr(world_module, "_MAX_STEPS_PER_CALL", 7)
+    b.step(np.array([0.5, 0.0, 0.2, 0.1]), 0.25)
+    assert a.time == b.time == pytest.approx(0.25)
+    assert np.array_equal(a.data.qpos, b.data.qpos) and np.array_equal(a.data.qvel, b.data.qvel)
+    a.close()
+    b.close()
