@@ -18,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hri_sim.envs.sensing import SensedFrame, feature_bounds
+from hri_sim.world.config import CAMERA_FOVY_RANGE_DEG
 
 __all__ = ["OBS_MODES", "RENDER_MODES", "UnderwaterEnv", "Score"]
 
@@ -67,6 +68,15 @@ def _check_positive(name: str, value, *, allow_zero: bool = False) -> float:
     return float(value)
 
 
+def _check_between(name: str, value, lo: float, hi: float, unit: str) -> float:
+    """A finite number in ``[lo, hi]`` (the range the world accepts, so a bad value fails when the
+    env is made, not at its first reset)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(float(value)) or not lo <= value <= hi:
+        raise ValueError(f"{name} must be a finite number in [{lo:g}, {hi:g}] {unit}, got {value!r}")
+    return float(value)
+
+
 class UnderwaterEnv(gym.Env):
     """Base of the hri_sim environments (see :class:`~hri_sim.envs.TagApproachEnv`).
 
@@ -93,7 +103,7 @@ class UnderwaterEnv(gym.Env):
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be None or one of {', '.join(RENDER_MODES)}, got {render_mode!r}")
         self.camera_size = _check_size(camera_size)
-        self.camera_fovy_deg = _check_positive("camera_fovy_deg", camera_fovy_deg)
+        self.camera_fovy_deg = _check_between("camera_fovy_deg", camera_fovy_deg, *CAMERA_FOVY_RANGE_DEG, "degrees")
         self.control_period = _check_positive("control_period", control_period)
         self.obs_mode = obs_mode
         self.render_mode = render_mode

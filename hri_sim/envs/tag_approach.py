@@ -11,8 +11,9 @@ import math
 
 import numpy as np
 
-from hri_sim.envs.base import Score, UnderwaterEnv, _check_positive
+from hri_sim.envs.base import Score, UnderwaterEnv, _check_between, _check_positive
 from hri_sim.envs.sensing import TAG_FEATURES, SensedFrame
+from hri_sim.world.config import CARD_DIAMETER_RANGE_M
 
 __all__ = ["TagApproachEnv"]
 
@@ -135,7 +136,7 @@ class TagApproachEnv(UnderwaterEnv):
 
         water_preset(water)
         self.water = water
-        self.card_diameter = _check_positive("card_diameter", card_diameter)
+        self.card_diameter = _check_between("card_diameter", card_diameter, *CARD_DIAMETER_RANGE_M, "m")
         try:
             lo, hi = (float(v) for v in distance_range)
         except (TypeError, ValueError):

@@ -26,8 +26,8 @@ import numpy as np
 from hri_sim.tags import DEFAULT_FAMILY
 from hri_sim.water.presets import water_preset
 
-__all__ = ["CardShow", "RobotState", "TagMarker", "WorldConfig", "WORLD_TABLES", "ROBOT_CAMERA_OFFSET",
-           "card_ahead_config"]
+__all__ = ["CAMERA_FOVY_RANGE_DEG", "CARD_DIAMETER_RANGE_M", "CardShow", "RobotState", "TagMarker", "WorldConfig",
+           "WORLD_TABLES", "ROBOT_CAMERA_OFFSET", "card_ahead_config"]
 
 #: Tables of a scenario file that belong to the world.
 WORLD_TABLES = ("world", "robot", "diver")
@@ -40,6 +40,10 @@ _MAX_TILT_DEG = 80.0
 # A marker may lie flat (tilt 90: face up, e.g. on the seabed); nobody holds it.
 _MAX_MARKER_TILT_DEG = 90.0
 _MAX_CAMERA_PX = 4096
+#: The robot camera's vertical field of view a world allows, degrees.
+CAMERA_FOVY_RANGE_DEG = (20.0, 120.0)
+#: The card diameters a world allows (the coded disc's), m.
+CARD_DIAMETER_RANGE_M = (0.05, 1.0)
 
 
 # ---------------------------------------------------------------------------------- validators
@@ -321,8 +325,10 @@ class WorldConfig:
         _set(self, "markers", tuple(markers))
         _set(self, "camera_width", _integer(self.camera_width, f"{w}camera_width", lo=16, hi=_MAX_CAMERA_PX))
         _set(self, "camera_height", _integer(self.camera_height, f"{w}camera_height", lo=16, hi=_MAX_CAMERA_PX))
-        _set(self, "camera_fovy_deg", _number(self.camera_fovy_deg, f"{w}camera_fovy_deg", lo=20.0, hi=120.0))
-        _set(self, "card_diameter", _number(self.card_diameter, f"{w}card_diameter", lo=0.05, hi=1.0))
+        _set(self, "camera_fovy_deg", _number(self.camera_fovy_deg, f"{w}camera_fovy_deg",
+                                                    lo=CAMERA_FOVY_RANGE_DEG[0], hi=CAMERA_FOVY_RANGE_DEG[1]))
+        _set(self, "card_diameter", _number(self.card_diameter, f"{w}card_diameter",
+                                                  lo=CARD_DIAMETER_RANGE_M[0], hi=CARD_DIAMETER_RANGE_M[1]))
         _set(self, "noise_sigma", _number(self.noise_sigma, f"{w}noise_sigma", lo=0.0, hi=50.0))
         _set(self, "shot_noise", _number(self.shot_noise, f"{w}shot_noise", lo=0.0, hi=5.0))
         _set(self, "defocus_px", _number(self.defocus_px, f"{w}defocus_px", lo=0.0, hi=20.0))

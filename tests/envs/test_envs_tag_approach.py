@@ -87,6 +87,10 @@ def test_a_collision_terminates_with_its_penalty():
     ({"distance_range": (5.0, 3.0)}, "distance_range"),
     ({"water": "7X"}, "7X"),
     ({"time_cost": -1.0}, "time_cost"),
+    # The world's ranges, refused when the env is made rather than at its first reset.
+    ({"camera_fovy_deg": 200.0}, r"camera_fovy_deg must be a finite number in \[20, 120\] degrees, got 200.0"),
+    ({"camera_fovy_deg": float("nan")}, "camera_fovy_deg"),
+    ({"card_diameter": 2.0}, r"card_diameter must be a finite number in \[0.05, 1\] m, got 2.0"),
 ])
 def test_bad_arguments_name_the_parameter(kwargs, match):
     with pytest.raises(ValueError, match=match):
