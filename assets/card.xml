@@ -6,10 +6,10 @@
 
   Both discs are meshes, not cylinders, so that the card stays round however coarsely the arena
   tessellates MuJoCo's built-in shapes (<quality numslices>): the decoder needs the family's
-  surround grey all the way round the coded disc. The meshes here are declared empty; the
+  surround grey all the way round the coded disc. The meshes here give only their scale; the
   builder (hri_sim/world/builder.py, disc_mesh) writes a unit prism of CARD_DISC_SEGMENTS sides
-  with sharp edges and the texture spread over the face's bounding square, and scales both
-  discs to the configured card diameter.
+  with sharp edges and the texture spread over the face's bounding square, and multiplies the
+  radii by the face's radius for the configured card diameter.
 
   The face texture is written at run time (hri_sim/world/cards.py): the tag pattern rendered by
   hri_sim.tags.render_tag with the family's surround grey out to the corners. The face's texture
@@ -21,8 +21,9 @@
     <texture name="face" type="2d" builtin="flat" width="256" height="256" rgb1="0.5 0.5 0.5"/>
     <material name="face" texture="face" specular="0" shininess="0" reflectance="0"/>
     <material name="back" rgba="0.25 0.27 0.30 1" specular="0.1" reflectance="0"/>
-    <mesh name="face_disc"/>
-    <mesh name="back_disc"/>
+    <!-- scale: radius relative to the face's (x, y), half-thickness in m (z) -->
+    <mesh name="face_disc" scale="1 1 0.001"/>
+    <mesh name="back_disc" scale="1.02 1.02 0.0025"/>
   </asset>
 
   <worldbody>

@@ -43,10 +43,6 @@ CARD_WIDTH_RATIO = CARD_TEXTURE_PX / CARD_FOOTPRINT_PX
 #: Sides of the card's face and back meshes. Their outline lies within 1 - cos(pi / 64) = 0.12 %
 #: of the circle: under 0.1 px for a card of 80 px radius.
 CARD_DISC_SEGMENTS = 64
-#: Half-thickness of the card's face and back, m (the face is in front of the back's +z side).
-_FACE_HALF_THICKNESS, _BACK_HALF_THICKNESS = 0.001, 0.0025
-#: The back's radius over the face's: a rim of slate round the face.
-_BACK_RADIUS_RATIO = 1.02
 
 #: Linear damping of the robot's roll and pitch, N m s/rad (see set_hydrodynamics).
 ROLL_PITCH_DAMPING = 2.0
@@ -172,21 +168,26 @@ def disc_mesh(segments: int = CARD_DISC_SEGMENTS) -> dict[str, list[float] | lis
                  [side_top + i, side_bottom + i, side_bottom + j],        # outward
                  [side_top + i, side_bottom + j, side_top + j],
                  [centre_bottom, bottom + j, bottom + i]]                 # counter-clockwise from -z
-    flat = lambda rows: [round(float(v), 9) for row in rows for v in row]  # noqa: E731
+
+    def flat(rows) -> list[float]:
+        return [round(float(v), 9) for row in rows for v in row]
+
     return {"vertex": flat(vertex), "normal": flat(normal), "texcoord": flat(texcoord),
             "face": [int(v) for row in face for v in row]}
 
 
 def _size_card(card, diameter: float) -> None:
-    """Give a card's face and back their meshes, scaled to a coded disc of ``diameter`` m."""
+    """Give a card's face and back their meshes (:func:`disc_mesh`), scaled to a coded disc of
+    ``diameter`` m: the face's radius spans the texture, and each mesh's ``scale`` in the file
+    gives its radius relative to the face's (x, y) and its half-thickness in m (z)."""
     r_face = diameter / 2 * CARD_WIDTH_RATIO
     mesh = disc_mesh()
-    for name, radius, half in (("face_disc", r_face, _FACE_HALF_THICKNESS),
-                               ("back_disc", r_face * _BACK_RADIUS_RATIO, _BACK_HALF_THICKNESS)):
+    for name in ("face_disc", "back_disc"):
         element = card.find("mesh", name)
+        sx, sy, sz = (float(v) for v in (element.scale if element.scale is not None else (1.0, 1.0, 1.0)))
         for attr, values in mesh.items():
             setattr(element, attr, values)
-        element.scale = [radius, radius, half]
+        element.scale = [sx * r_face, sy * r_face, sz]
 
 
 def build_model(config: WorldConfig, *, asset_dir: str | Path | None = None) -> BuiltModel:
