@@ -14,6 +14,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from hri_sim.tags.plot import draw_detections, put_outlined_text
+
 __all__ = ["EpisodeVideo", "compose_frame"]
 
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
@@ -23,16 +25,13 @@ def _text(img: np.ndarray, lines, *, origin=(6, 14), scale: float = 0.4) -> None
     x, y = origin
     step = int(round(30 * scale + 4))
     for line in lines:
-        cv2.putText(img, line, (x, y), _FONT, scale, (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(img, line, (x, y), _FONT, scale, (255, 255, 255), 1, cv2.LINE_AA)
+        put_outlined_text(img, line, (x, y), scale, font=_FONT)
         y += step
 
 
 def compose_frame(image: np.ndarray, detections, chase: np.ndarray, record, *, running: str | None,
                   last_token: str | None, payload_bits: int = 8) -> np.ndarray:
     """One video frame ``(H, 2 W, 3)`` uint8: annotated robot view | chase view."""
-    from hri_sim.tags.plot import draw_detections
-
     left = draw_detections(image, list(detections))
     h, w = left.shape[:2]
     scale = 0.35 if w <= 320 else 0.5

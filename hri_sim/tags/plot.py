@@ -28,7 +28,7 @@ import numpy as np
 from hri_sim.tags.detection import TagDetection
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 
-__all__ = ["draw_detections", "plot_reading", "radial_profile", "COLOURS"]
+__all__ = ["draw_detections", "plot_reading", "put_outlined_text", "radial_profile", "COLOURS"]
 
 #: RGB colours of a detection: every bit read, some bits read, none read.
 COLOURS = {"value": (40, 200, 60), "partial": (255, 190, 0), "none": (255, 60, 60)}
@@ -124,9 +124,48 @@ def draw_detections(image_rgb: np.ndarray, detections: Sequence[TagDetection]) -
         if ty - th < 1:  # no room above the disc: write below it
             ty = int(round(cy + max(a, b) + th + 4))
         ty = min(max(ty, th + 1), h - 2)
-        cv2.putText(out, text, (tx, ty), cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(out, text, (tx, ty), cv2.FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv2.LINE_AA)
+        put_outlined_text(out, text, (tx, ty), scale, colour)
     return out
+
+
+def put_outlined_text(image: np.ndarray, text: str, origin: tuple[int, int], scale: float,
+                      colour=(255, 255, 255), *, font: int = cv2.FONT_HERSHEY_SIMPLEX) -> None:
+    """Write ``text`` on ``image`` (``(H, W, 3)`` uint8, in place) in ``colour`` with a dark
+    one-pixel outline round every stroke, legible on any background.
+
+    The outline is the text's own anti-aliased mask, dilated. (Drawing it as the same text with
+    a thicker stroke does not work: OpenCV advances each glyph by the stroke's thickness, so the
+    thick line runs ahead of the thin one, by 9 px over 24 characters at scale 0.35, and leaves
+    dark ghosts of the last letters.) ``origin`` is the baseline's left end, as for
+    ``cv2.putText``; what falls outside the image is clipped.
+
+    Examples
+    --------
+    >>> img = np.full((20, 60, 3), 128, np.uint8)
+    >>> put_outlined_text(img, "t 6.0 s", (2, 14), 0.4)
+    >>> int(img.max()), int(img.min())   # white strokes, black outline
+    (255, 0)
+    """
+    if not (isinstance(image, np.ndarray) and image.dtype == np.uint8 and image.ndim == 3 and image.shape[2] == 3):
+        raise ValueError(f"put_outlined_text: image must be an (H, W, 3) uint8 array, got "
+                         f"{getattr(image, 'shape', type(image).__name__)} {getattr(image, 'dtype', '')}".rstrip())
+    (tw, th), base = cv2.getTextSize(text, font, scale, 1)
+    x, y = int(origin[0]), int(origin[1])
+    h, w = image.shape[:2]
+    pad = 2
+    x0, y0 = max(x - pad, 0), max(y - th - pad, 0)
+    x1, y1 = min(x + tw + pad, w), min(y + base + pad, h)
+    if x1 <= x0 or y1 <= y0:
+        return
+    mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    cv2.putText(mask, text, (x - x0, y - y0), font, scale, 255, 1, cv2.LINE_AA)
+    halo = cv2.dilate(mask, np.ones((3, 3), np.uint8))
+    roi = image[y0:y1, x0:x1].astype(np.float32)
+    dark = halo[..., None] / np.float32(255)
+    ink = mask[..., None] / np.float32(255)
+    roi = roi * (1 - dark)
+    roi = roi * (1 - ink) + np.asarray(colour, np.float32) * ink
+    image[y0:y1, x0:x1] = np.clip(roi + 0.5, 0, 255).astype(np.uint8)
 
 
 def radial_profile(gray: np.ndarray, detection: TagDetection, *, rho_max: float = 1.5,

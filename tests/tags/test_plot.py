@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import imageio.v3 as iio
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ import pytest
 from hri_sim.bench.photos import Scene, render_scene
 from hri_sim.bench.tags import planar_marker
 from hri_sim.tags import DEFAULT_FAMILY, TagDetection, render_tag
-from hri_sim.tags.plot import COLOURS, draw_detections, plot_reading, radial_profile
+from hri_sim.tags.plot import COLOURS, draw_detections, plot_reading, put_outlined_text, radial_profile
 
 
 def _det(center, radius, bits="", value=None, axes=None, angle=0.0, spectrum=(), spectrum_std=()):
@@ -143,3 +144,28 @@ def test_plot_reading_bad_inputs(tmp_path, kwargs, match):
     path = tmp_path / kwargs.pop("path", "ok.png")
     with pytest.raises(ValueError, match=match):
         plot_reading(np.zeros((32, 32), np.uint8), [_det((16.0, 16.0), 8.0)], path, **kwargs)
+
+
+def test_outlined_text_keeps_its_outline_on_its_own_strokes():
+    """The dark outline follows the thin strokes to the last letter: no dark pixel lies more than
+    a pixel from the text's own ink (a thicker copy of the text would run ahead of it)."""
+    text = "last token: take_picture and turn_left"
+    img = np.full((24, 260, 3), 128, np.uint8)
+    put_outlined_text(img, text, (3, 16), 0.35)
+    ink = np.zeros(img.shape[:2], np.uint8)
+    cv2.putText(ink, text, (3, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.35, 255, 1, cv2.LINE_AA)
+    near = cv2.dilate((ink > 0).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    changed = (img != 128).any(axis=2)
+    assert changed.any() and not (changed & ~near).any()
+    top = int(ink.max())   # thin anti-aliased strokes: their fullest pixels are white, the halo black
+    assert top > 200 and img[ink == top].min() >= top - 1 and img[changed & (ink == 0)].min() <= 2
+
+
+def test_outlined_text_clips_at_the_border_and_refuses_a_grey_image():
+    img = np.zeros((10, 10, 3), np.uint8)
+    put_outlined_text(img, "clipped text", (-20, 30), 0.4)      # nothing in view: nothing drawn
+    assert img.max() == 0
+    put_outlined_text(img, "clipped text", (2, 8), 0.4)         # partly in view
+    assert img.max() > 200
+    with pytest.raises(ValueError, match=r"image must be an \(H, W, 3\) uint8 array, got \(10, 10\) uint8"):
+        put_outlined_text(np.zeros((10, 10), np.uint8), "x", (1, 8), 0.4)
