@@ -172,9 +172,9 @@ def write_plots(log: EpisodeLog, folder: str | Path) -> list[str]:
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     ids = sorted({tid for f in log.frames for tid, _, _ in f.tracks})
-    for tid in ids:
+    for n, tid in enumerate(ids):
         pts = [(f.t, nb) for f in log.frames for i, nb, _ in f.tracks if i == tid]
-        ax.plot(*zip(*pts), ".", ms=2, alpha=0.4, label=None)
+        ax.plot(*zip(*pts), ".", ms=2, alpha=0.4, label="each track (a colour per track)" if n == 0 else None)
     att = np.array([len(f.bits) if f.attended is not None else np.nan for f in log.frames], float)
     ax.plot(t, att, "-", color="k", lw=1.2, label="attended card")
     for k in log.tokens:
