@@ -197,6 +197,10 @@ def _decode(args) -> int:
     if args.max_frames is not None and args.max_frames < 1:
         raise ValueError(f"--max-frames must be >= 1, got {args.max_frames}")
     pose = _pose_options(args)
+    if args.plot:
+        from hri_sim.tags.plot import check_plot_path
+
+        check_plot_path(args.plot)   # before the frames are read, not after
     frames, name = _open_source(args)
     det = TagDetector()
     last = None

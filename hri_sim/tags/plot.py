@@ -28,7 +28,7 @@ import numpy as np
 from hri_sim.tags.detection import TagDetection
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 
-__all__ = ["draw_detections", "plot_reading", "put_outlined_text", "radial_profile", "COLOURS"]
+__all__ = ["check_plot_path", "draw_detections", "plot_reading", "put_outlined_text", "radial_profile", "COLOURS"]
 
 #: RGB colours of a detection: every bit read, some bits read, none read.
 COLOURS = {"value": (40, 200, 60), "partial": (255, 190, 0), "none": (255, 60, 60)}
@@ -168,6 +168,18 @@ def put_outlined_text(image: np.ndarray, text: str, origin: tuple[int, int], sca
     image[y0:y1, x0:x1] = np.clip(roi + 0.5, 0, 255).astype(np.uint8)
 
 
+def check_plot_path(path) -> Path:
+    """``path`` as a Path, if it can take :func:`plot_reading`'s figure: a ``.png`` file in a
+    folder that exists (ValueError or FileNotFoundError otherwise). Commands call it before they
+    read a video, so a bad ``--plot`` fails at once."""
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise ValueError(f"path {str(path)!r}: suffix {path.suffix or '(none)'!r} is not supported; use .png")
+    if not path.parent.is_dir():
+        raise FileNotFoundError(f"directory {str(path.parent)!r} for {str(path)!r} does not exist")
+    return path
+
+
 def radial_profile(gray: np.ndarray, detection: TagDetection, *, rho_max: float = 1.5,
                    bin_px: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Mean intensity against normalised radius, averaged over every angle of the rectified ellipse.
@@ -247,11 +259,7 @@ def plot_reading(image, detections: Sequence[TagDetection], path: str | Path, *,
     title : str, optional, keyword-only
         Figure title.
     """
-    path = Path(path)
-    if path.suffix.lower() != ".png":
-        raise ValueError(f"path {str(path)!r}: suffix {path.suffix or '(none)'!r} is not supported; use .png")
-    if not path.parent.is_dir():
-        raise FileNotFoundError(f"directory {str(path.parent)!r} for {str(path)!r} does not exist")
+    path = check_plot_path(path)
     img = _as_uint8_image(image)
     dets = _check_detections(detections)
     if index is not None and not (isinstance(index, (int, np.integer)) and 0 <= index < len(dets)):

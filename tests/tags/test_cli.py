@@ -120,3 +120,13 @@ def test_decode_into_a_closed_pipe_stops_quietly(tmp_path):
     assert json.loads(first)["frame"] == 0
     assert b"Traceback" not in err
     assert proc.returncode in (0, 141)
+
+
+def test_a_plot_that_cannot_be_written_fails_before_any_frame_is_read(tmp_path, capsys):
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "210", "--size", "64", "-o", str(png)]) == 0
+    capsys.readouterr()
+    for plot, fragment in ((tmp_path / "none" / "fig.png", "does not exist"), (tmp_path / "fig.jpg", "use .png")):
+        assert main(["tag", "decode", str(png), "--plot", str(plot)]) == 2
+        out = capsys.readouterr()
+        assert out.out == "" and fragment in out.err and len(out.err.strip().splitlines()) == 1
