@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+from pathlib import Path
 
 __all__ = ["check_number", "check_count", "output_folder"]
 
@@ -36,9 +38,6 @@ def output_folder(path, *, option: str):
     """Create the folder ``path`` (and its parents) for a command's output before any work is done,
     so that a folder that cannot be written fails at once and no run is lost; returns it as a
     Path. Raises ValueError naming ``option`` and why."""
-    import os  # noqa: PLC0415
-    from pathlib import Path  # noqa: PLC0415
-
     folder = Path(path)
     try:
         folder.mkdir(parents=True, exist_ok=True)

@@ -141,7 +141,7 @@ def _pose_options(args):
     if args.intrinsics is None:
         return None
     from hri_sim.perception import estimate_pose
-    from hri_sim.perception.geometry import check_intrinsics
+    from hri_sim.perception.geometry import check_card_diameter, check_intrinsics
 
     try:
         k = tuple(float(v) for v in args.intrinsics.split(","))
@@ -150,8 +150,10 @@ def _pose_options(args):
     if len(k) != 4:
         raise ValueError(f"--intrinsics must be four numbers FX,FY,CX,CY in pixels, got {args.intrinsics!r}")
     check_intrinsics(k)
-    if not (args.diameter_m > 0 and args.diameter_m < float("inf")):
-        raise ValueError(f"--diameter-m must be a finite length in metres > 0, got {args.diameter_m}")
+    try:
+        check_card_diameter(args.diameter_m)
+    except ValueError:  # the same test, its message naming the option
+        raise ValueError(f"--diameter-m must be a finite length in metres > 0, got {args.diameter_m}") from None
     return lambda d: estimate_pose(d, k, card_diameter=args.diameter_m)
 
 

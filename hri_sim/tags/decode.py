@@ -27,7 +27,7 @@ from hri_sim.tags import _kernels
 from hri_sim.tags.family import TagFamily
 
 __all__ = ["Ellipse", "FitResult", "fit_tag", "basis_table", "excursion_z", "check_full_fit_band",
-           "check_full_fit_radius"]
+           "check_full_fit_radius", "pyramid_scale"]
 
 # Normalised radius sampled by the model tables, and the outer radius of the fitted window.
 _RHO_MAX = 1.6
@@ -82,6 +82,13 @@ _S_SCALE = (len(_S_GRID) - 1) / (math.log(_S_GRID[-1]) - math.log(_S_GRID[0]))
 _TABLE_AXES = (_RHO_MAX, float(_S_GRID[0]), float(_S_GRID[-1]), _LOG_S0, _S_SCALE, _ONE_BLUR_SPREAD)
 
 
+def pyramid_scale(level: int) -> tuple[float, float]:
+    """``(k, off)`` with which a point ``u`` of pyramid ``level`` lies at ``k u - off`` at full
+    resolution (see :meth:`Ellipse.from_level`); lengths scale by ``k``."""
+    k = 2.0 ** level
+    return k, (k - 1.0) / 2.0
+
+
 @dataclass(frozen=True)
 class Ellipse:
     """An imaged disc under perspective.
@@ -111,8 +118,7 @@ class Ellipse:
         by ``2**level`` alone puts the centre 0.5 px off from level 1, 1.5 px from level 2.)"""
         if level == 0:
             return self
-        k = 2.0 ** level
-        off = (k - 1.0) / 2.0
+        k, off = pyramid_scale(level)
         return Ellipse(self.cx * k - off, self.cy * k - off, self.a * k, self.b * k, self.angle, self.k1, self.k2)
 
     def to_level(self, level: int) -> "Ellipse":
@@ -120,8 +126,7 @@ class Ellipse:
         :meth:`from_level`)."""
         if level == 0:
             return self
-        k = 2.0 ** level
-        off = (k - 1.0) / 2.0
+        k, off = pyramid_scale(level)
         return Ellipse((self.cx + off) / k, (self.cy + off) / k, self.a / k, self.b / k, self.angle, self.k1, self.k2)
 
     def resized(self, k: float) -> "Ellipse":

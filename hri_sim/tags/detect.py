@@ -31,6 +31,7 @@ from hri_sim.tags.decode import (
     check_full_fit_radius,
     excursion_z,
     fit_tag,
+    pyramid_scale,
     quick_fit,
 )
 from hri_sim.tags.detection import TagDetection
@@ -609,9 +610,9 @@ class TagDetector:
         frame (sampled there, so that they compare with its pixel noise)."""
         E = np.array(E, float)
         if level:  # to full resolution, as Ellipse.from_level
-            k = 2.0 ** level
+            k, off = pyramid_scale(level)
             E[:, :4] *= k
-            E[:, :2] -= (k - 1.0) / 2.0
+            E[:, :2] -= off
         spread = np.empty(len(E))
         _kernels.ring_spread(self._frame, np.ascontiguousarray(E), _HOLE_SURROUND_RHO_ARRAY, 16, spread)
         return spread
