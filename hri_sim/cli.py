@@ -12,9 +12,23 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import shutil
 import sys
+import textwrap
 
-__all__ = ["CliError", "main", "build_parser"]
+__all__ = ["CliError", "main", "build_parser", "add_command"]
+
+_DESCRIPTION = ("Fourier tags (render, print, detect and decode) and a MuJoCo world in which a diver "
+                "commands an underwater robot with them: scenarios, Gymnasium environments, policies "
+                "and benchmarks.")
+_EXAMPLES = (
+    "hri-sim tag render 173 --size 240 -o tag173.png",
+    "hri-sim tag decode tag173.png --json",
+    "hri-sim demo",
+    "hri-sim run envs/macro.toml --out out/macro",
+    "hri-sim eval policies/tag_approach_cem.json --env hri_sim/TagApproach-v0",
+    "hri-sim bench tags --quick",
+)
 
 # Modules that define ``register(subparsers)``, in the order their commands are listed:
 # tag (render/print/decode), render, run + demo, train + eval, bench.
@@ -31,8 +45,28 @@ class CliError(Exception):
     """A user-facing error: printed as one line, exit status 2."""
 
 
+def _help_text(description: str, examples) -> tuple[str, str | None]:
+    """``description`` filled to the terminal (paragraphs kept) and an epilog listing ``examples``."""
+    width = min(shutil.get_terminal_size().columns, 100) - 2
+    text = "\n\n".join(textwrap.fill(" ".join(par.split()), width) for par in description.split("\n\n"))
+    epilog = "examples:\n" + "\n".join(f"  {e}" for e in examples) if examples else None
+    return text, epilog
+
+
+def add_command(sub, name: str, *, help: str, description: str, examples=()) -> argparse.ArgumentParser:
+    """Add command ``name`` to the ``sub`` parsers: ``help`` is its line in the parent's list,
+    ``description`` (paragraphs split by blank lines) and ``examples`` (full command lines, each of
+    which the tests parse) make up its own ``--help``."""
+    text, epilog = _help_text(description, examples)
+    return sub.add_parser(name, help=help, description=text, epilog=epilog,
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hri-sim", description=__doc__.splitlines()[0])
+    text, epilog = _help_text(_DESCRIPTION, _EXAMPLES)
+    parser = argparse.ArgumentParser(prog="hri-sim", description=text, epilog=epilog + "\n\n"
+                                     "'hri-sim COMMAND --help' describes each command.",
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for module in _COMMAND_MODULES:
         try:

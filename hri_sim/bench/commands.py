@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import importlib
 
+from hri_sim.cli import add_command
+
 __all__ = ["register"]
 
 # bench name -> (module, function returning the table)
@@ -14,9 +16,17 @@ BENCHES = {
 
 
 def register(sub) -> None:
-    p = sub.add_parser("bench", help="benchmarks: tags, sim, env")
+    p = add_command(
+        sub, "bench", help="benchmarks: tags, sim, env",
+        description="Print a benchmark's tables (Markdown) to stdout. tags: bits vouched by the Fourier "
+                    "tag, AprilTag 36h11 and ArUco 4x4 decode rates, time per 640x480 frame and false "
+                    "detections, all on the same frames of one camera chain. sim: render, water model "
+                    "and physics times and the episode's real-time factor. env: the environments' steps "
+                    "per second, split into physics, rendering, detection and the rest. The README "
+                    "explains each table.",
+        examples=("hri-sim bench tags", "hri-sim bench env --quick", "hri-sim bench sim --seed 1"))
     p.add_argument("which", choices=sorted(BENCHES), help="which benchmark")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("--quick", action="store_true", help="a fast, smaller run")
     p.set_defaults(func=_bench)
 

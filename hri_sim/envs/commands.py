@@ -7,40 +7,57 @@ scripted controller and a random policy, all on the same fixed seeds.
 """
 from __future__ import annotations
 
+from hri_sim.cli import add_command
+
 __all__ = ["register"]
 
 
 def register(sub) -> None:
-    p = sub.add_parser("train", help="train a linear policy with the cross-entropy method")
+    p = add_command(
+        sub, "train", help="train a linear policy with the cross-entropy method",
+        description="Train a linear policy over an environment's feature observations with the "
+                    "cross-entropy method, starting by default from a least-squares fit to the "
+                    "scripted controller. Writes the weights (JSON), a model card (Markdown: env id, "
+                    "seeds, budget, held-out score) and the learning curve (PNG) side by side.",
+        examples=("hri-sim train hri_sim/TagApproach-v0",
+                  "hri-sim train hri_sim/DiverCommand-v0 --iterations 20 --population 16 --seed 1",
+                  "hri-sim train hri_sim/TagApproach-v0 --iterations 2 --population 4 -o out/quick.json"))
     p.add_argument("env_id", metavar="ENV_ID", help="e.g. hri_sim/TagApproach-v0")
-    p.add_argument("--iterations", type=int, default=10, help="CEM generations (default 10)")
-    p.add_argument("--population", type=int, default=12, help="candidates per generation (default 12)")
-    p.add_argument("--elite", type=int, default=3, help="candidates kept per generation (default 3)")
-    p.add_argument("--episodes", type=int, default=1, help="episodes per candidate (default 1)")
+    p.add_argument("--iterations", type=int, default=10, metavar="N", help="CEM generations (default 10)")
+    p.add_argument("--population", type=int, default=12, metavar="N",
+                   help="candidates per generation (default 12)")
+    p.add_argument("--elite", type=int, default=3, metavar="N", help="candidates kept per generation (default 3)")
+    p.add_argument("--episodes", type=int, default=1, metavar="N", help="episodes per candidate (default 1)")
     p.add_argument("--init", choices=("imitation", "zeros"), default="imitation",
                    help="start from a least-squares fit to the scripted policy (default) or from zeros")
-    p.add_argument("--imitation-episodes", type=int, default=4,
+    p.add_argument("--imitation-episodes", type=int, default=4, metavar="N",
                    help="scripted episodes recorded for --init imitation (default 4)")
-    p.add_argument("--init-std", type=float, default=0.3,
+    p.add_argument("--init-std", type=float, default=0.3, metavar="STD",
                    help="initial standard deviation of every parameter (default 0.3)")
-    p.add_argument("--select-episodes", type=int, default=3,
+    p.add_argument("--select-episodes", type=int, default=3, metavar="N",
                    help="episodes on which the final mean and the run's best candidate are compared at the "
                         "end; the better is saved (default 3; 0: the final mean)")
-    p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
-    p.add_argument("--eval-episodes", type=int, default=10,
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="training seed (default 0)")
+    p.add_argument("--eval-episodes", type=int, default=10, metavar="N",
                    help="held-out episodes scored for the model card (default 10; 0 skips)")
-    p.add_argument("--eval-seed", type=int, default=1000, help="first held-out seed (default 1000)")
-    p.add_argument("-o", "--out", default=None,
+    p.add_argument("--eval-seed", type=int, default=1000, metavar="N", help="first held-out seed (default 1000)")
+    p.add_argument("-o", "--out", default=None, metavar="FILE.json",
                    help="policy file (.json); default policies/<env>_cem.json")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
 
-    p = sub.add_parser("eval", help="score a policy beside the scripted and a random one")
+    p = add_command(
+        sub, "eval", help="score a policy beside the scripted and a random one",
+        description="Run a policy for N episodes on fixed seeds and print its mean ± std return and "
+                    "success rate beside those of the scripted controller and of a random policy on "
+                    "the same seeds.",
+        examples=("hri-sim eval policies/tag_approach_cem.json --env hri_sim/TagApproach-v0",
+                  "hri-sim eval scripted --env hri_sim/DiverCommand-v0 --episodes 5 --seed 0"))
     p.add_argument("policy", metavar="POLICY", help="policy file (.json/.toml, in policies/ or a path), "
                    "'scripted' or 'random'")
     p.add_argument("--env", required=True, dest="env_id", metavar="ENV_ID", help="environment id")
-    p.add_argument("--episodes", type=int, default=10, help="episodes per policy (default 10)")
-    p.add_argument("--seed", type=int, default=1000, help="first episode seed (default 1000)")
+    p.add_argument("--episodes", type=int, default=10, metavar="N", help="episodes per policy (default 10)")
+    p.add_argument("--seed", type=int, default=1000, metavar="N", help="first episode seed (default 1000)")
     p.set_defaults(func=_eval)
 
 

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from hri_sim._checks import output_folder
+from hri_sim.cli import add_command
 
 __all__ = ["register", "DEFAULT_SCENARIO", "DEFAULT_DEMO_OUT"]
 
@@ -20,18 +21,34 @@ DEFAULT_DEMO_OUT = "out/demo"
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("run", help="run a scenario headless: report.json, episode.mp4, plots",
-                              description=__doc__.splitlines()[0])
+    p = add_command(
+        subparsers, "run", help="run a scenario headless: report.json, episode.mp4, plots",
+        description="Run a scenario headless: the diver shows its cards, the robot reads them from its "
+                    "rendered camera frames and carries out the commands. Writes DIR/report.json "
+                    "(tokens read, commands executed, the expected outcome's checks), "
+                    "DIR/episode.mp4 (robot camera beside a chase view) and DIR/plots/*.png.\n\n"
+                    "Exit status 0 when the scenario's expected outcome held (or it states none), 1 when "
+                    "it did not, 2 on bad input. A scenario is a TOML file: a shipped name (envs/NAME.toml) or a path.",
+        examples=("hri-sim run envs/imperative_close.toml",
+                  "hri-sim run envs/macro.toml --out out/macro --seed 3",
+                  "hri-sim run envs/turbid.toml --no-video"))
     p.add_argument("scenario", help="scenario file, e.g. envs/imperative_close.toml")
-    p.add_argument("--out", default=None, help="output folder (default: out/<scenario name>)")
-    p.add_argument("--seed", type=int, default=None, help="camera-noise seed (default: the scenario's)")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/<scenario name>)")
+    p.add_argument("--seed", type=int, default=None, metavar="N",
+                   help="camera-noise seed (default: the scenario's)")
     p.add_argument("--no-video", action="store_true", help="do not write episode.mp4")
     p.set_defaults(func=_run)
-    p = subparsers.add_parser("demo", help="run the default diver scenario and print a summary",
-                              description="Run the default scenario headless and print what happened.")
+    p = add_command(
+        subparsers, "demo", help="run the default diver scenario and print a summary",
+        description=f"Run a scenario headless (by default {DEFAULT_SCENARIO}) as 'hri-sim run' does, "
+                    "and print what happened: the tokens read, the commands executed, whether the "
+                    "expected outcome held, and where the video and report are. Exit status as for "
+                    "'hri-sim run'.",
+        examples=("hri-sim demo", "hri-sim demo --scenario envs/macro.toml --out out/macro_demo"))
     p.add_argument("--scenario", default=DEFAULT_SCENARIO, help=f"scenario file (default {DEFAULT_SCENARIO})")
-    p.add_argument("--out", default=DEFAULT_DEMO_OUT, help=f"output folder (default {DEFAULT_DEMO_OUT})")
-    p.add_argument("--seed", type=int, default=None, help="camera-noise seed (default: the scenario's)")
+    p.add_argument("--out", default=DEFAULT_DEMO_OUT, metavar="DIR", help=f"output folder (default {DEFAULT_DEMO_OUT})")
+    p.add_argument("--seed", type=int, default=None, metavar="N",
+                   help="camera-noise seed (default: the scenario's)")
     p.set_defaults(func=_demo)
 
 

@@ -13,39 +13,72 @@ import math
 import sys
 from pathlib import Path
 
+from hri_sim.cli import add_command
+
 __all__ = ["register"]
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".webp")
 
 
 def register(sub) -> None:
-    tag = sub.add_parser("tag", help="render, print and decode Fourier tags")
+    tag = add_command(
+        sub, "tag", help="render, print and decode Fourier tags",
+        description="Fourier tags from the command line: render one as an image, print sheets at exact "
+                    "physical size, and detect and decode tags in images, videos or a camera.",
+        examples=("hri-sim tag render 173 --size 240 -o tag173.png",
+                  "hri-sim tag print 3 17 173 --diameter-mm 60 -o sheet.pdf",
+                  "hri-sim tag decode tag173.png"))
     tsub = tag.add_subparsers(dest="tag_command", metavar="ACTION", required=True)
 
-    r = tsub.add_parser("render", help="render one tag as a PNG")
+    r = add_command(
+        tsub, "render", help="render one tag as a PNG",
+        description="Write the tag of VALUE as a grey PNG: the coded disc SIZE px across (its "
+                    "footprint), on the family's surround grey.",
+        examples=("hri-sim tag render 173 --size 240 -o tag173.png",
+                  "hri-sim tag render 0 --size 64 --margin 0 -o tag0_tight.png"))
     r.add_argument("value", type=int, help="payload, 0 <= VALUE < 2**payload_bits")
-    r.add_argument("--size", type=int, required=True, help="diameter of the coded disc, px")
-    r.add_argument("--margin", type=int, default=None,
+    r.add_argument("--size", type=int, required=True, metavar="PX", help="diameter of the coded disc, px")
+    r.add_argument("--margin", type=int, default=None, metavar="PX",
                    help="surround grey on each side, px (default: the family's surround)")
-    r.add_argument("-o", "--output", required=True, help="output PNG")
+    r.add_argument("-o", "--output", required=True, metavar="FILE.png", help="output PNG")
     r.set_defaults(func=_render)
 
-    p = tsub.add_parser("print", help="a printable PDF/SVG sheet at exact physical size")
+    p = add_command(
+        tsub, "print", help="a printable PDF/SVG sheet at exact physical size",
+        description="Lay tags out at exact physical size on PDF or SVG pages, several to a page, each "
+                    "with its value in small type beneath: a disc printed at 200 mm measures 200 mm "
+                    "(print at 100 %, no 'fit to page'). With --token, a diver's cue-card deck of "
+                    "gesture-language tokens, each card named.",
+        examples=("hri-sim tag print 3 17 173 --diameter-mm 60 -o sheet.pdf",
+                  "hri-sim tag print --token start forward go --diameter-mm 120 --page letter -o deck.svg"))
     p.add_argument("values", type=int, nargs="*", metavar="VALUE", help="payloads to print")
     p.add_argument("--token", nargs="+", default=[], metavar="NAME",
                    help="gesture-language tokens to print as a cue-card deck (see README)")
-    p.add_argument("--diameter-mm", type=float, required=True, help="diameter of each coded disc, mm")
-    p.add_argument("--page", default="A4", help="page size: A4, A3 or letter (default A4)")
-    p.add_argument("-o", "--output", required=True, help="FILE.pdf or FILE.svg")
+    p.add_argument("--diameter-mm", type=float, required=True, metavar="MM",
+                   help="diameter of each coded disc, mm")
+    p.add_argument("--page", default="A4", metavar="SIZE",
+                   help="page size, portrait: A5, A4, A3, A2, letter, legal or tabloid (default A4)")
+    p.add_argument("-o", "--output", required=True, metavar="FILE", help="FILE.pdf or FILE.svg")
     p.set_defaults(func=_print)
 
-    d = tsub.add_parser("decode", help="detect and decode tags in images, videos or a camera")
+    d = add_command(
+        tsub, "decode", help="detect and decode tags in images, videos or a camera",
+        description="Detect Fourier tags in a still image, a video file or a camera device and print, "
+                    "frame by frame, each tag's centre and radius (px), the MSB-first bits it "
+                    "vouches for and its value once every bit is vouched; --json prints one JSON "
+                    "object per frame, with one confidence per bit. "
+                    "A bit the pixels cannot resolve is left out, never guessed.\n\n"
+                    "An unreadable or missing source ends with exit status 2 and one line on stderr.",
+        examples=("hri-sim tag decode frame.png",
+                  "hri-sim tag decode dive.mp4 --json --max-frames 300",
+                  "hri-sim tag decode frame.png --plot decode.png",
+                  "hri-sim tag decode --camera 0 --intrinsics 600,600,320,240 --diameter-m 0.2"))
     d.add_argument("source", nargs="?", help="image or video file")
     d.add_argument("--camera", type=int, default=None, metavar="N", help="read camera device N")
     d.add_argument("--json", action="store_true", help="one JSON object per frame on stdout")
     d.add_argument("--plot", default=None, metavar="FILE.png",
                    help="write the decode figure of the last frame with a detection")
-    d.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
+    d.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after this many frames")
     d.add_argument("--intrinsics", default=None, metavar="FX,FY,CX,CY",
                    help="camera intrinsics, px (undistorted frames); with --diameter-m each detection "
                         "also gets its 3-D pose")

@@ -13,24 +13,30 @@ import math
 import tomllib
 from pathlib import Path
 
+from hri_sim.cli import add_command
+
 __all__ = ["register", "load_world_config", "render_scenario"]
 
 
 def register(subparsers) -> None:
     """Add the ``render`` command."""
-    p = subparsers.add_parser(
-        "render", help="write one frame of a scenario as a camera sees it",
+    p = add_command(
+        subparsers, "render", help="write one frame of a scenario as a camera sees it",
         description="Write one frame of a scenario at simulated time T: the robot camera's view "
                     "after the underwater image model, or a chase camera behind the robot (through "
-                    "the same water, without sensor noise).")
+                    "the same water, without sensor noise). The robot idles (thrusters off) until "
+                    "T, so the frame shows the world and the diver's script.",
+        examples=("hri-sim render envs/preview.toml --time 4 -o robot.png",
+                  "hri-sim render envs/turbid.toml --time 4 --camera chase -o chase.png",
+                  "hri-sim render envs/preview.toml --no-water -o clean.png"))
     p.add_argument("scenario", help="scenario file, e.g. envs/preview.toml")
     p.add_argument("--time", type=float, default=0.0, metavar="T",
                    help="simulated seconds (rounded to the physics step), default 0")
-    p.add_argument("--camera", default="robot",
+    p.add_argument("--camera", default="robot", metavar="NAME",
                    help="robot (default), chase, or any camera of the model")
     p.add_argument("--no-water", action="store_true",
                    help="skip the underwater image model (clean render)")
-    p.add_argument("--seed", type=int, default=0, help="camera noise seed, default 0")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="camera noise seed, default 0")
     p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="image file to write")
     p.set_defaults(func=_main)
 

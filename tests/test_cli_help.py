@@ -1,0 +1,79 @@
+"""Every ``hri-sim`` command explains itself: ``--help`` has a description and worked examples, and
+every example is a command line the parser accepts (the tag ones also run)."""
+import argparse
+import json
+import shlex
+from pathlib import Path
+
+import pytest
+
+from hri_sim.cli import build_parser, main
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _commands(parser, path=()):
+    """``(path, parser)`` of the parser and of every sub-command under it."""
+    yield path, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _commands(sub, (*path, name))
+
+
+COMMANDS = list(_commands(build_parser()))
+
+
+def _examples(parser) -> list[str]:
+    epilog = parser.epilog or ""
+    assert "examples:" in epilog, f"no examples in the help of {parser.prog!r}"
+    lines = epilog.split("examples:", 1)[1].splitlines()
+    return [ln.strip() for ln in lines if ln.strip().startswith("hri-sim ")]
+
+
+def test_every_command_is_covered():
+    names = {" ".join(p) for p, _ in COMMANDS}
+    assert {"", "tag", "tag render", "tag print", "tag decode", "render", "run", "demo", "train", "eval",
+            "bench"} <= names
+
+
+@pytest.mark.parametrize("path,parser", COMMANDS, ids=[" ".join(p) or "hri-sim" for p, _ in COMMANDS])
+def test_help_has_a_description_and_examples_that_parse(path, parser):
+    text = parser.format_help()
+    assert parser.description and len(parser.description.split()) >= 8, text
+    assert "``" not in text, "reStructuredText markup in the help"
+    examples = _examples(parser)
+    assert examples, text
+    for ex in examples:
+        argv = shlex.split(ex)[1:]
+        assert tuple(argv[:len(path)]) == path or not path, f"{ex!r} is not an example of {' '.join(path)!r}"
+        args = build_parser().parse_args(argv)  # SystemExit (status 2) on anything the parser refuses
+        assert callable(args.func)
+        # Shipped files the examples name exist.
+        for word in argv:
+            if word.startswith(("envs/", "policies/")):
+                assert (REPO / word).is_file(), f"{ex!r} names {word}, which is not shipped"
+
+
+def test_print_help_lists_every_page_size():
+    from hri_sim.tags.printing import PAGE_SIZES_MM
+
+    (_, p), = [(path, p) for path, p in COMMANDS if path == ("tag", "print")]
+    text = " ".join(p.format_help().split())
+    assert all(size in text for size in PAGE_SIZES_MM), text
+
+
+def test_the_tag_examples_run(tmp_path, monkeypatch, capsys):
+    """The examples of ``hri-sim tag``, ``tag render`` and ``tag print`` run: they render tags,
+    print a sheet and a deck, and the tag they render decodes."""
+    monkeypatch.chdir(tmp_path)
+    for want in (("tag",), ("tag", "render"), ("tag", "print")):
+        (parser,) = [p for path, p in COMMANDS if path == want]
+        for ex in _examples(parser):
+            assert main(shlex.split(ex)[1:]) == 0, ex
+    assert Path("sheet.pdf").read_bytes().startswith(b"%PDF")
+    assert b"<svg" in Path("deck.svg").read_bytes()[:500]
+    capsys.readouterr()
+    assert main(["tag", "decode", "tag173.png", "--json"]) == 0
+    (d,) = json.loads(capsys.readouterr().out)["detections"]
+    assert d["value"] == 173
