@@ -4,6 +4,14 @@
   configured depth), a few rocks and lights. Kept light for software rendering: 256x256 seabed and
   128x128 rock textures, no shadows, no reflections.
 
+  The seabed runs 400 m out in every direction: the clearest preset (Jerlov I) keeps exp(-0.0235 x
+  400) ~ 1e-4 of it at its edge, so it fades into the veiling light instead of ending in a hard
+  horizon (at 40 m, as it was, the edge showed in every level view: a step of 18 grey levels in
+  blue from one row to the next). Its grid lines, which set how the plane is cut into quads for
+  rendering, are 80 m apart: 10 x 10 quads, as at 40 m and 8. (An infinite plane, size 0, is drawn
+  as a fine grid out to the far plane and took about 5 ms more per frame on a software rasteriser,
+  even at 96x96.) texuniform makes texrepeat a count per metre: one 10 m tile of sand, as before.
+
   Textures: seabed.png and rock.png are seeded fractal value noise (seeds 3 and 11) tinted sand
   and stone.
 -->
@@ -31,7 +39,7 @@
   <asset>
     <texture name="sand" type="2d" file="seabed.png"/>
     <texture name="rock" type="2d" file="rock.png"/>
-    <material name="sand" texture="sand" texrepeat="8 8" specular="0" shininess="0" reflectance="0"/>
+    <material name="sand" texture="sand" texuniform="true" texrepeat="0.1 0.1" specular="0" shininess="0" reflectance="0"/>
     <material name="rock" texture="rock" texrepeat="1 1" specular="0.05" shininess="0.1" reflectance="0"/>
     <material name="weed" rgba="0.20 0.42 0.18 1" specular="0" reflectance="0"/>
   </asset>
@@ -42,7 +50,7 @@
     <camera name="overview" pos="-3 -5 -1.5" xyaxes="0.83 -0.55 0 0.2 0.3 0.93" fovy="60"/>
 
     <body name="seabed" pos="0 0 -10">
-      <geom name="seabed" type="plane" size="40 40 8" material="sand"/>
+      <geom name="seabed" type="plane" size="400 400 80" material="sand"/>
       <geom name="rock_1" type="ellipsoid" pos="9 2.5 0" size="1.6 1.2 2.4" material="rock"/>
       <geom name="rock_2" type="ellipsoid" pos="6 -3 0" size="1.0 0.8 0.9" material="rock"/>
       <geom name="rock_3" type="ellipsoid" pos="3.5 1.8 0" size="0.6 0.5 0.5" material="rock"/>

@@ -244,3 +244,23 @@ def test_the_card_stays_round_however_coarse_the_built_in_shapes(detector):
     inside = np.hypot(xx + 0.5 - u, yy + 0.5 - v) < 0.97 * radius_px
     assert inside.sum() > 1000
     assert np.array_equal(frames[3][inside], frames[12][inside])
+
+
+def test_the_seabed_fades_into_the_water_with_no_horizon():
+    """In the clearest water a level view shows the seabed fading into the veiling light: no row
+    of the frame differs from the next by more than 2 grey levels (a seabed 40 m across ended in
+    a step of 18 in blue)."""
+    w = UnderwaterWorld(WorldConfig(water="I", robot_pose=(0.0, 0.0, -3.0, 90.0),
+                                    diver_pose=(0.0, -4.0, -3.0, 90.0), noise_sigma=0.0, shot_noise=0.0))
+    try:
+        img = w.render().astype(float)
+        depth = w.render_depth()
+    finally:
+        w.close()
+    rows = img.mean(axis=1)
+    assert np.abs(np.diff(rows, axis=0)).max() < 2.0
+    # The seabed is there, far beyond the old edge: up to a degree below the level horizon at the
+    # middle row (7 m below the camera, 400 m out: 1.0 degrees, 8 px at this field of view).
+    h = img.shape[0]
+    floor = depth[h // 2 + 10:, :]
+    assert np.isfinite(floor).all() and floor.max() > 200.0
