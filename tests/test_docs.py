@@ -85,3 +85,30 @@ def test_a_wrong_result_in_a_block_is_reported():
     with pytest.raises(AssertionError, match=r"line 2: x \+ 1 is 2, the README says 3"):
         run_block("x = 1\nx + 1  # -> 3\n", "example")
     assert run_block("x = [1, 2, 3]\nx  # a list -> [1, ...]\n", "example") == 1
+
+
+def _anchor(heading: str) -> str:
+    """GitHub's anchor of a Markdown heading: lower case, punctuation dropped, spaces to hyphens."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def test_readme_contents_list_every_section_and_their_links_resolve():
+    text = README.read_text("utf-8")
+    headings = re.findall(r"^## (.+)$", text, re.MULTILINE)
+    contents = re.search(r"^\*\*Contents\.\*\*(.*?)\n\n", text, re.MULTILINE | re.DOTALL).group(1)
+    links = re.findall(r"\[([^\]]+)\]\(#([^)]+)\)", contents)
+    anchors = {_anchor(h) for h in headings}
+    assert all(a in anchors for _, a in links), [a for _, a in links if a not in anchors]
+    # Every section after the set-up commands is listed, in order.
+    assert [a for _, a in links] == [_anchor(h) for h in headings[1:]]
+
+
+def test_every_stage_says_what_it_is():
+    """Each sub-package opens with a sentence on its role, and the package lists them all."""
+    stages = sorted(info.name for info in pkgutil.iter_modules(hri_sim.__path__) if info.ispkg)
+    assert stages, "no sub-packages found"
+    for name in stages:
+        doc = (importlib.import_module(f"hri_sim.{name}").__doc__ or "").strip()
+        first = doc.splitlines()[0] if doc else ""
+        assert len(first.split()) >= 6 and "progress" not in first.lower(), f"hri_sim.{name}: {first!r}"
+        assert f":mod:`hri_sim.{name}`" in hri_sim.__doc__, f"hri_sim's docstring does not list {name}"

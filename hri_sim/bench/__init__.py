@@ -1,1 +1,17 @@
-"""bench stage (work in progress)."""
+"""Benchmarks: what the tags read and how fast everything runs, measured on the same frames.
+
+* :mod:`hri_sim.bench.tags` (``hri-sim bench tags``): the Fourier tag beside AprilTag 36h11
+  (pupil-apriltags) and ArUco 4x4 (OpenCV) through one camera chain, :mod:`hri_sim.bench.photos`
+  (markers warped into real photographs, then blurred, noised and JPEG-compressed): bits vouched
+  and decode rates per footprint, time per 640x480 frame, false detections on tag-free photos.
+* :mod:`hri_sim.bench.bound` (``python -m hri_sim.bench.bound``): how many bits an ideal reader
+  could vouch on those frames, the yardstick of the decoder.
+* :mod:`hri_sim.bench.tilt` (``python -m hri_sim.bench.tilt``): markers seen obliquely, and the
+  error of the pose each marker gives.
+* :mod:`hri_sim.bench.sim` (``hri-sim bench sim``): physics, render and water-model times and an
+  episode's real-time factor.
+* :mod:`hri_sim.bench.env` (``hri-sim bench env``): the Gymnasium environments' steps per second.
+
+Each prints Markdown tables; the README holds the latest numbers and
+``hri_sim/bench/README.md`` the record of every change to the detector and what it read.
+"""
