@@ -16,7 +16,7 @@ import shutil
 import sys
 import textwrap
 
-__all__ = ["CliError", "main", "build_parser", "add_command"]
+__all__ = ["CliError", "main", "build_parser", "add_command", "int_at_least"]
 
 _DESCRIPTION = ("Fourier tags (render, print, detect and decode) and a MuJoCo world in which a diver "
                 "commands an underwater robot with them: scenarios, Gymnasium environments, policies "
@@ -43,6 +43,23 @@ _COMMAND_MODULES = [
 
 class CliError(Exception):
     """A user-facing error: printed as one line, exit status 2."""
+
+
+def int_at_least(lo: int):
+    """An argparse ``type``: an integer of at least ``lo``. A value out of range fails at parse
+    time, naming the option (``argument --seed: must be an integer >= 0, got -1``), exit status 2,
+    before any work and never from inside a library (numpy's "expected non-negative integer")."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {lo}, got {text!r}") from None
+        if value < lo:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {lo}, got {value}")
+        return value
+
+    parse.__name__ = f"integer >= {lo}"
+    return parse
 
 
 def _help_text(description: str, examples) -> tuple[str, str | None]:

@@ -77,3 +77,29 @@ def test_the_tag_examples_run(tmp_path, monkeypatch, capsys):
     assert main(["tag", "decode", "tag173.png", "--json"]) == 0
     (d,) = json.loads(capsys.readouterr().out)["detections"]
     assert d["value"] == 173
+
+
+@pytest.mark.parametrize("argv,option,bound", [
+    (["run", "envs/macro.toml", "--seed", "-1"], "--seed", 0),
+    (["demo", "--seed", "-2"], "--seed", 0),
+    (["render", "envs/preview.toml", "--seed", "-1", "-o", "x.png"], "--seed", 0),
+    (["eval", "random", "--env", "hri_sim/TagApproach-v0", "--seed", "-1"], "--seed", 0),
+    (["eval", "random", "--env", "hri_sim/TagApproach-v0", "--episodes", "0"], "--episodes", 1),
+    (["train", "hri_sim/TagApproach-v0", "--iterations", "0"], "--iterations", 1),
+    (["train", "hri_sim/TagApproach-v0", "--eval-episodes", "-1"], "--eval-episodes", 0),
+    (["bench", "env", "--seed", "-1"], "--seed", 0),
+    (["tag", "decode", "x.png", "--max-frames", "0"], "--max-frames", 1),
+    (["tag", "decode", "--camera", "-1"], "--camera", 0),
+])
+def test_integer_options_out_of_range_fail_at_parse_time_naming_the_option(argv, option, bound, capsys):
+    with pytest.raises(SystemExit) as e:
+        build_parser().parse_args(argv)
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert f"argument {option}: must be an integer >= {bound}, got {argv[argv.index(option) + 1]}" in err
+
+
+def test_a_non_integer_names_the_option_too(capsys):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["bench", "tags", "--seed", "one"])
+    assert "argument --seed: must be an integer >= 0, got 'one'" in capsys.readouterr().err

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import importlib
 
-from hri_sim.cli import add_command
+from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register"]
 
@@ -26,7 +26,7 @@ def register(sub) -> None:
                     "explains each table.",
         examples=("hri-sim bench tags", "hri-sim bench env --quick", "hri-sim bench sim --seed 1"))
     p.add_argument("which", choices=sorted(BENCHES), help="which benchmark")
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
+    p.add_argument("--seed", type=int_at_least(0), default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("--quick", action="store_true", help="a fast, smaller run")
     p.set_defaults(func=_bench)
 

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 from hri_sim._checks import output_folder
-from hri_sim.cli import add_command
+from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register", "DEFAULT_SCENARIO", "DEFAULT_DEMO_OUT"]
 
@@ -34,7 +34,7 @@ def register(subparsers) -> None:
                   "hri-sim run envs/turbid.toml --no-video"))
     p.add_argument("scenario", help="scenario file, e.g. envs/imperative_close.toml")
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/<scenario name>)")
-    p.add_argument("--seed", type=int, default=None, metavar="N",
+    p.add_argument("--seed", type=int_at_least(0), default=None, metavar="N",
                    help="camera-noise seed (default: the scenario's)")
     p.add_argument("--no-video", action="store_true", help="do not write episode.mp4")
     p.set_defaults(func=_run)
@@ -47,7 +47,7 @@ def register(subparsers) -> None:
         examples=("hri-sim demo", "hri-sim demo --scenario envs/macro.toml --out out/macro_demo"))
     p.add_argument("--scenario", default=DEFAULT_SCENARIO, help=f"scenario file (default {DEFAULT_SCENARIO})")
     p.add_argument("--out", default=DEFAULT_DEMO_OUT, metavar="DIR", help=f"output folder (default {DEFAULT_DEMO_OUT})")
-    p.add_argument("--seed", type=int, default=None, metavar="N",
+    p.add_argument("--seed", type=int_at_least(0), default=None, metavar="N",
                    help="camera-noise seed (default: the scenario's)")
     p.set_defaults(func=_demo)
 
@@ -67,15 +67,9 @@ def _resolve(path: str) -> Path:
     return named if named.is_file() else p
 
 
-def _check_seed(seed) -> None:
-    if seed is not None and seed < 0:
-        raise ValueError(f"--seed must be an integer >= 0, got {seed}")
-
-
 def _run(args) -> int:
     from hri_sim.scenario import load_scenario, run_scenario
 
-    _check_seed(args.seed)
     sc = load_scenario(_resolve(args.scenario))
     out = output_folder(Path(args.out) if args.out else Path("out") / sc.name, option="--out")
     result = run_scenario(sc, out_dir=out, seed=args.seed, video=not args.no_video)
@@ -86,7 +80,6 @@ def _run(args) -> int:
 def _demo(args) -> int:
     from hri_sim.scenario import load_scenario, run_scenario
 
-    _check_seed(args.seed)
     sc = load_scenario(_resolve(args.scenario))
     result = run_scenario(sc, out_dir=output_folder(args.out, option="--out"), seed=args.seed, video=True)
     _summary(result, sys.stdout)

@@ -13,7 +13,7 @@ import math
 import sys
 from pathlib import Path
 
-from hri_sim.cli import add_command
+from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register"]
 
@@ -74,11 +74,12 @@ def register(sub) -> None:
                   "hri-sim tag decode frame.png --plot decode.png",
                   "hri-sim tag decode --camera 0 --intrinsics 600,600,320,240 --diameter-m 0.2"))
     d.add_argument("source", nargs="?", help="image or video file")
-    d.add_argument("--camera", type=int, default=None, metavar="N", help="read camera device N")
+    d.add_argument("--camera", type=int_at_least(0), default=None, metavar="N", help="read camera device N")
     d.add_argument("--json", action="store_true", help="one JSON object per frame on stdout")
     d.add_argument("--plot", default=None, metavar="FILE.png",
                    help="write the decode figure of the last frame with a detection")
-    d.add_argument("--max-frames", type=int, default=None, metavar="N", help="stop after this many frames")
+    d.add_argument("--max-frames", type=int_at_least(1), default=None, metavar="N",
+                   help="stop after this many frames")
     d.add_argument("--intrinsics", default=None, metavar="FX,FY,CX,CY",
                    help="camera intrinsics, px (undistorted frames); with --diameter-m each detection "
                         "also gets its 3-D pose")
@@ -229,8 +230,6 @@ def _frames_from_capture(cap):
 def _decode(args) -> int:
     from hri_sim.tags import TagDetector
 
-    if args.max_frames is not None and args.max_frames < 1:
-        raise ValueError(f"--max-frames must be >= 1, got {args.max_frames}")
     pose = _pose_options(args)
     if args.plot:
         from hri_sim.tags.plot import check_plot_path

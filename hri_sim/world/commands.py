@@ -13,7 +13,7 @@ import math
 import tomllib
 from pathlib import Path
 
-from hri_sim.cli import add_command
+from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register", "load_world_config", "render_scenario"]
 
@@ -36,7 +36,7 @@ def register(subparsers) -> None:
                    help="robot (default), chase, or any camera of the model")
     p.add_argument("--no-water", action="store_true",
                    help="skip the underwater image model (clean render)")
-    p.add_argument("--seed", type=int, default=0, metavar="N", help="camera noise seed, default 0")
+    p.add_argument("--seed", type=int_at_least(0), default=0, metavar="N", help="camera noise seed, default 0")
     p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="image file to write")
     p.set_defaults(func=_main)
 

@@ -94,8 +94,10 @@ def test_malformed_file_exits_2_with_one_line(tmp_path, capsys):
 
 
 def test_bad_seed(tmp_path, capsys):
-    assert main(["run", str(write(tmp_path)), "--seed", "-1"]) == 2
-    assert "--seed must be an integer >= 0, got -1" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as e:
+        main(["run", str(write(tmp_path)), "--seed", "-1"])
+    assert e.value.code == 2
+    assert "argument --seed: must be an integer >= 0, got -1" in capsys.readouterr().err
 
 
 def test_demo_prints_tokens_commands_and_the_video(tmp_path, capsys):
