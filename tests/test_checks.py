@@ -6,7 +6,11 @@ import numpy as np
 import pytest
 
 from hri_sim._checks import check_count, check_number
+from hri_sim.bench.bound import reading_bound
+from hri_sim.bench.tags import iter_bench_frames, make_free_frames
+from hri_sim.envs.policies import load_policy
 from hri_sim.tags import TagDetector
+from hri_sim.water import WaterImageModel
 
 
 def test_check_number_bounds_and_message():
@@ -33,3 +37,19 @@ def test_check_count_bounds_and_message():
 def test_detector_options_reject_booleans_like_every_other_stage():
     with pytest.raises(ValueError, match="TagDetector: z_vouch must be a finite number > 0, got True"):
         TagDetector(z_vouch=True)
+
+
+SEEDED = {
+    "WaterImageModel": lambda s: WaterImageModel("I", seed=s),
+    "RandomPolicy": lambda s: load_policy("random", seed=s),
+    "iter_bench_frames": lambda s: next(iter_bench_frames("fourier", footprints=(12,), trials=1, seed=s)),
+    "make_free_frames": lambda s: make_free_frames(seed=s),
+    "reading_bound": lambda s: reading_bound(seed=s, trials=1, footprints=(12,)),
+}
+
+
+@pytest.mark.parametrize("name", SEEDED)
+@pytest.mark.parametrize("seed", [-1, 1.5, "3"])
+def test_a_seed_that_numpy_would_refuse_is_refused_by_name(name, seed):
+    with pytest.raises(ValueError, match=r"seed must be an int >= 0.*got " + re.escape(repr(seed))):
+        SEEDED[name](seed)

@@ -239,6 +239,7 @@ def reading_bound(*, seed: int = 0, trials: int = 40, footprints: Sequence[float
     """
     fps = _check_footprints(footprints)
     trials = check_count("trials", trials)
+    seed = check_count("seed", seed, at_least=0)
     n = family.payload_bits
     if n > 12:
         raise ValueError(f"family: the bound scores every payload, so at most 12 payload bits, got {n}")

@@ -191,6 +191,7 @@ def iter_bench_frames(marker: str, *, footprints: Sequence[float] = FOOTPRINTS, 
         raise ValueError(f"marker must be one of {', '.join(MARKERS)}, got {marker!r}")
     fps = _check_footprints(footprints)
     trials = check_count("trials", trials)
+    seed = check_count("seed", seed, at_least=0)
     if not 0 <= max_tilt < math.pi / 2:
         raise ValueError(f"max_tilt must be in [0, pi/2) radians, got {max_tilt!r}")
     n_values = _marker_values(marker, family)
@@ -245,6 +246,7 @@ def make_free_frames(*, seed: int = 0, variants: int = FREE_VARIANTS,
     Returns ``len(photos) * variants`` frames with ``marker="none"``.
     """
     variants = check_count("variants", variants)
+    seed = check_count("seed", seed, at_least=0)
     out = []
     for p, name in enumerate(photos):
         for k in range(variants):

@@ -139,6 +139,7 @@ def measure_tilt(*, footprints: Sequence[float] = FOOTPRINTS, tilts_deg: Sequenc
     """The rows of the tilt table (see the module docstring)."""
     fps = _check_footprints(footprints)
     trials = check_count("trials", trials)
+    seed = check_count("seed", seed, at_least=0)
     tilts = tuple(float(t) for t in tilts_deg)
     if not tilts or not all(0.0 <= t < 80.0 for t in tilts):
         raise ValueError(f"tilts_deg must be angles in [0, 80) degrees, got {tilts_deg!r}")

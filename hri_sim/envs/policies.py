@@ -20,6 +20,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from hri_sim._checks import check_count
+
 __all__ = ["POLICY_KINDS", "Policy", "ScriptedPolicy", "LinearPolicy", "RandomPolicy", "EpisodeResult",
            "load_policy", "run_episode", "evaluate", "policies_dir", "policy_slug"]
 
@@ -83,7 +85,7 @@ class RandomPolicy(Policy):
     name = "random"
 
     def __init__(self, *, seed: int = 0) -> None:
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(check_count("seed", seed, at_least=0, owner="RandomPolicy: "))
 
     def act(self, obs) -> np.ndarray:
         return self.rng.uniform(-1.0, 1.0, 4).astype(np.float32)

@@ -30,7 +30,7 @@ from statistics import NormalDist
 import cv2
 import numpy as np
 
-from hri_sim._checks import check_number
+from hri_sim._checks import check_count, check_number
 from hri_sim.water.presets import WaterPreset, water_preset
 
 __all__ = ["WaterImageModel", "form_image"]
@@ -203,7 +203,10 @@ class WaterImageModel:
         self.reseed(seed)
 
     def reseed(self, seed: int | np.random.Generator | None) -> None:
-        """Restart the noise from ``seed`` (a Generator is used as is)."""
+        """Restart the noise from ``seed``: an int >= 0, None (fresh entropy) or a Generator, used as
+        is."""
+        if not (seed is None or isinstance(seed, np.random.Generator)):
+            check_count("seed", seed, at_least=0, unit=" (or None, or a numpy Generator)")
         self._rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
         self._raw64 = type(self._rng.bit_generator) in _RAW64_BIT_GENERATORS
 
