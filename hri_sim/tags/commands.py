@@ -63,23 +63,27 @@ def register(sub) -> None:
 
     d = add_command(
         tsub, "decode", help="detect and decode tags in images, videos or a camera",
-        description="Detect Fourier tags in a still image, a video file or a camera device and print, "
+        description="Detect Fourier tags in still images, video files or a camera device and print, "
                     "frame by frame, each tag's centre and radius (px), the MSB-first bits it "
                     "vouches for and its value once every bit is vouched; --json prints one JSON "
-                    "object per frame, with one confidence per bit. "
-                    "A bit the pixels cannot resolve is left out, never guessed.\n\n"
-                    "An unreadable or missing source ends with exit status 2 and one line on stderr.",
+                    "object per frame, with one confidence per bit (and, given several sources, "
+                    "the frame's source). A bit the pixels cannot resolve is left out, never "
+                    "guessed.\n\n"
+                    "An unreadable or missing source ends with exit status 2 and one line on stderr; "
+                    "every file named must exist before the first is read.",
         examples=("hri-sim tag decode frame.png",
+                  "hri-sim tag decode frames/*.png --json",
                   "hri-sim tag decode dive.mp4 --json --max-frames 300",
                   "hri-sim tag decode frame.png --plot decode.png",
                   "hri-sim tag decode --camera 0 --intrinsics 600,600,320,240 --diameter-m 0.2"))
-    d.add_argument("source", nargs="?", help="image or video file")
+    d.add_argument("sources", nargs="*", metavar="SOURCE",
+                   help="image or video files, read in turn (frames are numbered within each)")
     d.add_argument("--camera", type=int_at_least(0), default=None, metavar="N", help="read camera device N")
     d.add_argument("--json", action="store_true", help="one JSON object per frame on stdout")
     d.add_argument("--plot", default=None, metavar="FILE.png",
                    help="write the decode figure of the last frame with a detection")
     d.add_argument("--max-frames", type=int_at_least(1), default=None, metavar="N",
-                   help="stop after this many frames")
+                   help="stop after this many frames (of all the sources)")
     d.add_argument("--intrinsics", default=None, metavar="FX,FY,CX,CY",
                    help="camera intrinsics, px (undistorted frames); with --diameter-m each detection "
                         "also gets its 3-D pose")
@@ -123,35 +127,49 @@ def _print(args) -> int:
     return 0
 
 
-def _open_source(args):
+def _open_sources(args):
+    """``[(name, frames)]``, lazily opened: the camera, or each file in turn. Every file must exist
+    before the first is read, so that a typo in the last of many names loses no work."""
     import cv2
 
-    if (args.source is None) == (args.camera is None):
-        raise ValueError("give exactly one of SOURCE (image or video file) or --camera N")
+    if bool(args.sources) == (args.camera is not None):
+        raise ValueError("give SOURCE files (images or videos) or --camera N, not both" if args.sources
+                         else "give a SOURCE (image or video file) or --camera N")
     if args.camera is not None:
         with _opencv_quiet():  # its back ends log each failed attempt; the error below says it once
             cap = cv2.VideoCapture(args.camera)
         if not cap.isOpened():
             raise ValueError(f"cannot open camera device {args.camera}")
-        return _frames_from_capture(cap), f"camera {args.camera}"
-    path = Path(args.source)
-    if not path.exists():
-        raise FileNotFoundError(f"no such file: {args.source}")
-    if path.is_dir():
-        raise IsADirectoryError(f"{args.source} is a directory, expected an image or video file")
+        return [(f"camera {args.camera}", _frames_from_capture(cap))]
+    for source in args.sources:
+        path = Path(source)
+        if not path.exists():
+            raise FileNotFoundError(f"no such file: {source}")
+        if path.is_dir():
+            raise IsADirectoryError(f"{source} is a directory, expected an image or video file")
+    return [(str(source), _file_frames(source)) for source in args.sources]
+
+
+def _file_frames(source: str):
+    """The RGB frames of an image or video file, read when first asked for."""
+    import cv2
+
+    path = Path(source)
     if path.suffix.lower() in IMAGE_SUFFIXES:
         img = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if img is None:
-            raise ValueError(f"cannot read {args.source} as an image")
-        return iter([cv2.cvtColor(img, cv2.COLOR_BGR2RGB)]), str(path)
+            raise ValueError(f"cannot read {source} as an image")
+        yield cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+        return
     with _opencv_quiet():
         cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
-        raise ValueError(f"cannot read {args.source}: not an image or video OpenCV can decode")
+        raise ValueError(f"cannot read {source}: not an image or video OpenCV can decode")
     ok, first = cap.read()
     if not ok:
-        raise ValueError(f"cannot read {args.source}: no frames")
-    return _chain(first, _frames_from_capture(cap)), str(path)
+        cap.release()
+        raise ValueError(f"cannot read {source}: no frames")
+    yield from _chain(first, _frames_from_capture(cap))
 
 
 @contextlib.contextmanager
@@ -235,25 +253,32 @@ def _decode(args) -> int:
         from hri_sim.tags.plot import check_plot_path
 
         check_plot_path(args.plot)   # before the frames are read, not after
-    frames, name = _open_source(args)
+    sources = _open_sources(args)
+    several = len(sources) > 1
     det = TagDetector()
     last = None
-    for i, frame in enumerate(frames):
-        if args.max_frames is not None and i >= args.max_frames:
+    count = 0
+    for name, frames in sources:
+        for i, frame in enumerate(frames):
+            count += 1
+            found = det.detect(frame)
+            if found:
+                last = (frame, found)
+            poses = [pose(d) for d in found] if pose else [None] * len(found)
+            if args.json:
+                objs = [d.to_json() | ({"pose": _pose_json(e)} if e is not None else {}) for d, e in zip(found, poses)]
+                head = {"source": name} if several else {}
+                print(json.dumps(head | {"frame": i, "detections": objs}), flush=True)
+            else:
+                desc = "; ".join(
+                    f"({d.center[0]:.1f}, {d.center[1]:.1f}) r={d.radius:.1f} bits={d.bits or '-'}"
+                    + (f" value={d.value}" if d.value is not None else "") + _pose_text(e)
+                    for d, e in zip(found, poses)) or "no tag"
+                print(f"{name} frame {i}: {desc}", flush=True)
+            if count == args.max_frames:
+                break
+        if count == args.max_frames:
             break
-        found = det.detect(frame)
-        if found:
-            last = (frame, found)
-        poses = [pose(d) for d in found] if pose else [None] * len(found)
-        if args.json:
-            objs = [d.to_json() | ({"pose": _pose_json(e)} if e is not None else {}) for d, e in zip(found, poses)]
-            print(json.dumps({"frame": i, "detections": objs}), flush=True)
-        else:
-            desc = "; ".join(
-                f"({d.center[0]:.1f}, {d.center[1]:.1f}) r={d.radius:.1f} bits={d.bits or '-'}"
-                + (f" value={d.value}" if d.value is not None else "") + _pose_text(e)
-                for d, e in zip(found, poses)) or "no tag"
-            print(f"{name} frame {i}: {desc}", flush=True)
     if args.plot:
         if last is None:
             print(f"hri-sim tag decode: no tag found, no plot written to {args.plot}", file=sys.stderr)

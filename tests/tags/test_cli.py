@@ -70,6 +70,33 @@ def test_decode_a_video_file(tmp_path):
     assert values == [17, 200, 99]
 
 
+def test_decode_several_files_in_turn_each_object_naming_its_source(tmp_path, capsys):
+    paths = []
+    for v in (5, 250):
+        paths.append(tmp_path / f"t{v}.png")
+        assert main(["tag", "render", str(v), "--size", "64", "-o", str(paths[-1])]) == 0
+    capsys.readouterr()
+    assert main(["tag", "decode", *map(str, paths), "--json"]) == 0
+    objs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [(o["source"], o["frame"], o["detections"][0]["value"]) for o in objs] == \
+        [(str(paths[0]), 0, 5), (str(paths[1]), 0, 250)]
+    # --max-frames counts the frames of all the sources.
+    assert main(["tag", "decode", *map(str, paths), "--max-frames", "1"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 1 and out[0].startswith(f"{paths[0]} frame 0:") and "value=5" in out[0]
+
+
+def test_a_missing_file_among_several_fails_before_any_is_read(tmp_path, capsys):
+    good = tmp_path / "t.png"
+    assert main(["tag", "render", "7", "--size", "64", "-o", str(good)]) == 0
+    capsys.readouterr()
+    assert main(["tag", "decode", str(good), str(tmp_path / "typo.png")]) == 2
+    got = capsys.readouterr()
+    assert got.out == "" and got.err.strip().endswith("no such file: " + str(tmp_path / "typo.png"))
+    assert main(["tag", "decode", str(good), "--camera", "0"]) == 2
+    assert "not both" in capsys.readouterr().err
+
+
 def test_print_sheet_from_values_and_tokens(tmp_path):
     out = tmp_path / "deck.svg"
     assert main(["tag", "print", "3", "--token", "start", "go", "--diameter-mm", "60", "-o", str(out)]) == 0
