@@ -330,11 +330,13 @@ class TagDetector:
             raise ValueError(f'Parameter "image" must be a numpy array, got {type(image).__name__}')
         if image.size == 0:
             raise ValueError(f'Parameter "image" must not be empty, got shape {image.shape}')
-        if image.ndim == 3 and image.shape[2] in (3, 4):
+        if image.ndim == 3 and image.shape[2] == 1:  # a grey frame with its channel axis
+            image = image[:, :, 0]
+        elif image.ndim == 3 and image.shape[2] in (3, 4):
             pass
         elif image.ndim != 2:
-            raise ValueError('Parameter "image" must be (H, W) or (H, W, 3), got shape '
-                             f"{image.shape}")
+            raise ValueError('Parameter "image" must be (H, W) grey, (H, W, 1), (H, W, 3) RGB or (H, W, 4) '
+                             f"RGBA, got shape {image.shape}")
         if image.dtype == np.uint8:
             img = image
         elif image.dtype in (np.float32, np.float64):
@@ -366,8 +368,10 @@ class TagDetector:
 
         Parameters
         ----------
-        image : (H, W) or (H, W, 3) array, uint8 or float in [0, 1]
-            Grey or RGB frame.
+        image : (H, W), (H, W, 1), (H, W, 3) or (H, W, 4) array, uint8 or float in [0, 1]
+            Grey, RGB or RGBA frame (the alpha channel is ignored). Colour channels are taken as
+            RGB for the conversion to grey; convert OpenCV's BGR frames first
+            (``cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)``) for exactly the grey the detector expects.
 
         Returns
         -------

@@ -37,12 +37,14 @@ _BIT_ON, _BIT_OFF, _BIT_UNREAD = "#1a9850", "#2166ac", "#999999"
 
 
 def _as_uint8_image(image, name: str = "image") -> np.ndarray:
-    """``image`` as (H, W) or (H, W, 3) uint8, or a ValueError naming what it was."""
+    """``image`` as (H, W) or (H, W, 3) uint8 (the layouts the detector takes: grey, (H, W, 1), RGB,
+    RGBA), or a ValueError naming what it was."""
     arr = np.asarray(image)
-    if arr.ndim not in (2, 3) or (arr.ndim == 3 and arr.shape[2] not in (3, 4)) or min(arr.shape[:2]) < 1:
-        raise ValueError(f'Parameter "{name}" must be (H, W) or (H, W, 3), got shape {arr.shape}')
+    if arr.ndim not in (2, 3) or (arr.ndim == 3 and arr.shape[2] not in (1, 3, 4)) or min(arr.shape[:2]) < 1:
+        raise ValueError(f'Parameter "{name}" must be (H, W) grey, (H, W, 1), (H, W, 3) RGB or (H, W, 4) RGBA, '
+                         f"got shape {arr.shape}")
     if arr.ndim == 3:
-        arr = arr[..., :3]
+        arr = arr[..., 0] if arr.shape[2] == 1 else arr[..., :3]
     if arr.dtype == np.uint8:
         return arr
     if np.issubdtype(arr.dtype, np.floating):
@@ -244,7 +246,7 @@ def plot_reading(image, detections: Sequence[TagDetection], path: str | Path, *,
 
     Parameters
     ----------
-    image : (H, W) or (H, W, 3) array
+    image : (H, W), (H, W, 1), (H, W, 3) or (H, W, 4) array
         The frame, uint8 or float in [0, 1].
     detections : sequence of TagDetection
         What the detector returned for it (may be empty: the figure then says so).

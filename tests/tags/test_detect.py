@@ -217,7 +217,8 @@ def test_grey_and_colour_uint8_and_float_agree():
 
 
 @pytest.mark.parametrize("image, match", [
-    (np.zeros((4, 4, 4, 4), np.uint8), "must be \\(H, W\\) or \\(H, W, 3\\)"),
+    (np.zeros((4, 4, 4, 4), np.uint8), "must be \\(H, W\\) grey, \\(H, W, 1\\), \\(H, W, 3\\) RGB or \\(H, W, 4\\) RGBA"),
+    (np.zeros((8, 8, 2), np.uint8), "got shape \\(8, 8, 2\\)"),
     (np.zeros((5,), np.uint8), "must be \\(H, W\\)"),
     (np.zeros((0, 10), np.uint8), "must not be empty"),
     (np.zeros((10, 10), np.int32), "dtype"),
@@ -229,6 +230,15 @@ def test_bad_images_raise_value_error_naming_the_parameter(image, match):
     with pytest.raises(ValueError, match=match) as exc:
         DET.detect(image)
     assert '"image"' in str(exc.value)
+
+
+def test_grey_rgb_and_rgba_layouts_read_the_same_tag():
+    grey = render_tag(37, 64, margin=16)
+    rgb = np.repeat(grey[:, :, None], 3, axis=2)
+    rgba = np.concatenate([rgb, np.full(grey.shape + (1,), 255, np.uint8)], axis=2)
+    for img in (grey, grey[:, :, None], rgb, rgba, rgb.astype(np.float32) / 255):
+        (d,) = DET.detect(img)
+        assert d.value == 37, img.shape
 
 
 def test_bad_options_are_named():
