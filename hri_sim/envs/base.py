@@ -170,8 +170,11 @@ class UnderwaterEnv(gym.Env):
     def step(self, action):
         if self.world is None:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (4,) or not np.all(np.isfinite(a)):
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):  # not numbers at all ("go", None, a ragged list)
+            a = None
+        if a is None or a.shape != (4,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be 4 finite numbers [surge, sway, heave, yaw], got {action!r}")
         # Out-of-range efforts are saturated, as a thruster would (learners' samples overshoot).
         a = np.clip(a, -1.0, 1.0)

@@ -1,4 +1,5 @@
 """TagApproach-v0: Gymnasium's checker, determinism under a seed, reward terms, argument errors."""
+import re
 import warnings
 
 import gymnasium as gym
@@ -106,4 +107,7 @@ def test_bad_actions_are_refused_and_step_before_reset_says_so():
         env.step(np.array([np.nan, 0, 0, 0]))
     with pytest.raises(ValueError, match="4 finite numbers"):
         env.step(np.zeros(3))
+    for junk in ("go", None, [0, [1, 2], 0, 0]):  # not numbers: named as an action, not numpy's words
+        with pytest.raises(ValueError, match=r"action must be 4 finite numbers .*got " + re.escape(repr(junk))):
+            env.step(junk)
     env.close()
