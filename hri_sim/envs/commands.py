@@ -23,11 +23,14 @@ def register(sub) -> None:
                   "hri-sim train hri_sim/DiverCommand-v0 --iterations 20 --population 16 --seed 1",
                   "hri-sim train hri_sim/TagApproach-v0 --iterations 2 --population 4 -o out/quick.json"))
     p.add_argument("env_id", metavar="ENV_ID", help="e.g. hri_sim/TagApproach-v0")
-    p.add_argument("--iterations", type=int_at_least(1), default=10, metavar="N", help="CEM generations (default 10)")
+    p.add_argument("--iterations", type=int_at_least(1), default=10, metavar="N",
+                   help="CEM generations (default 10)")
     p.add_argument("--population", type=int_at_least(1), default=12, metavar="N",
                    help="candidates per generation (default 12)")
-    p.add_argument("--elite", type=int_at_least(1), default=3, metavar="N", help="candidates kept per generation (default 3)")
-    p.add_argument("--episodes", type=int_at_least(1), default=1, metavar="N", help="episodes per candidate (default 1)")
+    p.add_argument("--elite", type=int_at_least(1), default=3, metavar="N",
+                   help="candidates kept per generation (default 3)")
+    p.add_argument("--episodes", type=int_at_least(1), default=1, metavar="N",
+                   help="episodes per candidate (default 1)")
     p.add_argument("--init", choices=("imitation", "zeros"), default="imitation",
                    help="start from a least-squares fit to the scripted policy (default) or from zeros")
     p.add_argument("--imitation-episodes", type=int_at_least(1), default=4, metavar="N",
@@ -40,7 +43,8 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int_at_least(0), default=0, metavar="N", help="training seed (default 0)")
     p.add_argument("--eval-episodes", type=int_at_least(0), default=10, metavar="N",
                    help="held-out episodes scored for the model card (default 10; 0 skips)")
-    p.add_argument("--eval-seed", type=int_at_least(0), default=1000, metavar="N", help="first held-out seed (default 1000)")
+    p.add_argument("--eval-seed", type=int_at_least(0), default=1000, metavar="N",
+                   help="first held-out seed (default 1000)")
     p.add_argument("-o", "--out", default=None, metavar="FILE.json",
                    help="policy file (.json); default policies/<env>_cem.json")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -56,8 +60,10 @@ def register(sub) -> None:
     p.add_argument("policy", metavar="POLICY", help="policy file (.json/.toml, in policies/ or a path), "
                    "'scripted' or 'random'")
     p.add_argument("--env", required=True, dest="env_id", metavar="ENV_ID", help="environment id")
-    p.add_argument("--episodes", type=int_at_least(1), default=10, metavar="N", help="episodes per policy (default 10)")
-    p.add_argument("--seed", type=int_at_least(0), default=1000, metavar="N", help="first episode seed (default 1000)")
+    p.add_argument("--episodes", type=int_at_least(1), default=10, metavar="N",
+                   help="episodes per policy (default 10)")
+    p.add_argument("--seed", type=int_at_least(0), default=1000, metavar="N",
+                   help="first episode seed (default 1000)")
     p.set_defaults(func=_eval)
 
 

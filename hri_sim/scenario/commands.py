@@ -27,8 +27,9 @@ def register(subparsers) -> None:
                     "rendered camera frames and carries out the commands. Writes DIR/report.json "
                     "(tokens read, commands executed, the expected outcome's checks), "
                     "DIR/episode.mp4 (robot camera beside a chase view) and DIR/plots/*.png.\n\n"
-                    "Exit status 0 when the scenario's expected outcome held (or it states none), 1 when "
-                    "it did not, 2 on bad input. A scenario is a TOML file: a shipped name (envs/NAME.toml) or a path.",
+                    "Exit status 0 when the scenario's expected outcome held (or it states none), 1 "
+                    "when it did not, 2 on bad input. A scenario is a TOML file: a shipped name "
+                    "(envs/NAME.toml) or a path.",
         examples=("hri-sim run envs/imperative_close.toml",
                   "hri-sim run envs/macro.toml --out out/macro --seed 3",
                   "hri-sim run envs/turbid.toml --no-video"))
@@ -46,7 +47,8 @@ def register(subparsers) -> None:
                     "'hri-sim run'.",
         examples=("hri-sim demo", "hri-sim demo --scenario envs/macro.toml --out out/macro_demo"))
     p.add_argument("--scenario", default=DEFAULT_SCENARIO, help=f"scenario file (default {DEFAULT_SCENARIO})")
-    p.add_argument("--out", default=DEFAULT_DEMO_OUT, metavar="DIR", help=f"output folder (default {DEFAULT_DEMO_OUT})")
+    p.add_argument("--out", default=DEFAULT_DEMO_OUT, metavar="DIR",
+                   help=f"output folder (default {DEFAULT_DEMO_OUT})")
     p.add_argument("--seed", type=int_at_least(0), default=None, metavar="N",
                    help="camera-noise seed (default: the scenario's)")
     p.set_defaults(func=_demo)

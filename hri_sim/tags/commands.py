@@ -266,7 +266,8 @@ def _decode(args) -> int:
                 last = (frame, found)
             poses = [pose(d) for d in found] if pose else [None] * len(found)
             if args.json:
-                objs = [d.to_json() | ({"pose": _pose_json(e)} if e is not None else {}) for d, e in zip(found, poses)]
+                objs = [d.to_json() | ({"pose": _pose_json(e)} if e is not None else {})
+                        for d, e in zip(found, poses)]
                 head = {"source": name} if several else {}
                 print(json.dumps(head | {"frame": i, "detections": objs}), flush=True)
             else:

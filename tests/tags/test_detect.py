@@ -217,7 +217,8 @@ def test_grey_and_colour_uint8_and_float_agree():
 
 
 @pytest.mark.parametrize("image, match", [
-    (np.zeros((4, 4, 4, 4), np.uint8), "must be \\(H, W\\) grey, \\(H, W, 1\\), \\(H, W, 3\\) RGB or \\(H, W, 4\\) RGBA"),
+    (np.zeros((4, 4, 4, 4), np.uint8),
+     "must be \\(H, W\\) grey, \\(H, W, 1\\), \\(H, W, 3\\) RGB or \\(H, W, 4\\) RGBA"),
     (np.zeros((8, 8, 2), np.uint8), "got shape \\(8, 8, 2\\)"),
     (np.zeros((5,), np.uint8), "must be \\(H, W\\)"),
     (np.zeros((0, 10), np.uint8), "must not be empty"),
