@@ -1,6 +1,7 @@
 """The environments' class docstrings are their specification (Gymnasium's style): the Arguments
 table lists every keyword of ``__init__`` with its real default, and nothing else."""
 import ast
+import math
 import inspect
 import re
 
@@ -46,3 +47,40 @@ def test_the_arguments_table_is_the_signature(cls):
     assert set(table) == set(params), (set(table) ^ set(params))
     for name, default in params.items():
         assert table[name] == default, (name, table[name], default)
+
+
+def _bound(text: str) -> float:
+    """A table bound: a number, or a multiple or fraction of π (``-π/2``)."""
+    text = text.replace("−", "-")
+    m = re.fullmatch(r"(-?)(\d*)π(?:/(\d+))?", text)
+    if m:
+        sign, k, div = m.groups()
+        return (-1 if sign else 1) * (int(k) if k else 1) * math.pi / (int(div) if div else 1)
+    return float(text)
+
+
+def _observation_rows(cls) -> dict[int, tuple[float, float]]:
+    doc = inspect.getdoc(cls)
+    section = doc.split("## Observation Space", 1)[1].split("\n## ", 1)[0]
+    rows = {}
+    for row in re.findall(r"^\|(.+)\|$", section, re.MULTILINE):
+        cells = [c.strip() for c in row.split("|")]
+        if not re.fullmatch(r"\d+(-\d+)?", cells[0]):
+            continue
+        lo_i, _, hi_i = cells[0].partition("-")
+        for i in range(int(lo_i), int(hi_i or lo_i) + 1):
+            rows[i] = (_bound(cells[2]), _bound(cells[3]))
+    return rows
+
+
+@pytest.mark.parametrize("cls,first", [(TagApproachEnv, 0), (DiverCommandEnv, 18)],
+                         ids=["TagApproachEnv", "DiverCommandEnv"])
+def test_the_observation_table_is_the_space(cls, first):
+    """Every documented feature row has the space's bounds, and every feature is documented (the
+    DiverCommand table documents what it appends to TagApproach's)."""
+    space = cls().observation_space
+    rows = _observation_rows(cls)
+    assert sorted(rows) == list(range(first, space.shape[0]))
+    for i, (lo, hi) in rows.items():
+        got = (float(space.low[i]), float(space.high[i]))
+        assert math.isclose(got[0], lo, rel_tol=1e-6) and math.isclose(got[1], hi, rel_tol=1e-6), (i, (lo, hi), got)
