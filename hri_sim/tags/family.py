@@ -85,6 +85,13 @@ class TagFamily:
     ``check_bits`` is 0 in the default family: the decoder vouches for each bit from its noise
     model instead of spending frequencies on parity.
 
+    Families of different sizes are not told apart: bit ``k`` has the same frequency in every
+    family, so a detector reads another family's tag wherever the signs and amplitude scales
+    agree closely enough. An ``ft8`` detector reads the ``ft6`` tag 30 (``011110``) as the
+    ``ft8`` tag 120 (``01111000``: its six bits, then two harmonics that are off), and an
+    ``ft10`` tag as its first eight bits; tags of ``ft7``, ``ft9`` and ``ft12``, whose signs
+    differ, it mostly does not read. Use one family for the tags a robot may see.
+
     Parameters
     ----------
     name : str

@@ -74,3 +74,15 @@ def test_small_family_searches_its_signs():
     f = TagFamily(name="ft4", payload_bits=4, signs=())
     assert len(f.signs) == 4 and f.signs[0] == 1
     assert 0 < f.amplitude <= 0.5
+
+
+def test_families_of_different_sizes_are_not_told_apart():
+    """As the TagFamily docstring warns: an ft8 detector reads an ft6 tag as the ft8 tag with the
+    same leading bits and two harmonics off."""
+    from hri_sim.tags import TagDetector
+
+    ft6 = TagFamily(name="ft6", payload_bits=6)
+    (d,) = TagDetector().detect(render_tag(30, 96, family=ft6, margin=24))
+    assert d.bits == "01111000" and d.value == 120
+    (own,) = TagDetector(family=ft6).detect(render_tag(30, 96, family=ft6, margin=24))
+    assert own.bits == "011110" and own.value == 30
