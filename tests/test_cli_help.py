@@ -45,7 +45,7 @@ def test_help_has_a_description_and_examples_that_parse(path, parser):
     examples = _examples(parser)
     assert examples, text
     for ex in examples:
-        argv = shlex.split(ex)[1:]
+        argv = shlex.split(ex, comments=True)[1:]
         assert tuple(argv[:len(path)]) == path or not path, f"{ex!r} is not an example of {' '.join(path)!r}"
         args = build_parser().parse_args(argv)  # SystemExit (status 2) on anything the parser refuses
         assert callable(args.func)
@@ -70,7 +70,7 @@ def test_the_tag_examples_run(tmp_path, monkeypatch, capsys):
     for want in (("tag",), ("tag", "render"), ("tag", "print")):
         (parser,) = [p for path, p in COMMANDS if path == want]
         for ex in _examples(parser):
-            assert main(shlex.split(ex)[1:]) == 0, ex
+            assert main(shlex.split(ex, comments=True)[1:]) == 0, ex
     assert Path("sheet.pdf").read_bytes().startswith(b"%PDF")
     assert b"<svg" in Path("deck.svg").read_bytes()[:500]
     capsys.readouterr()

@@ -18,10 +18,12 @@ def register(sub) -> None:
         description="Train a linear policy over an environment's feature observations with the "
                     "cross-entropy method, starting by default from a least-squares fit to the "
                     "scripted controller. Writes the weights (JSON), a model card (Markdown: env id, "
-                    "seeds, budget, held-out score) and the learning curve (PNG) side by side.",
-        examples=("hri-sim train hri_sim/TagApproach-v0",
-                  "hri-sim train hri_sim/DiverCommand-v0 --iterations 20 --population 16 --seed 1",
-                  "hri-sim train hri_sim/TagApproach-v0 --iterations 2 --population 4 -o out/quick.json"))
+                    "seeds, budget, held-out score) and the learning curve (PNG) side by side, by "
+                    "default in policies/ as <env>_cem.json; an existing file is replaced only with "
+                    "--overwrite, checked before training starts.",
+        examples=("hri-sim train hri_sim/TagApproach-v0 -o out/tag_approach_cem.json",
+                  "hri-sim train hri_sim/DiverCommand-v0 --iterations 20 --population 16 --seed 1 -o out/dc.json",
+                  "hri-sim train hri_sim/TagApproach-v0 --overwrite   # retrain the shipped policy"))
     p.add_argument("env_id", metavar="ENV_ID", help="e.g. hri_sim/TagApproach-v0")
     p.add_argument("--iterations", type=int_at_least(1), default=10, metavar="N",
                    help="CEM generations (default 10)")
@@ -47,6 +49,8 @@ def register(sub) -> None:
                    help="first held-out seed (default 1000)")
     p.add_argument("-o", "--out", default=None, metavar="FILE.json",
                    help="policy file (.json); default policies/<env>_cem.json")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an existing policy file (and its model card and curve)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
 
@@ -83,14 +87,16 @@ def _train(args) -> int:
     from hri_sim.envs.train import CemConfig, baselines, compare, save_artifacts, train_cem  # noqa: PLC0415
 
     _check_env_id(args.env_id)
-    if args.eval_episodes < 0:
-        raise ValueError(f"--eval-episodes must be >= 0, got {args.eval_episodes}")
     config = CemConfig(iterations=args.iterations, population=args.population, elite=args.elite,
                        episodes=args.episodes, init=args.init, imitation_episodes=args.imitation_episodes,
                        init_std=args.init_std, seed=args.seed, select_episodes=args.select_episodes)
     out = Path(args.out) if args.out else policies_dir() / f"{policy_slug(args.env_id)}_cem.json"
     if out.suffix != ".json":
         raise ValueError(f"--out must be a .json file, got {out}")
+    # Before any training: a run must not silently replace a policy (the shipped ones included).
+    taken = [p for p in (out, out.with_suffix(".md"), out.with_name(out.stem + "_curve.png")) if p.exists()]
+    if taken and not args.overwrite:
+        raise ValueError(f"{taken[0]} exists; give another -o FILE.json, or --overwrite to replace it")
     output_folder(out.parent, option="--out")
     result = train_cem(args.env_id, config, progress=not args.quiet)
     scores = None

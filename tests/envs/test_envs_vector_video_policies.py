@@ -163,3 +163,30 @@ def test_cli_train_refuses_an_output_folder_it_cannot_make_before_training(tmp_p
     err = capsys.readouterr().err
     assert err.strip() == f"hri-sim train: error: --out: cannot create the folder {out.parent}: Not a directory"
     assert "CEM" not in err   # no training was started
+
+
+def test_cli_train_refuses_to_replace_a_policy_before_training(tmp_path, capsys):
+    from hri_sim.cli import main
+
+    out = tmp_path / "p.json"
+    out.write_text("{}")
+    assert main(["train", "hri_sim/TagApproach-v0", "--iterations", "1", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == (f"hri-sim train: error: {out} exists; give another -o FILE.json, or --overwrite "
+                           "to replace it")
+    assert out.read_text() == "{}"   # untouched, and no training was started
+    # By default the shipped policy is the target, and it is refused the same way.
+    assert main(["train", "hri_sim/TagApproach-v0", "--iterations", "1"]) == 2
+    assert "tag_approach_cem.json exists" in capsys.readouterr().err
+
+
+def test_cli_train_overwrite_replaces_the_policy_and_its_card(tmp_path, capsys):
+    from hri_sim.cli import main
+
+    out = tmp_path / "p.json"
+    out.write_text("{}")
+    assert main(["train", "hri_sim/TagApproach-v0", "--iterations", "1", "--population", "2", "--elite", "1",
+                 "--imitation-episodes", "1", "--select-episodes", "0", "--eval-episodes", "0", "--quiet",
+                 "-o", str(out), "--overwrite"]) == 0
+    assert load_policy(str(out)).name == "linear"
+    assert (tmp_path / "p.md").exists() and (tmp_path / "p_curve.png").exists()
