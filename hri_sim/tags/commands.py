@@ -3,13 +3,15 @@
 ``decode`` reads still images (PNG, JPEG, …), video files and camera devices through OpenCV and
 prints one line per frame, or with ``--json`` one JSON object per frame as DESIGN.md specifies;
 ``--plot FILE.png`` writes the decode figure (frame, radial profile, spectrum) of the last frame
-that had a detection.
+that had a detection; ``--annotate`` writes every frame with its detections drawn on it (an MP4,
+or a PNG per frame in a folder).
 """
 from __future__ import annotations
 
 import contextlib
 import json
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -75,6 +77,7 @@ def register(sub) -> None:
                   "hri-sim tag decode frames/*.png --json",
                   "hri-sim tag decode dive.mp4 --json --max-frames 300",
                   "hri-sim tag decode frame.png --plot decode.png",
+                  "hri-sim tag decode dive.mp4 --annotate dive_tags.mp4",
                   "hri-sim tag decode --camera 0 --intrinsics 600,600,320,240 --diameter-m 0.2"))
     d.add_argument("sources", nargs="*", metavar="SOURCE",
                    help="image or video files, read in turn (frames are numbered within each)")
@@ -82,6 +85,9 @@ def register(sub) -> None:
     d.add_argument("--json", action="store_true", help="one JSON object per frame on stdout")
     d.add_argument("--plot", default=None, metavar="FILE.png",
                    help="write the decode figure of the last frame with a detection")
+    d.add_argument("--annotate", default=None, metavar="OUT",
+                   help="write every frame with its detections drawn on it: OUT.mp4 (a video at the "
+                        "source's frame rate, frames of one size), or a folder of PNGs, one per frame")
     d.add_argument("--max-frames", type=int_at_least(1), default=None, metavar="N",
                    help="stop after this many frames (of all the sources)")
     d.add_argument("--intrinsics", default=None, metavar="FX,FY,CX,CY",
@@ -245,6 +251,82 @@ def _frames_from_capture(cap):
         cap.release()
 
 
+def _frame_rate(args) -> float:
+    """Frames per second of the annotated video: the first source's if it is a video file that
+    says, else 10."""
+    import cv2
+
+    first = Path(args.sources[0]) if args.sources else None
+    if first is not None and first.suffix.lower() not in IMAGE_SUFFIXES and first.is_file():
+        with _opencv_quiet():
+            cap = cv2.VideoCapture(str(first))
+            fps = cap.get(cv2.CAP_PROP_FPS) if cap.isOpened() else 0.0
+            cap.release()
+        if math.isfinite(fps) and 1.0 <= fps <= 240.0:
+            return float(fps)
+    return 10.0
+
+
+class _Annotations:
+    """``--annotate OUT``: each decoded frame with its detections drawn (``draw_detections``),
+    into ``OUT.mp4`` or as ``OUT/<source>_<frame>.png``. The destination is checked when made,
+    before any frame is read."""
+
+    def __init__(self, out: str, fps: float) -> None:
+        from hri_sim._checks import output_folder
+
+        self.path = Path(out)
+        self.video = self.path.suffix.lower() == ".mp4"
+        if self.path.suffix and not self.video:
+            raise ValueError(f"--annotate must be a .mp4 file or a folder, got {out!r}")
+        output_folder(self.path.parent if self.video else self.path, option="--annotate")
+        self.fps = fps
+        self.frames = 0
+        self._writer = None
+        self._size = None
+        self._names: dict[str, str] = {}
+
+    def add(self, source: str, index: int, frame, detections) -> None:
+        import imageio.v2 as imageio
+        import numpy as np
+
+        from hri_sim.tags.plot import draw_detections
+
+        img = draw_detections(frame, detections)
+        if self.video:
+            h, w = img.shape[:2]
+            if self._writer is None:
+                self._size = (h, w)
+                self._writer = imageio.get_writer(str(self.path), fps=self.fps, codec="libx264", quality=7,
+                                                  pixelformat="yuv420p", macro_block_size=1)
+            elif (h, w) != self._size:
+                raise ValueError(f"--annotate {self.path}: frame {index} of {source} is {w}x{h}, the first "
+                                 f"was {self._size[1]}x{self._size[0]}; a video needs one size (give a folder)")
+            # H.264 in yuv420p needs an even width and height: repeat the last row or column.
+            img = np.pad(img, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
+            self._writer.append_data(img)
+        else:
+            stem = self._names.get(source) or self._names.setdefault(
+                source, self._unique(re.sub(r"[^\w.-]+", "_", Path(source).stem)))
+            imageio.imwrite(self.path / f"{stem}_{index:05d}.png", img)
+        self.frames += 1
+
+    def _unique(self, stem: str) -> str:
+        taken = set(self._names.values())
+        name, k = stem, 2
+        while name in taken:
+            name, k = f"{stem}_{k}", k + 1
+        return name
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+
+    def describe(self) -> str:
+        return f"{self.path} ({self.frames} annotated frame(s))" if self.video else \
+            f"{self.frames} annotated frame(s) to {self.path}/"
+
+
 def _decode(args) -> int:
     from hri_sim.tags import TagDetector
 
@@ -254,32 +336,41 @@ def _decode(args) -> int:
 
         check_plot_path(args.plot)   # before the frames are read, not after
     sources = _open_sources(args)
-    several = len(sources) > 1
-    det = TagDetector()
-    last = None
-    count = 0
-    for name, frames in sources:
-        for i, frame in enumerate(frames):
-            count += 1
-            found = det.detect(frame)
-            if found:
-                last = (frame, found)
-            poses = [pose(d) for d in found] if pose else [None] * len(found)
-            if args.json:
-                objs = [d.to_json() | ({"pose": _pose_json(e)} if e is not None else {})
-                        for d, e in zip(found, poses)]
-                head = {"source": name} if several else {}
-                print(json.dumps(head | {"frame": i, "detections": objs}), flush=True)
-            else:
-                desc = "; ".join(
-                    f"({d.center[0]:.1f}, {d.center[1]:.1f}) r={d.radius:.1f} bits={d.bits or '-'}"
-                    + (f" value={d.value}" if d.value is not None else "") + _pose_text(e)
-                    for d, e in zip(found, poses)) or "no tag"
-                print(f"{name} frame {i}: {desc}", flush=True)
+    annotate = _Annotations(args.annotate, _frame_rate(args)) if args.annotate else None
+    try:
+        several = len(sources) > 1
+        det = TagDetector()
+        last = None
+        count = 0
+        for name, frames in sources:
+            for i, frame in enumerate(frames):
+                count += 1
+                found = det.detect(frame)
+                if found:
+                    last = (frame, found)
+                if annotate is not None:
+                    annotate.add(name, i, frame, found)
+                poses = [pose(d) for d in found] if pose else [None] * len(found)
+                if args.json:
+                    objs = [d.to_json() | ({"pose": _pose_json(e)} if e is not None else {})
+                            for d, e in zip(found, poses)]
+                    head = {"source": name} if several else {}
+                    print(json.dumps(head | {"frame": i, "detections": objs}), flush=True)
+                else:
+                    desc = "; ".join(
+                        f"({d.center[0]:.1f}, {d.center[1]:.1f}) r={d.radius:.1f} bits={d.bits or '-'}"
+                        + (f" value={d.value}" if d.value is not None else "") + _pose_text(e)
+                        for d, e in zip(found, poses)) or "no tag"
+                    print(f"{name} frame {i}: {desc}", flush=True)
+                if count == args.max_frames:
+                    break
             if count == args.max_frames:
                 break
-        if count == args.max_frames:
-            break
+    finally:
+        if annotate is not None:
+            annotate.close()
+    if annotate is not None and not args.json:
+        print(f"wrote {annotate.describe()}")
     if args.plot:
         if last is None:
             print(f"hri-sim tag decode: no tag found, no plot written to {args.plot}", file=sys.stderr)

@@ -97,6 +97,37 @@ def test_a_missing_file_among_several_fails_before_any_is_read(tmp_path, capsys)
     assert "not both" in capsys.readouterr().err
 
 
+def test_annotate_writes_every_frame_with_its_detections_drawn(tmp_path, capsys):
+    import imageio.v2 as imageio
+
+    from hri_sim.tags import render_tag
+    from hri_sim.tags.plot import COLOURS
+
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "210", "--size", "64", "-o", str(png)]) == 0
+    # A folder: one PNG per frame, the frame with the detection drawn in the full-value colour.
+    assert main(["tag", "decode", str(png), "--annotate", str(tmp_path / "ann")]) == 0
+    (out,) = sorted((tmp_path / "ann").iterdir())
+    assert out.name == "t_00000.png"
+    drawn = imageio.imread(out)
+    assert drawn.shape == (96, 96, 3) and (drawn == np.array(COLOURS["value"], np.uint8)).all(axis=2).sum() > 50
+    # A video source into an MP4: every frame, at the source's frame rate.
+    clip = tmp_path / "clip.mp4"
+    with imageio.get_writer(clip, fps=5, codec="libx264", quality=9, macro_block_size=16) as w:
+        for v in (17, 200, 99):
+            frame = np.full((160, 160), 128, np.uint8)
+            frame[8:152, 8:152] = render_tag(v, 96, margin=24)
+            w.append_data(np.repeat(frame[:, :, None], 3, 2))
+    capsys.readouterr()
+    assert main(["tag", "decode", str(clip), "--annotate", str(tmp_path / "tags.mp4")]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == f"wrote {tmp_path / 'tags.mp4'} (3 annotated frame(s))"
+    with imageio.get_reader(tmp_path / "tags.mp4") as r:
+        assert r.get_meta_data()["fps"] == 5 and r.count_frames() == 3
+    # Anything else is refused before a frame is read.
+    assert main(["tag", "decode", str(png), "--annotate", str(tmp_path / "x.avi")]) == 2
+    assert "--annotate must be a .mp4 file or a folder" in capsys.readouterr().err
+
+
 def test_print_sheet_from_values_and_tokens(tmp_path):
     out = tmp_path / "deck.svg"
     assert main(["tag", "print", "3", "--token", "start", "go", "--diameter-mm", "60", "-o", str(out)]) == 0
