@@ -335,8 +335,9 @@ def _decode(args) -> int:
         from hri_sim.tags.plot import check_plot_path
 
         check_plot_path(args.plot)   # before the frames are read, not after
-    sources = _open_sources(args)
+    # Outputs first (a camera, once opened, is released only when its frames are read).
     annotate = _Annotations(args.annotate, _frame_rate(args)) if args.annotate else None
+    sources = _open_sources(args)
     try:
         several = len(sources) > 1
         det = TagDetector()
