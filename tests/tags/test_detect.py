@@ -499,6 +499,18 @@ def test_detect_never_raises_on_valid_images(img):
         assert len(d.confidence) == len(d.bits)
 
 
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(st.integers(1, 70), st.integers(1, 70), st.sampled_from([(), (1,), (3,), (4,)]),
+       st.sampled_from(["uint8", "float32", "float64"]), st.integers(0, 2**32 - 1))
+def test_detect_never_raises_on_any_layout_and_dtype_it_takes(h, w, channels, dtype, seed):
+    rng = np.random.default_rng(seed)
+    img = rng.integers(0, 256, (h, w, *channels)).astype(np.uint8)
+    if dtype != "uint8":
+        img = (img / 255.0).astype(dtype)
+    for d in DET.detect(img):
+        assert len(d.confidence) == len(d.bits)
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), fill=st.floats(0.02, 0.6), h=st.integers(1, 90), w=st.integers(1, 90))
 def test_compiled_component_statistics_are_opencvs(seed, fill, h, w):
