@@ -2,7 +2,8 @@
 
 Each row runs one environment for a fixed number of steps driven by its scripted policy (so the
 card is in view and the detector has real work, as in training) and reports steps per second
-(resets excluded; they rebuild the world and are timed apart), with the split of a step between
+(resets excluded and timed apart: a reset starts the episode in the same world, see
+:meth:`hri_sim.world.UnderwaterWorld.start_episode`), with the split of a step between
 physics, rendering (camera and water model), the detector and the rest (tracker, features,
 reward). Targets from the issue: ≥ 300 steps/s with feature observations, ≥ 100 with 96x96 images.
 """
@@ -69,7 +70,9 @@ def _bench_case(env_id: str, kwargs: dict, *, steps: int, seed: int) -> dict:
                 totals["step"] += time.perf_counter() - t0
                 n_steps += 1
                 done = term or trunc
-            del base._detector.detect
+            # Unwrapped again: the next reset may start its episode in this same world, and its
+            # first frame belongs to the reset's time, not to a step's.
+            del base._detector.detect, world.step, world.render
     finally:
         env.close()
     return {"steps": n_steps, "resets": n_resets, **totals}

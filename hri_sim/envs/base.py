@@ -146,14 +146,19 @@ class UnderwaterEnv(gym.Env):
         check_not_forked_after_render()
 
         config = self._episode_world(self.np_random)
-        if self.world is not None:
-            self.world.close()
         # The camera noise of the episode comes from the env's generator: same seed, same frames.
         world_seed = int(self.np_random.integers(2 ** 31 - 1))
-        self.world = UnderwaterWorld(config, seed=world_seed)
-        # Multisampling costs about as much as the rest of a small frame on a software
-        # rasteriser and is not needed by the detector, which fits its model to the raw pixels.
-        self.world.model.vis.quality.offsamples = 0
+        # A new episode reuses the world (its compiled model and renderer) where only the start
+        # poses and the cards change, as they do between episodes here; it is then exactly the
+        # world a new build would give (UnderwaterWorld.start_episode), in a few milliseconds
+        # instead of a few hundred.
+        if self.world is None or not self.world.start_episode(config, seed=world_seed):
+            if self.world is not None:
+                self.world.close()
+            self.world = UnderwaterWorld(config, seed=world_seed)
+            # Multisampling costs about as much as the rest of a small frame on a software
+            # rasteriser and is not needed by the detector, which fits its model to the raw pixels.
+            self.world.model.vis.quality.offsamples = 0
         if self._detector is None:
             from hri_sim.tags import TagDetector  # noqa: PLC0415
 

@@ -14,6 +14,7 @@ calling thread (an EGL context works only in the thread that made it).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from hri_sim.world.gl import import_mujoco
@@ -99,8 +100,11 @@ class UnderwaterWorld:
         jnt = int(m.body_jntadr[name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot/")])
         self._qadr = int(m.jnt_qposadr[jnt])
         self._vadr = int(m.jnt_dofadr[jnt])
-        self._diver_mocap = int(m.body_mocapid[name2id(m, mujoco.mjtObj.mjOBJ_BODY, "diver/")])
-        self._card_mocap = int(m.body_mocapid[name2id(m, mujoco.mjtObj.mjOBJ_BODY, "card/")])
+        self._robot_frame = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot/")
+        self._diver_frame = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "diver/")
+        self._card_frame = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "card/")
+        self._diver_mocap = int(m.body_mocapid[self._diver_frame])
+        self._card_mocap = int(m.body_mocapid[self._card_frame])
         self._diver_joints = {}
         for j in _DIVER_JOINTS:
             jid = name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"diver/{j}")
@@ -155,6 +159,51 @@ class UnderwaterWorld:
         self._synced_time = -1.0
         self._sync()
         mujoco.mj_forward(self.model, self.data)
+
+    #: The :class:`WorldConfig` fields a new episode may change in a built world
+    #: (:meth:`start_episode`): where the robot and the diver start and what the diver shows.
+    EPISODE_FIELDS = ("robot_pose", "diver_pose", "diver_kick_hz", "cards")
+
+    def start_episode(self, config: WorldConfig, *, seed: int | None = None) -> bool:
+        """Start an episode of ``config`` in this world, keeping its compiled model and renderer,
+        if ``config`` differs from :attr:`config` in :data:`EPISODE_FIELDS` only; then the world
+        is exactly as ``UnderwaterWorld(config, seed=seed)`` would be (same state, same frames)
+        and True is returned. Otherwise nothing changes and False is returned: the caller builds
+        a new world.
+
+        Building costs a few hundred milliseconds (composing and compiling the MJCF, a new GL
+        context and its texture upload) against a step of a few: an environment whose episodes
+        last tens of steps spent most of its time there.
+        """
+        if not isinstance(config, WorldConfig):
+            raise ValueError(f"config must be a WorldConfig, got {type(config).__name__}")
+        same = all(getattr(config, f.name) == getattr(self.config, f.name)
+                   for f in dataclasses.fields(WorldConfig) if f.name not in self.EPISODE_FIELDS)
+        if not same:
+            return False
+        m = self.model
+        # The start poses, as build_model writes them: the robot's free joint starts where its
+        # attachment frame is, the diver's and the card's mocap bodies at theirs.
+        x, y, z, yaw = config.robot_pose
+        quat = [math.cos(math.radians(yaw) / 2), 0.0, 0.0, math.sin(math.radians(yaw) / 2)]
+        m.body_pos[self._robot_frame], m.body_quat[self._robot_frame] = (x, y, z), quat
+        m.qpos0[self._qadr:self._qadr + 7] = [x, y, z, *quat]
+        x, y, z, yaw = config.diver_pose
+        m.body_pos[self._diver_frame] = (x, y, z)
+        m.body_quat[self._diver_frame] = [math.cos(math.radians(yaw) / 2), 0.0, 0.0, math.sin(math.radians(yaw) / 2)]
+        m.body_pos[self._card_frame] = (x, y, z)
+        self.config = config
+        self._script = DiverScript(config)
+        self._pose_time, self._pose = None, None
+        # Faces as a new world has them (an image shown on the card or a marker is gone).
+        self._shown = object()
+        for tex, mk in zip(self._marker_tex, config.markers):
+            self._write_texture(tex, card_texture(mk.value))
+        mujoco.mj_resetData(m, self.view_data)
+        self.reset(seed=seed)
+        # As a new world computes it, at the start pose: the allocation's rounding depends on it.
+        self._allocation, self._axis_max = self._make_allocation()
+        return True
 
     def close(self) -> None:
         """Free the renderer (also done when the world is garbage-collected)."""
