@@ -28,7 +28,8 @@ from dm_control import mjcf  # noqa: E402
 
 __all__ = ["ASSET_FILES", "BuiltModel", "CARD_DISC_SEGMENTS", "CARD_FOOTPRINT_PX", "CARD_TEXTURE_PX",
            "CARD_WIDTH_RATIO", "ROLL_PITCH_DAMPING", "added_mass", "asset_path", "build_model", "disc_mesh",
-           "load_asset", "marker_name", "marker_rotation", "set_hydrodynamics", "thruster_geometry"]
+           "load_asset", "marker_name", "marker_rotation", "set_hydrodynamics", "thruster_geometry",
+           "yaw_quat"]
 
 #: The MJCF files the world is composed of, in the package ``hri_sim.assets``.
 ASSET_FILES = {"arena": "arena.xml", "robot": "robot.xml", "diver": "diver.xml", "card": "card.xml"}
@@ -101,7 +102,9 @@ class BuiltModel:
     xml: str
 
 
-def _yaw_quat(yaw_deg: float) -> list[float]:
+def yaw_quat(yaw_deg: float) -> list[float]:
+    """Unit quaternion ``[w, x, y, z]`` of a turn of ``yaw_deg`` degrees about world z (how the
+    start poses are written into the model)."""
     h = math.radians(yaw_deg) / 2
     return [math.cos(h), 0.0, 0.0, math.sin(h)]
 
@@ -241,13 +244,13 @@ def build_model(config: WorldConfig, *, asset_dir: str | Path | None = None) -> 
 
     x, y, z, yaw = config.robot_pose
     frame = arena.attach(robot)
-    frame.pos, frame.quat = [x, y, z], _yaw_quat(yaw)
+    frame.pos, frame.quat = [x, y, z], yaw_quat(yaw)
     frame.add("freejoint", name="robot_root")
 
     x, y, z, yaw = config.diver_pose
     frame = arena.attach(diver)
     frame.mocap = "true"
-    frame.pos, frame.quat = [x, y, z], _yaw_quat(yaw)
+    frame.pos, frame.quat = [x, y, z], yaw_quat(yaw)
 
     frame = arena.attach(card)
     frame.mocap = "true"

@@ -21,7 +21,7 @@ from hri_sim.world.gl import import_mujoco
 
 import_mujoco()  # chooses the GL backend before mujoco loads it
 
-from hri_sim.world.builder import build_model, marker_name, marker_rotation, thruster_geometry
+from hri_sim.world.builder import build_model, marker_name, marker_rotation, thruster_geometry, yaw_quat
 from hri_sim.world.camera import OffscreenCamera, intrinsics, ray_length_factor
 from hri_sim.world.cards import card_texture, texture_from_image
 from hri_sim.world.config import RobotState, WorldConfig
@@ -185,12 +185,11 @@ class UnderwaterWorld:
         # The start poses, as build_model writes them: the robot's free joint starts where its
         # attachment frame is, the diver's and the card's mocap bodies at theirs.
         x, y, z, yaw = config.robot_pose
-        quat = [math.cos(math.radians(yaw) / 2), 0.0, 0.0, math.sin(math.radians(yaw) / 2)]
+        quat = yaw_quat(yaw)
         m.body_pos[self._robot_frame], m.body_quat[self._robot_frame] = (x, y, z), quat
         m.qpos0[self._qadr:self._qadr + 7] = [x, y, z, *quat]
         x, y, z, yaw = config.diver_pose
-        m.body_pos[self._diver_frame] = (x, y, z)
-        m.body_quat[self._diver_frame] = [math.cos(math.radians(yaw) / 2), 0.0, 0.0, math.sin(math.radians(yaw) / 2)]
+        m.body_pos[self._diver_frame], m.body_quat[self._diver_frame] = (x, y, z), yaw_quat(yaw)
         m.body_pos[self._card_frame] = (x, y, z)
         self.config = config
         self._script = DiverScript(config)

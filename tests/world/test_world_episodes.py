@@ -48,7 +48,8 @@ def test_a_change_beyond_the_episode_fields_asks_for_a_new_world(change):
         world.step(np.array([0.5, 0.0, 0.0, 0.0]), 0.2)
         moved = world.data.qpos.copy()
         assert not world.start_episode(WorldConfig(**{**BASE, **change}), seed=0)
-        assert world.config == FIRST and np.array_equal(world.data.qpos, moved) and not np.array_equal(moved, before)
+        assert world.config == FIRST and np.array_equal(world.data.qpos, moved)
+        assert not np.array_equal(moved, before)
     finally:
         world.close()
 
