@@ -9,6 +9,7 @@ or a PNG per frame in a folder).
 from __future__ import annotations
 
 import contextlib
+import itertools
 import json
 import math
 import re
@@ -306,9 +307,9 @@ class _Annotations:
             img = np.pad(img, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
             self._writer.append_data(img)
         else:
-            stem = self._names.get(source) or self._names.setdefault(
-                source, self._unique(re.sub(r"[^\w.-]+", "_", Path(source).stem)))
-            imageio.imwrite(self.path / f"{stem}_{index:05d}.png", img)
+            if source not in self._names:
+                self._names[source] = self._unique(re.sub(r"[^\w.-]+", "_", Path(source).stem))
+            imageio.imwrite(self.path / f"{self._names[source]}_{index:05d}.png", img)
         self.frames += 1
 
     def _unique(self, stem: str) -> str:
@@ -342,31 +343,27 @@ def _decode(args) -> int:
         several = len(sources) > 1
         det = TagDetector()
         last = None
-        count = 0
-        for name, frames in sources:
-            for i, frame in enumerate(frames):
-                count += 1
-                found = det.detect(frame)
-                if found:
-                    last = (frame, found)
-                if annotate is not None:
-                    annotate.add(name, i, frame, found)
-                poses = [pose(d) for d in found] if pose else [None] * len(found)
-                if args.json:
-                    objs = [d.to_json() | ({"pose": _pose_json(e)} if e is not None else {})
-                            for d, e in zip(found, poses)]
-                    head = {"source": name} if several else {}
-                    print(json.dumps(head | {"frame": i, "detections": objs}), flush=True)
-                else:
-                    desc = "; ".join(
-                        f"({d.center[0]:.1f}, {d.center[1]:.1f}) r={d.radius:.1f} bits={d.bits or '-'}"
-                        + (f" value={d.value}" if d.value is not None else "") + _pose_text(e)
-                        for d, e in zip(found, poses)) or "no tag"
-                    print(f"{name} frame {i}: {desc}", flush=True)
-                if count == args.max_frames:
-                    break
-            if count == args.max_frames:
-                break
+        # Every source's frames in turn, numbered within each; --max-frames counts them all (and
+        # a source after the last frame wanted is never opened).
+        frames = ((name, i, frame) for name, fs in sources for i, frame in enumerate(fs))
+        for name, i, frame in itertools.islice(frames, args.max_frames):
+            found = det.detect(frame)
+            if found:
+                last = (frame, found)
+            if annotate is not None:
+                annotate.add(name, i, frame, found)
+            poses = [pose(d) for d in found] if pose else [None] * len(found)
+            if args.json:
+                objs = [d.to_json() | ({"pose": _pose_json(e)} if e is not None else {})
+                        for d, e in zip(found, poses)]
+                head = {"source": name} if several else {}
+                print(json.dumps(head | {"frame": i, "detections": objs}), flush=True)
+            else:
+                desc = "; ".join(
+                    f"({d.center[0]:.1f}, {d.center[1]:.1f}) r={d.radius:.1f} bits={d.bits or '-'}"
+                    + (f" value={d.value}" if d.value is not None else "") + _pose_text(e)
+                    for d, e in zip(found, poses)) or "no tag"
+                print(f"{name} frame {i}: {desc}", flush=True)
     finally:
         if annotate is not None:
             annotate.close()

@@ -97,10 +97,10 @@ class UnderwaterWorld:
         name2id = mujoco.mj_name2id
         self._robot_body = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot/base")
         # The free joint sits on the attachment frame of the robot (the body "robot/").
-        jnt = int(m.body_jntadr[name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot/")])
+        self._robot_frame = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot/")
+        jnt = int(m.body_jntadr[self._robot_frame])
         self._qadr = int(m.jnt_qposadr[jnt])
         self._vadr = int(m.jnt_dofadr[jnt])
-        self._robot_frame = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot/")
         self._diver_frame = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "diver/")
         self._card_frame = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "card/")
         self._diver_mocap = int(m.body_mocapid[self._diver_frame])
@@ -125,8 +125,7 @@ class UnderwaterWorld:
         self._marker_tex = tuple(name2id(m, mujoco.mjtObj.mjOBJ_TEXTURE, f"{marker_name(i)}/face")
                                  for i in range(len(self.config.markers)))
         self._marker_rot = tuple(marker_rotation(mk) for mk in self.config.markers)
-        for tex, mk in zip(self._marker_tex, self.config.markers):
-            self._write_texture(tex, card_texture(mk.value))
+        self._write_marker_faces()
         self.cameras = tuple(m.camera(i).name for i in range(m.ncam))
         self._script = DiverScript(self.config)
         self._pose_time, self._pose = None, None  # the diver's pose at one time (see _diver_pose)
@@ -196,8 +195,7 @@ class UnderwaterWorld:
         self._pose_time, self._pose = None, None
         # Faces as a new world has them (an image shown on the card or a marker is gone).
         self._shown = object()
-        for tex, mk in zip(self._marker_tex, config.markers):
-            self._write_texture(tex, card_texture(mk.value))
+        self._write_marker_faces()
         mujoco.mj_resetData(m, self.view_data)
         self.reset(seed=seed)
         # As a new world computes it, at the start pose: the allocation's rounding depends on it.
@@ -360,6 +358,11 @@ class UnderwaterWorld:
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_camlight(self.model, d)
         self._synced_time = t
+
+    def _write_marker_faces(self) -> None:
+        """Write each marker's value onto its face."""
+        for tex, mk in zip(self._marker_tex, self.config.markers):
+            self._write_texture(tex, card_texture(mk.value))
 
     def _write_texture(self, texture_id: int, tex: np.ndarray) -> None:
         m = self.model
