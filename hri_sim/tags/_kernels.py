@@ -675,7 +675,9 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
     the truth was 0.850; projected, one iteration reached 0.856). The detector's first refinement
     of a candidate does not project: on discs of a few pixels the longer steps leave the
     candidate's basin (seed 0 at 12 px found 0.65 of the discs instead of 0.90), and elsewhere
-    the bits read were the same. The full fits of readings (``decode._reading_refit``) do.
+    the bits read were the same. On discs of 9 px radius or more one projected iteration follows
+    it, from where the crawl stopped (see ``decode.fit_tag``). The full fits of readings
+    (``decode._reading_refit``) project throughout.
     """
     n = xs.shape[0]
     n_cols = 3 + table.shape[2]

@@ -58,6 +58,11 @@ _WILD_Z = 5.0
 _THIN_RIM = 0.75
 # Starts (radius factor, blur factor) from which small discs are also refined.
 _SMALL_DISC_STARTS = ((1.1, 0.5), (0.9, 0.5))
+# How far (px) inside a sharp disc's rim the candidate's ellipse lies: the detector's contour
+# runs through the dark pixels, shrunk by what a blur of about 0.8 px darkens beyond the rim
+# (``_kernels._BOX_SHRINK``), so on a sharp disc it falls short by about that much (0.5 px on
+# render_tag's discs of 12-24 px). The coarse search also starts there, at the least blur.
+_SHARP_RIM_OFFSET = 0.6
 # Where a bit's linearised likelihood ratio lies within fit_tag's full_fit_band of what it needs,
 # the rivals that differ there are fitted in full, the best ones first, at most this many (the
 # next one's linearised residual then bounds the rest).
@@ -325,9 +330,11 @@ def _from_params(p: np.ndarray) -> tuple[Ellipse, float]:
 
 
 def refine(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, *, iterations: int = 8,
-           perspective: bool = False):
+           perspective: bool = False, project: bool = False):
     """Levenberg-Marquardt on centre, axes, angle and blur (and, with ``perspective``, the
-    projective terms), with the linear terms projected out.
+    projective terms), the linear terms solved at every trial; with ``project``, the Gauss-Newton
+    matrix built from the part of the Jacobian they cannot absorb (variable projection, see
+    :func:`hri_sim.tags._kernels.refine_geometry`).
 
     The contour an ellipse is first fitted to is good to about half a pixel, but a 2 % error in
     the radius already scrambles the high harmonics, so the geometry is refined on the pixels.
@@ -337,7 +344,7 @@ def refine(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, *, iteratio
     _kernels.refine_geometry(basis_table(family), d_rho, d_logs, np.ascontiguousarray(xs, float),
                              np.ascontiguousarray(ys, float), np.ascontiguousarray(y, float), p,
                              8 if perspective else 6, int(iterations), *_TABLE_AXES, math.log(0.2), math.log(6.0),
-                             0.5, False)
+                             0.5, bool(project))
     return _from_params(p)
 
 
@@ -612,6 +619,11 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             e = ell.resized(k)
             X, _ = _columns(family, sx, sy, e, sg)
             coarse.append((_rss(X, sv, resolvable(e, sg)), sg, k))
+    k_sharp = 1.0 + _SHARP_RIM_OFFSET / max(ell.a, 1e-6)
+    if k_sharp > 1.04:  # beyond the grid's own step: a sharp disc, its rim just outside the contour
+        e = ell.resized(k_sharp)
+        X, _ = _columns(family, sx, sy, e, sigmas[0])
+        coarse.append((_rss(X, sv, resolvable(e, sigmas[0])), sigmas[0], k_sharp))
     _, sigma, k_best = min(coarse)
     ell = ell.resized(k_best)
     modes = []
@@ -619,6 +631,14 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         ell, sigma = refine(family, sx, sy, sv, ell, sigma)
         if ell.a >= _PERSPECTIVE_RADIUS:
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=True)
+        if ell.a >= _SMALL_DISC:
+            # Without projection the steps crawl along the valley where the radius trades against
+            # the blur; one projected iteration from where they stopped ends the crawl (a sharp
+            # 20 px disc: blur 0.60 px after the eight, 0.33 after it, the truth 0.33 and every
+            # bit read instead of none). Smaller discs keep their several starts instead: there
+            # the longer step can leave the basin (seeds 0-2 found fewer 12 px discs).
+            ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS,
+                                project=True, iterations=1)
     if prescreen is not None:
         b0 = _solve(_columns(family, sx, sy, ell, sigma)[0], sv, resolvable(ell, sigma))[0]
         if not prescreen(float(b0[0]), float(b0[3]), float(sigma)):

@@ -25,6 +25,7 @@ import numpy as np
 from hri_sim._checks import check_number
 from hri_sim.tags import _kernels
 from hri_sim.tags.decode import (
+    _SHARP_RIM_OFFSET,
     Ellipse,
     FitResult,
     check_full_fit_band,
@@ -166,7 +167,9 @@ class DetectorOptions:
         benchmark's 20 px discs of seeds 0 and 1, every disc the detector missed was lost this
         way (seed 0's three each read four correct bits once fitted). A second retry at 0.88
         found a few more 12 px discs (seed 0: 1.20 bits instead of 1.15) but cost 7 % of the
-        median frame's time, for fits of clutter. ``()`` turns the retry off.
+        median frame's time, for fits of clutter. After these it is tried at the radius grown by
+        0.6 px: the contour of a sharp disc lies just inside its rim (on render_tag's sharp 12 px
+        discs the fit at the contour explained 0.51-0.54). ``()`` turns the retry off.
     hole_candidates : bool
         Also look for discs by the hole their rim encloses in a dark component
         (:meth:`TagDetector._hole_candidates`): where dark background or clutter touches the rim,
@@ -245,6 +248,10 @@ class DetectorOptions:
 # A candidate whose quick fit explains at least this much of its window, though less than
 # min_quick_r2, is screened again at smaller radii (DetectorOptions.quick_retry_radii).
 _RETRY_QUICK_R2 = 0.45
+# A disc centred in a larger one and smaller than this fraction of its code region (rim_inner
+# times its radius) is one of its payload rings (the same disc seen at two pyramid levels differs
+# by a few per cent).
+_INNER_RING = 0.9
 
 
 def _noise_sigma(img8: np.ndarray) -> float:
@@ -442,13 +449,16 @@ class TagDetector:
 
         Where the contour's ellipse does not pass, but is not far off, the smaller radii of
         ``quick_retry_radii`` are tried: a contour that took in dark background beside the rim
-        is too large, and its quick fit then misses discs the full fit reads."""
+        is too large, and its quick fit then misses discs the full fit reads. Last, the radius
+        grown by half a pixel or so: the contour of a sharp disc lies just inside its rim."""
         o = self.options
         q = quick_fit(self.family, im, ell)
         if q is None or q[0] >= o.min_quick_r2 or q[0] < _RETRY_QUICK_R2:
             return q, ell
         best, best_ell = q, ell
-        for k in o.quick_retry_radii:
+        # Then the contour may lie inside a sharp disc's rim (see decode._SHARP_RIM_OFFSET).
+        grown = (1.0 + _SHARP_RIM_OFFSET / max(ell.a, 1e-6),) if o.quick_retry_radii else ()
+        for k in o.quick_retry_radii + grown:
             e = ell.resized(k)
             qk = quick_fit(self.family, im, e)
             if qk is not None and qk[0] > best[0]:
@@ -657,7 +667,15 @@ class TagDetector:
                 & (spread < (0.45 + 2.0 / E[:, 2]) * contrast + 1.5 * self._noise)), contrast
 
     def _merge(self, results: list[tuple[Ellipse, FitResult]]) -> list[TagDetection]:
-        # Prefer the reading that explains the disc best; drop others centred inside it.
+        # A disc centred in a larger one and smaller than its code region is one of the larger
+        # disc's payload rings, read as a disc of its own (a noise-free 18 px tag blurred by
+        # 0.65 px: an inner ring vouched a wrong "1" where the tag read no bit); it goes whatever
+        # it reads.
+        inner = _INNER_RING * self.family.rim_inner
+        results = [(e, f) for e, f in results
+                   if not any(e.a < inner * k.a and math.hypot(e.cx - k.cx, e.cy - k.cy) < 0.5 * k.a
+                              for k, _ in results)]
+        # Of the rest, prefer the reading that explains the disc best; drop others centred inside it.
         results.sort(key=lambda r: (-len(r[1].bits), -r[1].r2))
         kept: list[tuple[Ellipse, FitResult]] = []
         for e, f in results:

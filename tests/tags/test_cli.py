@@ -28,6 +28,18 @@ def test_render_then_decode_json_and_plot(tmp_path):
     assert plot.stat().st_size > 10_000
 
 
+def test_a_small_sharp_render_decodes(tmp_path, capsys):
+    # The CLI's own render of a small tag, read back by the CLI: a sharp 20 px disc gives its whole
+    # value, a 16 px one a correct prefix (before, neither was found).
+    for size, least in ((20, 8), (16, 4)):
+        png = tmp_path / f"t{size}.png"
+        assert main(["tag", "render", "99", "--size", str(size), "-o", str(png)]) == 0
+        capsys.readouterr()
+        assert main(["tag", "decode", str(png), "--json"]) == 0
+        (d,) = json.loads(capsys.readouterr().out.strip())["detections"]
+        assert len(d["bits"]) >= least and "01100011".startswith(d["bits"]), (size, d)
+
+
 def test_decode_with_intrinsics_gives_each_detection_its_pose(tmp_path, capsys):
     png = tmp_path / "t.png"
     assert main(["tag", "render", "210", "--size", "96", "-o", str(png)]) == 0   # 144 x 144 px

@@ -595,3 +595,35 @@ def test_a_detector_pickles_with_its_options():
     copy = pickle.loads(pickle.dumps(det))
     assert copy.options == det.options and copy.family == det.family
     assert _reading(copy.detect(faint)) == alone
+
+
+@pytest.mark.parametrize("size", [12, 14, 16, 18, 20, 22, 24])
+def test_sharp_small_tags_are_read(size):
+    """A tag rendered sharp (render_tag's own anti-aliasing, no further blur, no noise) is found
+    and read at every footprint, as a blurred one is: its contour lies inside the rim, so the fit
+    also starts half a pixel further out at the least blur, and its refinement ends with a
+    projected step (before, 33-75 % of the discs of 14-24 px were found, and `hri-sim tag render
+    99 --size 20` did not decode)."""
+    rng = np.random.default_rng(size)
+    for v in rng.choice(F.max_value, 8, replace=False).tolist() + [99]:
+        card = _card(v, size)
+        canvas = np.full((96, 128), 128, np.uint8)
+        x, y = (int(rng.integers(2, lim - card.shape[0] - 2)) for lim in (128, 96))
+        cx, cy = _paste(canvas, card, x, y)
+        found = [d for d in DET.detect(canvas) if math.hypot(d.center[0] - cx, d.center[1] - cy) < size / 4]
+        assert len(found) == 1, (v, size, [(d.bits, d.center, d.radius) for d in DET.detect(canvas)])
+        bits = found[0].bits
+        assert bits == _truth(v)[:len(bits)], (v, bits)
+        assert len(bits) >= (8 if size >= 20 else 2), (v, size, bits)
+
+
+def test_a_payload_ring_is_not_reported_as_a_disc_of_its_own():
+    """Inside a disc the detector read, a smaller disc centred on it is one of its payload rings.
+    On this noise-free 18 px tag blurred by 0.65 px the tag reads no bit, and its inner ring,
+    fitted as a disc of 4.4 px radius, vouched a wrong "1" and was reported instead of it."""
+    canvas = np.full((120, 160), 128, np.uint8)
+    cx, cy = _paste(canvas, render_tag(68, 18, margin=6), 12, 44)
+    found = DET.detect(cv2.GaussianBlur(canvas, (0, 0), 0.65))
+    assert [round(d.radius) for d in found] == [9], [(d.bits, d.radius) for d in found]
+    assert found[0].bits == _truth(68)[:len(found[0].bits)]
+    assert math.hypot(found[0].center[0] - cx, found[0].center[1] - cy) < 1.0
