@@ -8,6 +8,8 @@
   could vouch on those frames, the yardstick of the decoder.
 * :mod:`hri_sim.bench.tilt` (``python -m hri_sim.bench.tilt``): markers seen obliquely, and the
   error of the pose each marker gives.
+* :mod:`hri_sim.bench.haze` (``python -m hri_sim.bench.haze``): markers seen through hazy water,
+  as the veiling light takes their contrast away.
 * :mod:`hri_sim.bench.sim` (``hri-sim bench sim``): physics, render and water-model times and an
   episode's real-time factor.
 * :mod:`hri_sim.bench.env` (``hri-sim bench env``): the Gymnasium environments' steps per second.

@@ -77,6 +77,9 @@ _FULL_READING_BITS = 4
 _CHI2_999 = (10.83, 13.82, 16.27, 18.47)
 # Residual increase (in units of the noise variance) beyond which a blur is ruled out.
 _BLUR_MARGIN = 9.0
+# A vouched bit's free amplitude may lie on the other side of one half by at most this many of
+# its standard errors.
+_AGREE_Z = 1.0
 # Normalised blur widths tabulated (Gaussian sigma in units of the disc radius).
 _S_GRID = np.geomspace(0.006, 0.5, 32)
 _LOG_S0 = math.log(_S_GRID[0])
@@ -525,7 +528,8 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             min_response: float = _MIN_RESPONSE, min_r2: float = 0.86,
             refine_geometry: bool = True, prescreen=None,
             full_fit_band: tuple[float, float] | None = (0.5, 1.5),
-            full_fit_radius: float = 7.0) -> FitResult | None:
+            full_fit_radius: float = 7.0, frame_noise: float | None = None,
+            faint_noise_ratio: float = 1.2) -> FitResult | None:
     """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1], or uint8 read as
     /255) and read its bits.
 
@@ -548,7 +552,9 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     every minimum the pixels cannot rule out offers its readings as the blurs do. Where the rim
     is narrower than 0.75 px, the contrast that ties the bits to 0 or 1 is itself poorly imaged
     (a sharper blur in a slightly larger disc fakes it), so there a bit also needs its free
-    amplitude ``z_vouch`` standard errors clear of the midpoint.
+    amplitude ``z_vouch`` standard errors clear of the midpoint. And whatever the rim, a bit is
+    not vouched whose free amplitude lies more than one standard error on the other side of the
+    midpoint: the readings then disagree with the pixels' own estimate of that harmonic.
 
     The amplitudes (in units of an "on" bit) and their standard errors, from the joint covariance
     with the geometry free, are reported for the best fit.
@@ -559,6 +565,12 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     both 0 and 1: if that is the MSB or the next bit, if two or more are, or if any amplitude
     lies more than five standard errors beyond [0, 1], the disc is not read at all; if it is one
     later, less determined harmonic, the reading stops before it.
+
+    A faint disc (haze, a dim card) explains little of its window's variance even when the model
+    describes it fully: the rest is the sensor's noise. So where ``frame_noise`` (the image's
+    pixel noise, in the units of ``gray``) is given and the fit's residual noise is no more than
+    ``faint_noise_ratio`` times it, the model leaves nothing but that noise, and ``min_r2`` is not
+    asked (an occluder or a wrong geometry leaves more).
 
     The likelihood ratios are those of readings whose geometry is linearised about each plausible
     fit, and near a threshold that can be off either way: on small discs the best rival's
@@ -711,11 +723,13 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     one_late = int(bad.sum()) == 1 and first_bad >= _TRUNCATE_FROM and worst_z <= _WILD_Z
     if one_late:
         n_read = min(n_read, first_bad)
-    consistent = (one_late or not bad.any()) and r2 >= min_r2
+    # The model explains the window: most of its variance, or all of it but the sensor's noise.
+    adequate = r2 >= min_r2 or (frame_noise is not None and noise <= faint_noise_ratio * frame_noise)
+    consistent = (one_late or not bad.any()) and adequate
     # Noise variance of the best fits, inflated: the unit of the likelihood ratios below.
     noise_var = min(f[4] for f in plausible) * noise_inflation ** 2
     # On a small disc, every reading of the bits every plausible fit resolves, fitted in full.
-    full = (bool(modes) and ell.a < full_fit_radius and 0 < n_resolved <= _FULL_READING_BITS and r2 >= min_r2
+    full = (bool(modes) and ell.a < full_fit_radius and 0 < n_resolved <= _FULL_READING_BITS and adequate
             and worst_z <= _WILD_Z)
     if full:
         n_read = n_resolved
@@ -776,6 +790,11 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             # 1 is poorly imaged (a sharper blur in a slightly larger disc fakes it), so there the
             # free amplitude must also side with the reading by z_vouch standard errors.
             if thin_rim and not abs(amps[k] - 0.5) >= z_vouch * amp_std[k]:
+                break
+            # Nor is a bit vouched whose free amplitude sides with the other value by more than
+            # _AGREE_Z standard errors: the readings then disagree with the pixels' own estimate
+            # (in haze, a 48 px tag's 8th bit read 1 where its amplitude was 0.22 +- 0.16).
+            if math.isfinite(amps[k]) and (amps[k] - 0.5) * (1 if bit else -1) < -_AGREE_Z * amp_std[k]:
                 break
             bits.append(str(bit))
             conf.append(max(_phi(z), 1e-6))

@@ -145,6 +145,21 @@ class DetectorOptions:
         Smallest fraction of the window's variance the tag model must explain to report a disc.
     max_surround_resid : float
         Largest rms residual in the surround ring relative to the contrast.
+    faint_noise_ratio : float
+        A disc whose fit leaves a residual noise no more than this times the image's pixel noise
+        (at the pyramid level it is fitted on) is *faint*: the model explains all of it but the
+        sensor's noise, as on a card seen through haze, where the three tests above ask more
+        contrast than the card has. A faint disc needs ``faint_contrast_snr`` instead of
+        ``min_contrast_snr``, its surround's rms residual at most this times the pixel noise
+        instead of ``max_surround_resid`` times the contrast, and no ``min_r2``; its bits are read
+        as any disc's. The fits of clutter that only these looser tests let through left 1.3-2.3
+        times the pixel noise (the bench's tag-free photos, seeds 0-11). ``0`` turns it off.
+    faint_contrast_snr : float
+        Smallest contrast, in units of the fit's residual noise, of a faint disc.
+    faint_min_radius : float
+        Smallest radius (px, semi-major axis) of a faint disc. A smaller window holds too few
+        pixels for "the residual is only noise" to tell a disc from a faint ring of clutter: in
+        hazy frames of the bench's text photo, letters of 6.6-10 px radius passed as faint discs.
     max_sigma : float
         Largest fitted blur (Gaussian sigma, px) of a disc that is reported. Natural blobs that
         happen to fit a tag's profile usually do so only as a heavily blurred one.
@@ -198,6 +213,9 @@ class DetectorOptions:
     min_contrast_snr: float = 12.0
     min_r2: float = 0.86
     max_surround_resid: float = 0.15
+    faint_noise_ratio: float = 1.2
+    faint_contrast_snr: float = 5.0
+    faint_min_radius: float = 12.0
     decode_radius: float = 36.0
     max_sigma: float = 2.0
     max_excursion_z: float = 5.0
@@ -219,7 +237,7 @@ class DetectorOptions:
         if not (isinstance(self.threshold_block, int) and self.threshold_block >= 3 and self.threshold_block % 2 == 1):
             bad("threshold_block", self.threshold_block, "an odd int >= 3")
         for name in ("threshold_offset", "z_vouch", "llr_vouch", "noise_inflation",
-                     "min_contrast_snr", "decode_radius", "max_sigma"):
+                     "min_contrast_snr", "decode_radius", "max_sigma", "faint_contrast_snr", "faint_min_radius"):
             check_number(name, getattr(self, name), owner="TagDetector: ")
         for name, what in (("max_excursion_z", "standard errors"), ("max_hole_surround", "times the pixel noise")):
             z = getattr(self, name)
@@ -233,6 +251,8 @@ class DetectorOptions:
         check_full_fit_radius(self.full_fit_radius, owner="TagDetector: ")
         if not isinstance(self.hole_candidates, bool):
             bad("hole_candidates", self.hole_candidates, "True or False")
+        check_number("faint_noise_ratio", self.faint_noise_ratio, inclusive=True, owner="TagDetector: ",
+                     unit=" (0 turns faint discs off)")
         for name in ("min_r2", "max_surround_resid", "min_quick_r2"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0 <= v <= 1.5):
@@ -242,7 +262,8 @@ class DetectorOptions:
         """The keyword arguments of :func:`hri_sim.tags.decode.fit_tag` that these options set
         (how bits are vouched), for fitting a disc as the detector would."""
         return {"z_vouch": self.z_vouch, "llr_vouch": self.llr_vouch, "noise_inflation": self.noise_inflation,
-                "min_r2": self.min_r2, "full_fit_band": self.full_fit_band, "full_fit_radius": self.full_fit_radius}
+                "min_r2": self.min_r2, "full_fit_band": self.full_fit_band, "full_fit_radius": self.full_fit_radius,
+                "faint_noise_ratio": self.faint_noise_ratio}
 
 
 # A candidate whose quick fit explains at least this much of its window, though less than
@@ -395,6 +416,7 @@ class TagDetector:
 
         self._call.noise = _noise_sigma(img8)
         self._call.frame = img8
+        self._call.level_noise = {0: self._call.noise}
         results: list[tuple[Ellipse, FitResult]] = []
         holes = []  # each level's (search context, the components its outlines read)
         for lv, im in enumerate(levels):
@@ -434,8 +456,10 @@ class TagDetector:
         q, e_dl = self._screen(levels[dl], e_dl)
         if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
             return None
-        fit = fit_tag(self.family, levels[dl], e_dl, **o.fit_options(), prescreen=self._prescreen)
-        if fit is None or not self._accept(fit):
+        noise = self._level_noise(levels, dl)
+        fit = fit_tag(self.family, levels[dl], e_dl, **o.fit_options(), prescreen=self._prescreen,
+                      frame_noise=noise / 255.0 if o.faint_noise_ratio > 0 else None)
+        if fit is None or not self._accept(fit, noise):
             return None
         if by_hole and not self._quiet_surround(fit.ellipse, dl):
             return None
@@ -479,11 +503,27 @@ class TagDetector:
         return sigma <= 1.2 * self.options.max_sigma and contrast > 0.0 and black > -0.25 \
             and black + contrast < 1.15
 
-    def _accept(self, fit: FitResult) -> bool:
+    def _level_noise(self, levels: list[np.ndarray], level: int) -> float:
+        """The pixel noise (grey levels) of pyramid ``level``, estimated once per frame."""
+        known = self._call.level_noise
+        if level not in known:
+            known[level] = _noise_sigma(levels[level])
+        return known[level]
+
+    def _accept(self, fit: FitResult, noise: float) -> bool:
+        """Whether to report ``fit``, a disc fitted on a level whose pixel noise is ``noise``
+        (grey levels)."""
         o = self.options
-        return (fit.contrast > 0 and fit.contrast_snr >= o.min_contrast_snr and fit.r2 >= o.min_r2
-                and fit.ellipse.b >= _MIN_AXIS_RATIO * fit.ellipse.a
-                and fit.surround_resid <= o.max_surround_resid and fit.sigma <= o.max_sigma
+        if fit.contrast <= 0:
+            return False
+        # The fit's residual noise, grey levels: within faint_noise_ratio of the pixel noise the
+        # model explains all of the disc but the sensor's noise (DetectorOptions.faint_noise_ratio).
+        limit = o.faint_noise_ratio * noise
+        faint = (fit.ellipse.a >= o.faint_min_radius and 255.0 * fit.contrast / max(fit.contrast_snr, 1e-12) <= limit
+                 and fit.contrast_snr >= o.faint_contrast_snr and 255.0 * fit.surround_resid * fit.contrast <= limit)
+        shape_ok = faint or (fit.contrast_snr >= o.min_contrast_snr and fit.r2 >= o.min_r2
+                             and fit.surround_resid <= o.max_surround_resid)
+        return (shape_ok and fit.ellipse.b >= _MIN_AXIS_RATIO * fit.ellipse.a and fit.sigma <= o.max_sigma
                 and self._plausible(fit.black, fit.contrast)
                 # A reading that vouches bits has passed a stricter test than this one.
                 and (bool(fit.bits) or excursion_z(fit.amplitudes, fit.amplitude_std) <= o.max_excursion_z))

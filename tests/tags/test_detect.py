@@ -266,6 +266,11 @@ def test_bad_options_are_named():
     for radius in (-1.0, float("inf"), False, None):
         with pytest.raises(ValueError, match="full_fit_radius"):
             TagDetector(full_fit_radius=radius)
+    for name, bad in (("faint_noise_ratio", -0.5), ("faint_noise_ratio", float("nan")), ("faint_contrast_snr", 0.0),
+                      ("faint_min_radius", True)):
+        with pytest.raises(ValueError, match=name):
+            TagDetector(**{name: bad})
+    assert TagDetector(faint_noise_ratio=0).options.faint_noise_ratio == 0
 
 
 def test_near_the_threshold_the_full_fit_of_the_readings_decides():

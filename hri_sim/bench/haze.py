@@ -1,0 +1,199 @@
+"""Hazy water: how each detector fares as veiling light takes a marker's contrast away, on the
+same frames.
+
+Water between the camera and a card scatters light into the line of sight (backscatter, the
+veiling light) and attenuates the card's own, so the card's contrast falls by the transmission
+``t`` while its level moves towards the water's: a pixel of the clean exposure ``I`` is seen as
+``t I + (1 - t) B`` (the image formation of Jaffe, "Computer modeling and the design of optimal
+underwater imaging systems", IEEE J. Oceanic Eng. 1990, without the forward-scattered part).
+Here the whole frame is hazed alike, as if the background stood at the card's range, and ``B``
+is :data:`VEIL` of full scale. Everything else is the tags bench's camera chain
+(:mod:`hri_sim.bench.photos`: a real photo behind the card, tilt up to 30°, blur σ 0.8 px, sensor
+noise σ 3, JPEG 85, random gain and offset), and trial *j* at footprint *f* has the same scene as
+in ``hri-sim bench tags`` for every marker and transmission; only the haze changes.
+
+For each footprint and transmission:
+
+* the Fourier tag: the share of frames where the detector finds the disc (with or without bits),
+  the mean bits vouched and any wrong;
+* AprilTag 36h11 and ArUco 4x4_50: the share decoded with the right id at the true centre;
+* false detections of the Fourier detector per tag-free photo (the bench's tag-free frames,
+  hazed alike), and how many vouched a bit.
+
+Run ``python -m hri_sim.bench.haze`` (``--trials``, ``--seed``, ``--footprints``,
+``--transmissions``).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from hri_sim._checks import check_count
+from hri_sim.bench import photos
+from hri_sim.bench.tags import (
+    _SCENE_HALF_EXTENT,
+    MARKERS,
+    BenchFrame,
+    PlanarMarker,
+    _check_footprints,
+    _Detectors,
+    _marker_values,
+    _scene_rng,
+    _value_rng,
+    make_free_frames,
+    score_fourier,
+    score_square,
+)
+from hri_sim.tags import DEFAULT_FAMILY
+from hri_sim.tags.printing import card_half_side
+
+__all__ = ["VEIL", "HazeRow", "format_haze_table", "haze_scene", "measure_haze"]
+
+FOOTPRINTS = (16, 24, 32, 48)
+TRANSMISSIONS = (1.0, 0.5, 0.3, 0.2, 0.12)
+DEFAULT_TRIALS = 20
+#: The veiling light's level, as a fraction of full scale (a bright, hazy water).
+VEIL = 0.6
+
+
+@dataclass(frozen=True)
+class HazeRow:
+    """One footprint and transmission: what each detector read over ``trials`` frames."""
+
+    footprint: float
+    transmission: float
+    trials: int
+    fourier_found: int
+    fourier_bits: float          # mean bits vouched per trial
+    fourier_wrong_bits: int
+    apriltag_decoded: int
+    aruco_decoded: int
+    free_photos: int
+    false_detections: int        # Fourier detections on the tag-free photos
+    false_with_bits: int
+
+
+def haze_scene(scene: photos.Scene, transmission: float, *, veil: float = VEIL) -> photos.Scene:
+    """``scene`` seen through water of ``transmission`` in (0, 1]: its exposure ``g I + o``
+    becomes ``t (g I + o) + (1 - t) veil 255``."""
+    if isinstance(transmission, bool) or not isinstance(transmission, (int, float)) or not 0 < transmission <= 1:
+        raise ValueError(f"transmission must be a number in (0, 1], got {transmission!r}")
+    if isinstance(veil, bool) or not isinstance(veil, (int, float)) or not 0 <= veil <= 1:
+        raise ValueError(f"veil must be a number in [0, 1] (a fraction of full scale), got {veil!r}")
+    t = float(transmission)
+    return dataclasses.replace(scene, gain=scene.gain * t, offset=scene.offset * t + (1.0 - t) * veil * 255.0)
+
+
+def _check_transmissions(transmissions) -> tuple[float, ...]:
+    ts = tuple(transmissions)
+    if not ts:
+        raise ValueError("transmissions must list at least one transmission in (0, 1], got an empty sequence")
+    for t in ts:
+        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) or not 0 < t <= 1:
+            raise ValueError(f"transmissions must be numbers in (0, 1], got {t!r}")
+    return tuple(float(t) for t in ts)
+
+
+def measure_haze(*, footprints: Sequence[float] = FOOTPRINTS, transmissions: Sequence[float] = TRANSMISSIONS,
+                 trials: int = DEFAULT_TRIALS, seed: int = 0, free_photos: bool = True) -> list[HazeRow]:
+    """The rows of the haze table (see the module docstring), footprint-major; with
+    ``free_photos=False`` the tag-free photos are not read (their columns are 0)."""
+    fps = _check_footprints(footprints)
+    ts = _check_transmissions(transmissions)
+    trials = check_count("trials", trials)
+    seed = check_count("seed", seed, at_least=0)
+    det = _Detectors(DEFAULT_FAMILY)
+    reach = max(_SCENE_HALF_EXTENT, card_half_side(DEFAULT_FAMILY) / 2.0)  # as the tags bench
+    free = {t: (0, 0) for t in ts}
+    n_free = 0
+    if free_photos:
+        frames = make_free_frames(seed=seed)
+        n_free = len(frames)
+        for t in ts:
+            found = with_bits = 0
+            for fr in frames:
+                scene = haze_scene(fr.scene, t)
+                dets = det.fourier.detect(photos.degrade(photos.render_scene(scene, None), scene))
+                found += len(dets)
+                with_bits += sum(1 for d in dets if d.bits)
+            free[t] = (found, with_bits)
+    rows = []
+    for fp in fps:
+        tally = {t: {"found": 0, "bits": 0, "wrong": 0, "apriltag": 0, "aruco": 0} for t in ts}
+        for j in range(trials):
+            scene = photos.random_scene(_scene_rng(seed, fp, j), fp, half_extent=reach)
+            for kind in MARKERS:
+                value = int(_value_rng(seed, kind, fp, j).integers(_marker_values(kind, DEFAULT_FAMILY)))
+                m = PlanarMarker(kind, value)
+                clean = photos.render_scene(scene, m.intensity, m.half_extent)
+                for t in ts:
+                    hazed = haze_scene(scene, t)
+                    frame = BenchFrame(image=photos.degrade(clean, hazed), marker=kind, value=value,
+                                       center=scene.center, footprint=fp, scene=hazed)
+                    dets, _ = det.run(kind, frame.image)
+                    cell = tally[t]
+                    if kind == "fourier":
+                        s = score_fourier(dets, frame)
+                        cell["found"] += s.found
+                        cell["bits"] += s.bits
+                        cell["wrong"] += s.wrong_bits
+                    else:
+                        cell[kind] += score_square(dets, frame)[0]
+        for t in ts:
+            c = tally[t]
+            rows.append(HazeRow(footprint=fp, transmission=t, trials=trials, fourier_found=c["found"],
+                                fourier_bits=c["bits"] / trials, fourier_wrong_bits=c["wrong"],
+                                apriltag_decoded=c["apriltag"], aruco_decoded=c["aruco"], free_photos=n_free,
+                                false_detections=free[t][0], false_with_bits=free[t][1]))
+    return rows
+
+
+def format_haze_table(rows: Sequence[HazeRow]) -> str:
+    """Markdown tables: the markers by footprint and transmission, then the false detections."""
+    ts = sorted({r.transmission for r in rows}, reverse=True)
+    fps = sorted({r.footprint for r in rows})
+    at = {(r.footprint, r.transmission): r for r in rows}
+    head = "| footprint px | marker | " + " | ".join(f"t = {t:g}" for t in ts) + " |"
+    lines = [head, "|---|---|" + "---:|" * len(ts)]
+    for fp in fps:
+        cells = [at[fp, t] for t in ts]
+        bits = [f"{r.fourier_bits:.2f}" + (f" ({r.fourier_wrong_bits} wrong)" if r.fourier_wrong_bits else "")
+                for r in cells]
+        lines.append(f"| {fp:g} | Fourier: found | " + " | ".join(f"{r.fourier_found / r.trials:.2f}" for r in cells) + " |")
+        lines.append(f"| {fp:g} | Fourier: mean bits vouched | " + " | ".join(bits) + " |")
+        lines.append(f"| {fp:g} | AprilTag 36h11 decoded | "
+                     + " | ".join(f"{r.apriltag_decoded / r.trials:.2f}" for r in cells) + " |")
+        lines.append(f"| {fp:g} | ArUco 4x4_50 decoded | " + " | ".join(f"{r.aruco_decoded / r.trials:.2f}" for r in cells)
+                     + " |")
+    first = [at[fps[0], t] for t in ts]
+    if first[0].free_photos:
+        lines += ["", "| tag-free photos | " + " | ".join(f"t = {t:g}" for t in ts) + " |", "|---|" + "---:|" * len(ts),
+                  "| Fourier false detections per photo (with >= 1 bit) | "
+                  + " | ".join(f"{r.false_detections / r.free_photos:.3f} ({r.false_with_bits})" for r in first) + " |"]
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m hri_sim.bench.haze", description=__doc__.split("\n\n")[0])
+    p.add_argument("--trials", type=int, default=DEFAULT_TRIALS)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--footprints", type=float, nargs="+", default=list(FOOTPRINTS))
+    p.add_argument("--transmissions", type=float, nargs="+", default=list(TRANSMISSIONS))
+    args = p.parse_args(argv)
+    try:
+        rows = measure_haze(footprints=args.footprints, transmissions=args.transmissions, trials=args.trials,
+                            seed=args.seed)
+    except ValueError as e:
+        p.error(str(e))
+    print(f"Markers through hazy water (veiling light {VEIL:g} of full scale), {args.trials} trials per cell, "
+          f"seed {args.seed}:\n")
+    print(format_haze_table(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
