@@ -600,6 +600,9 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     n = family.payload_bits
     check_full_fit_band(full_fit_band, owner="fit_tag: ")
     check_full_fit_radius(full_fit_radius, owner="fit_tag: ")
+    check_number("faint_noise_ratio", faint_noise_ratio, inclusive=True, owner="fit_tag: ")
+    if frame_noise is not None:
+        check_number("frame_noise", frame_noise, inclusive=True, owner="fit_tag: ", unit=" (or None)")
     if not all(math.isfinite(v) for v in (ell.cx, ell.cy, ell.a, ell.b, ell.angle, ell.k1, ell.k2)) or ell.a <= 0 \
             or ell.b <= 0:
         raise ValueError(f"fit_tag: ell must have finite fields and positive axes, got {ell!r}")

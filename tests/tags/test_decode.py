@@ -88,6 +88,9 @@ def test_fit_tag_rejects_non_finite_input_by_name():
     for radius in (-1.0, math.nan, True, "7"):
         with pytest.raises(ValueError, match="full_fit_radius"):
             fit_tag(DEFAULT_FAMILY, np.full((32, 32), 0.5), Ellipse(16, 16, 6, 6, 0.0), full_fit_radius=radius)
+    for name, value in (("frame_noise", -0.01), ("frame_noise", math.inf), ("faint_noise_ratio", -1.0)):
+        with pytest.raises(ValueError, match=name):
+            fit_tag(DEFAULT_FAMILY, img, ell, **{name: value})
 
 
 def test_compiled_least_squares_gram_and_inverse_match_numpy():
