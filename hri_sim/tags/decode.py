@@ -59,10 +59,10 @@ _THIN_RIM = 0.75
 # Starts (radius factor, blur factor) from which small discs are also refined.
 _SMALL_DISC_STARTS = ((1.1, 0.5), (0.9, 0.5))
 # How far (px) inside a sharp disc's rim the candidate's ellipse lies: the detector's contour
-# runs through the dark pixels, shrunk by what a blur of about 0.8 px darkens beyond the rim
-# (``_kernels._BOX_SHRINK``), so on a sharp disc it falls short by about that much (0.5 px on
-# render_tag's discs of 12-24 px). The coarse search also starts there, at the least blur.
-_SHARP_RIM_OFFSET = 0.6
+# runs through the dark pixels, shrunk by what a blur of about 0.8 px darkens beyond the rim, so
+# on a sharp disc it falls short by that shrink (0.5 px measured on render_tag's discs of 12-24
+# px). The coarse search also starts there, at the least blur.
+_SHARP_RIM_OFFSET = _kernels._BOX_SHRINK
 # Where a bit's linearised likelihood ratio lies within fit_tag's full_fit_band of what it needs,
 # the rivals that differ there are fitted in full, the best ones first, at most this many (the
 # next one's linearised residual then bounds the rest).
@@ -628,17 +628,15 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # Geometry needs far fewer pixels than the bits: refine on a regular subsample of large discs.
     step = max(1, len(y) // _REFINE_PIXELS)
     sx, sy, sv = xs[::step], ys[::step], y[::step]
-    coarse = []
-    for k in (0.96, 1.0, 1.04):
-        for sg in (sigmas if k == 1.0 else sigmas[1:2]):
-            e = ell.resized(k)
-            X, _ = _columns(family, sx, sy, e, sg)
-            coarse.append((_rss(X, sv, resolvable(e, sg)), sg, k))
+    starts = [(k, sg) for k in (0.96, 1.0, 1.04) for sg in (sigmas if k == 1.0 else sigmas[1:2])]
     k_sharp = 1.0 + _SHARP_RIM_OFFSET / max(ell.a, 1e-6)
     if k_sharp > 1.04:  # beyond the grid's own step: a sharp disc, its rim just outside the contour
-        e = ell.resized(k_sharp)
-        X, _ = _columns(family, sx, sy, e, sigmas[0])
-        coarse.append((_rss(X, sv, resolvable(e, sigmas[0])), sigmas[0], k_sharp))
+        starts.append((k_sharp, sigmas[0]))
+    coarse = []
+    for k, sg in starts:
+        e = ell.resized(k)
+        X, _ = _columns(family, sx, sy, e, sg)
+        coarse.append((_rss(X, sv, resolvable(e, sg)), sg, k))
     _, sigma, k_best = min(coarse)
     ell = ell.resized(k_best)
     modes = []

@@ -336,7 +336,7 @@ class TagDetector:
     # What detect() learns of the frame it reads, per thread (see the class notes).
     @property
     def _noise(self) -> float:
-        return self._call.noise
+        return self._call.level_noise[0]
 
     @property
     def _frame(self) -> np.ndarray:
@@ -414,9 +414,10 @@ class TagDetector:
         while min(levels[-1].shape) >= 2 * o.threshold_block and 2 ** len(levels) * 12 <= max_r * 1.01:
             levels.append(cv2.pyrDown(levels[-1]))
 
-        self._call.noise = _noise_sigma(img8)
         self._call.frame = img8
-        self._call.level_noise = {0: self._call.noise}
+        # Each pyramid level's pixel noise, the full frame's now, a coarser level's when a disc is
+        # first fitted there (_level_noise).
+        self._call.level_noise = {0: _noise_sigma(img8)}
         results: list[tuple[Ellipse, FitResult]] = []
         holes = []  # each level's (search context, the components its outlines read)
         for lv, im in enumerate(levels):
