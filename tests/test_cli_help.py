@@ -2,6 +2,7 @@
 every example is a command line the parser accepts (the tag ones also run)."""
 import argparse
 import json
+import re
 import shlex
 from pathlib import Path
 
@@ -103,3 +104,33 @@ def test_a_non_integer_names_the_option_too(capsys):
     with pytest.raises(SystemExit):
         build_parser().parse_args(["bench", "tags", "--seed", "one"])
     assert "argument --seed: must be an integer >= 0, got 'one'" in capsys.readouterr().err
+
+
+def _readme_commands() -> tuple[list[str], list[str]]:
+    """The ``hri-sim`` command lines of the README's command blocks (without those showing
+    placeholders such as ``[--seed N]``), and every ``tag render`` and ``tag print`` it shows,
+    inline code spans included (a span may wrap onto the next line)."""
+    text = (REPO / "README.md").read_text("utf-8")
+    lines, inside = [], False
+    for ln in text.splitlines():
+        if ln.startswith("```"):
+            inside = not inside
+        elif inside and ln.strip().startswith("hri-sim ") and "[" not in ln:
+            lines.append(ln.strip())
+    spans = [" ".join(s.split()) for s in re.findall(r"`(hri-sim tag (?:render|print) [^`]*)`", text)]
+    return lines, [c for c in lines + spans if c.startswith(("hri-sim tag render", "hri-sim tag print"))]
+
+
+def test_the_readme_command_lines_parse_and_its_tag_renders_and_prints_run(tmp_path, monkeypatch, capsys):
+    """A command the README shows is one a user can paste: each line of its command blocks
+    parses, and each ``tag render`` and ``tag print`` it shows runs (a card too large for its
+    page would fail here)."""
+    lines, runnable = _readme_commands()
+    assert len(lines) >= 6 and sum(c.startswith("hri-sim tag print") for c in runnable) >= 2, (lines, runnable)
+    for c in lines:
+        args = build_parser().parse_args(shlex.split(c, comments=True)[1:])  # SystemExit (2) if refused
+        assert callable(args.func), c
+    monkeypatch.chdir(tmp_path)
+    for c in runnable:
+        assert main(shlex.split(c, comments=True)[1:]) == 0, c
+    capsys.readouterr()
