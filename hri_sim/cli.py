@@ -99,15 +99,17 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # The command as typed ("hri-sim tag decode"), as argparse names it in its own errors.
+    name = " ".join(["hri-sim", args.command] + [v for v in (getattr(args, "tag_command", None),) if v])
     try:
         return int(args.func(args) or 0)
     except (CliError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-        print(f"hri-sim {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
     except RuntimeError as exc:
         if not _is_gl_error(exc):
             raise
-        print(f"hri-sim {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130

@@ -87,6 +87,9 @@ def _train(args) -> int:
     from hri_sim.envs.train import CemConfig, baselines, compare, save_artifacts, train_cem  # noqa: PLC0415
 
     _check_env_id(args.env_id)
+    if args.elite > args.population:  # named as the options are, before the config's own check
+        raise ValueError(f"--elite ({args.elite}) must be at most --population ({args.population}); "
+                         "give a smaller --elite")
     config = CemConfig(iterations=args.iterations, population=args.population, elite=args.elite,
                        episodes=args.episodes, init=args.init, imitation_episodes=args.imitation_episodes,
                        init_std=args.init_std, seed=args.seed, select_episodes=args.select_episodes)

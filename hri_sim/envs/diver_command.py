@@ -16,6 +16,7 @@ import numpy as np
 
 from hri_sim.envs.base import Score, UnderwaterEnv, _check_positive
 from hri_sim.envs.sensing import TAG_FEATURES, Feature, SensedFrame
+from hri_sim.scenario.spec import scenario_path, scenarios_dir  # pure TOML, no MuJoCo
 
 __all__ = ["DiverCommandEnv", "COMMAND_FEATURES", "DEFAULT_SCENARIO", "scenario_path", "scenarios_dir"]
 
@@ -37,27 +38,6 @@ COMMAND_FEATURES = (
 _MOVE_MIN = 0.3
 _STILL_MAX = 0.3
 _STILL = ("hover", "take_picture", "stop")
-
-
-def scenarios_dir() -> Path:
-    """The shipped scenarios: the repository's ``envs/`` folder, installed as ``hri_sim.scenarios``."""
-    from importlib import resources  # noqa: PLC0415
-
-    return Path(str(resources.files("hri_sim.scenarios")))
-
-
-def scenario_path(name: str | Path) -> Path:
-    """A scenario file: a path, or a bare name of a shipped scenario (``envs/``, installed as
-    ``hri_sim.scenarios``)."""
-    p = Path(name)
-    if p.is_file():
-        return p
-    envs = scenarios_dir()
-    for candidate in (envs / p, envs / f"{p}.toml"):
-        if candidate.is_file():
-            return candidate
-    known = sorted(q.stem for q in envs.glob("*.toml")) if envs.is_dir() else []
-    raise FileNotFoundError(f"scenario {str(name)!r} not found (a path, or one of: {', '.join(known)})")
 
 
 def _wrap(a: float) -> float:

@@ -235,21 +235,29 @@ def load_policy(spec: str | Path, *, seed: int = 0) -> Policy:
     Parameters
     ----------
     spec : str or path
-        ``"random"``, ``"scripted"`` (default controller), or a path to a policy file; a bare
-        file name is also looked up in :func:`policies_dir`.
+        ``"random"``, ``"scripted"`` (default controller), or a path to a policy file; a path
+        that names no file (``NAME.json`` or ``policies/NAME.json``) is looked up in
+        :func:`policies_dir`, so the shipped policies load from any directory.
     seed : int, keyword-only
         Seed of a random policy.
 
     Raises
     ------
-    FileNotFoundError, ValueError
-        Missing file, unknown suffix or ``kind``, malformed contents (the message names the file).
+    FileNotFoundError, IsADirectoryError, ValueError
+        Missing file, a directory, unknown suffix or ``kind``, malformed contents (the message
+        names the file).
     """
     if isinstance(spec, str) and spec in ("random", "scripted"):
         return RandomPolicy(seed=seed) if spec == "random" else ScriptedPolicy()
     path = Path(spec)
-    if not path.exists() and not path.is_absolute() and (policies_dir() / path).exists():
-        path = policies_dir() / path
+    if path.is_dir():
+        raise IsADirectoryError(f"policy {str(spec)!r} is a directory, expected a policy .json or .toml file")
+    if not path.exists() and not path.is_absolute():
+        # A shipped policy from any directory, as the repository spells it (policies/NAME.json) or bare.
+        parts = path.parts
+        rest = Path(*parts[1:]) if len(parts) > 1 and parts[0] == "policies" else path
+        if (policies_dir() / rest).is_file():
+            path = policies_dir() / rest
     if not path.is_file():
         raise FileNotFoundError(f"policy file not found: {spec} (give a path, a file in {policies_dir()}, "
                                 f"'scripted' or 'random')")

@@ -334,13 +334,21 @@ def save_artifacts(result: TrainResult, out: str | Path, *, scores: dict | None 
     plt.close(fig)
 
     card_path = out.with_suffix(".md")
+    # The command that writes these files again: the shipped policy's default path needs no -o
+    # (only --overwrite); any other path is given as it was.
+    from hri_sim.envs.policies import policies_dir, policy_slug  # noqa: PLC0415
+
+    shipped = policies_dir() / f"{policy_slug(result.env_id)}_cem.json"
+    target = "--overwrite" if out.resolve() == shipped.resolve() else f"-o {out}"
+    held_out = (f"--eval-episodes {next(iter(scores.values()))['episodes']} --eval-seed {eval_seed}"
+                if scores and eval_seed is not None else "--eval-episodes 0")
     lines = [f"# {out.stem}: linear policy for `{result.env_id}`", "",
              "Cross-entropy method over `tanh(W x + b)`, `x` the feature observation scaled to [-1, 1] "
              "by its bounds (weights in the JSON beside this card). Produced by:", "",
              f"    hri-sim train {result.env_id} --iterations {cfg.iterations} --population {cfg.population} "
              f"--elite {cfg.elite} --episodes {cfg.episodes} --init {cfg.init} "
              f"--imitation-episodes {cfg.imitation_episodes} --init-std {cfg.init_std:g} "
-             f"--select-episodes {cfg.select_episodes} --seed {cfg.seed} -o {out.name}", "",
+             f"--select-episodes {cfg.select_episodes} --seed {cfg.seed} {held_out} {target}", "",
              "| item | value |", "|---|---|",
              f"| env id | `{result.env_id}` (obs_mode features) |",
              f"| training seed | {cfg.seed} (episode seeds drawn from it) |",

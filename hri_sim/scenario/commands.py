@@ -56,17 +56,9 @@ def register(subparsers) -> None:
 
 def _resolve(path: str) -> Path:
     """A scenario path as given, else (``envs/NAME.toml`` or ``NAME``) the shipped scenario."""
-    p = Path(path)
-    if p.is_file() or p.is_absolute():
-        return p
-    from hri_sim.envs.diver_command import scenarios_dir  # noqa: PLC0415
+    from hri_sim.scenario.spec import scenario_path  # noqa: PLC0415
 
-    parts = p.parts
-    shipped = scenarios_dir().joinpath(*(parts[1:] if parts and parts[0] == "envs" else parts))
-    if shipped.is_file():
-        return shipped
-    named = shipped.with_suffix(".toml")
-    return named if named.is_file() else p
+    return scenario_path(path)
 
 
 def _run(args) -> int:

@@ -20,8 +20,8 @@ from hri_sim.control import ControllerConfig
 from hri_sim.language import IMPERATIVES, PARAMETERS, TOKENS, token_by_name, value_of
 from hri_sim.world.config import WorldConfig
 
-__all__ = ["Scenario", "Expectation", "load_scenario", "parse_scenario", "SCENARIO_TABLES",
-           "EXPECT_KEYS", "COMMAND_VERBS"]
+__all__ = ["Scenario", "Expectation", "load_scenario", "parse_scenario", "scenario_path", "scenarios_dir",
+           "SCENARIO_TABLES", "EXPECT_KEYS", "COMMAND_VERBS"]
 
 #: Top-level tables of a scenario file.
 SCENARIO_TABLES = ("scenario", "world", "robot", "diver", "controller", "expect")
@@ -513,6 +513,42 @@ def load_scenario(path: str | Path) -> Scenario:
         ``"<file>:<line>: [table] key: what is wrong; what is allowed"``.
     """
     p = Path(path)
+    if p.is_dir():
+        raise IsADirectoryError(f"scenario {str(path)!r} is a directory, expected a scenario .toml file")
     if not p.is_file():
         raise FileNotFoundError(f"scenario file not found: {path}")
     return parse_scenario(p.read_text(encoding="utf-8"), path=str(path))
+
+
+def scenarios_dir() -> Path:
+    """The shipped scenarios: the repository's ``envs/`` folder, installed as ``hri_sim.scenarios``."""
+    from importlib import resources  # noqa: PLC0415
+
+    return Path(str(resources.files("hri_sim.scenarios")))
+
+
+def scenario_path(name: str | Path) -> Path:
+    """A scenario file: ``name`` itself where it is a file, else the shipped scenario it names, from
+    any directory (``envs/NAME.toml`` as the repository spells it, ``NAME.toml`` or ``NAME``).
+
+    Raises
+    ------
+    IsADirectoryError
+        ``name`` is a directory.
+    FileNotFoundError
+        Neither a file nor a shipped scenario; the message lists the shipped ones.
+    """
+    p = Path(name)
+    if p.is_file():
+        return p
+    if p.is_dir():
+        raise IsADirectoryError(f"scenario {str(name)!r} is a directory, expected a scenario .toml file")
+    envs = scenarios_dir()
+    parts = p.parts
+    rest = Path(*parts[1:]) if len(parts) > 1 and parts[0] == "envs" else p
+    if not p.is_absolute():
+        for candidate in (envs / rest, envs / f"{rest}.toml"):
+            if candidate.is_file():
+                return candidate
+    known = sorted(q.stem for q in envs.glob("*.toml")) if envs.is_dir() else []
+    raise FileNotFoundError(f"scenario {str(name)!r} not found (a path, or one of: {', '.join(known)})")

@@ -12,6 +12,7 @@ import contextlib
 import itertools
 import json
 import math
+import os
 import re
 import sys
 from pathlib import Path
@@ -72,8 +73,11 @@ def register(sub) -> None:
                     "object per frame, with one confidence per bit (and, given several sources, "
                     "the frame's source). A bit the pixels cannot resolve is left out, never "
                     "guessed.\n\n"
-                    "An unreadable or missing source ends with exit status 2 and one line on stderr; "
-                    "every file named must exist before the first is read.",
+                    "Exit status 0 when every source was read; 2 for an unreadable or missing "
+                    "source (one line on stderr; every file named must exist before the first is "
+                    "read); 1 when --plot was asked but no frame had a tag to plot. A file that "
+                    "decodes only in part (a truncated JPEG) is read as far as it goes, with a "
+                    "warning on stderr.",
         examples=("hri-sim tag decode frame.png",
                   "hri-sim tag decode frames/*.png --json",
                   "hri-sim tag decode dive.mp4 --json --max-frames 300",
@@ -162,21 +166,47 @@ def _file_frames(source: str):
     import cv2
 
     path = Path(source)
+    said: list[str] = []
     if path.suffix.lower() in IMAGE_SUFFIXES:
-        img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        with _native_stderr(said):
+            img = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if img is None:
-            raise ValueError(f"cannot read {source} as an image")
+            raise ValueError(f"cannot read {source} as an image" + (f" ({said[-1]})" if said else ""))
+        if said:  # e.g. libjpeg's "Premature end of JPEG file": what the file holds is read, and said so
+            print(f"hri-sim tag decode: warning: {source}: {'; '.join(said)} (reading what it holds)", file=sys.stderr)
         yield cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
         return
-    with _opencv_quiet():
+    with _opencv_quiet(), _native_stderr(said):
         cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
-        raise ValueError(f"cannot read {source}: not an image or video OpenCV can decode")
+        raise ValueError(f"cannot read {source}: not an image or video OpenCV can decode"
+                         + (f" ({said[-1]})" if said else ""))
     ok, first = cap.read()
     if not ok:
         cap.release()
         raise ValueError(f"cannot read {source}: no frames")
     yield from _chain(first, _frames_from_capture(cap))
+
+
+@contextlib.contextmanager
+def _native_stderr(into: list[str]):
+    """What native libraries (FFmpeg, libjpeg) write straight to file descriptor 2 during the
+    block, collected into ``into`` (one entry per line, FFmpeg's ``[demuxer @ 0x...]`` prefix
+    dropped) instead of reaching the terminal: the command then says it once, in its own words."""
+    import tempfile
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            text = tmp.read().decode("utf-8", errors="replace")
+            into.extend(re.sub(r"^\[[^\]]*@ *0x[0-9a-f]+\] *", "", ln.strip()) for ln in text.splitlines() if ln.strip())
 
 
 @contextlib.contextmanager

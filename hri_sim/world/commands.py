@@ -64,9 +64,9 @@ def _scenario_world(path: str | Path):
         if exc.name not in ("hri_sim.scenario", "hri_sim.scenario.spec"):
             raise
         return load_world_config(path), None
-    if not Path(path).is_file():
-        raise FileNotFoundError(f"scenario file not found: {path}")
-    scenario = load_scenario(path)
+    from hri_sim.scenario.spec import scenario_path  # noqa: PLC0415
+
+    scenario = load_scenario(scenario_path(path))
     return scenario.world, scenario.duration
 
 

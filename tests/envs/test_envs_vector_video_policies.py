@@ -190,3 +190,20 @@ def test_cli_train_overwrite_replaces_the_policy_and_its_card(tmp_path, capsys):
                  "-o", str(out), "--overwrite"]) == 0
     assert load_policy(str(out)).name == "linear"
     assert (tmp_path / "p.md").exists() and (tmp_path / "p_curve.png").exists()
+    # The card's command is the one just run: every option as given, the output path included.
+    import shlex
+
+    from hri_sim.cli import build_parser
+
+    (line,) = [ln.strip() for ln in (tmp_path / "p.md").read_text().splitlines() if ln.strip().startswith("hri-sim train")]
+    again = build_parser().parse_args(shlex.split(line)[1:])
+    assert (again.iterations, again.population, again.elite, again.imitation_episodes, again.select_episodes,
+            again.eval_episodes, again.out) == (1, 2, 1, 1, 0, 0, str(out)), line
+
+
+def test_cli_train_names_its_own_options_when_elite_exceeds_population(capsys):
+    from hri_sim.cli import main
+
+    assert main(["train", "hri_sim/TagApproach-v0", "--population", "2"]) == 2
+    assert capsys.readouterr().err.strip() == ("hri-sim train: error: --elite (3) must be at most --population (2); "
+                                               "give a smaller --elite")

@@ -28,3 +28,23 @@ def test_names_resolve_from_any_working_directory(tmp_path, monkeypatch):
     own = tmp_path / "macro.toml"
     own.write_text((scenarios_dir() / "macro.toml").read_text())
     assert scenario_path("macro.toml") == Path("macro.toml")
+
+
+def test_the_commands_find_shipped_files_as_their_examples_spell_them_from_anywhere(tmp_path, monkeypatch, capsys):
+    """``hri-sim render envs/preview.toml`` and ``hri-sim eval policies/NAME.json`` work outside
+    the checkout as they do in it (the help's examples spell the repository's folders)."""
+    from hri_sim.cli import main
+    from hri_sim.world.commands import _scenario_world
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "envs").mkdir()  # a folder of one's own by that name does not hide them
+    world, duration = _scenario_world("envs/preview.toml")
+    assert duration > 0 and world.cards
+    assert load_policy("policies/tag_approach_cem.json").name == "linear"
+    # A folder is named as one, not reported missing.
+    (tmp_path / "mine").mkdir()
+    for argv, what in ((["run", "mine"], "scenario 'mine' is a directory"),
+                       (["render", "mine", "-o", "x.png"], "scenario 'mine' is a directory"),
+                       (["eval", "mine", "--env", "hri_sim/TagApproach-v0"], "policy 'mine' is a directory")):
+        assert main(argv) == 2
+        assert what in capsys.readouterr().err

@@ -156,11 +156,42 @@ def test_missing_or_unreadable_file_exits_2_with_one_line(tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr and "cannot read" in r.stderr
 
 
+def test_a_broken_video_or_a_truncated_jpeg_says_so_in_one_line_of_its_own(tmp_path):
+    """FFmpeg and libjpeg write their complaints straight to the process's stderr; the command
+    says them once, in its own line: an error for a video it cannot open, a warning for a JPEG
+    it reads only in part (the part it holds is still searched)."""
+    from hri_sim.tags import render_tag
+
+    clip = tmp_path / "clip.mp4"
+    clip.write_bytes(b"\x00\x00\x00\x18ftypmp42" + bytes(200))  # a header and no movie
+    r = run("tag", "decode", str(clip))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert r.stderr.startswith(f"hri-sim tag decode: error: cannot read {clip}: not an image or video"), r.stderr
+    frame = np.full((240, 320), 128, np.uint8)
+    frame[:144, :144] = render_tag(210, 96, margin=24)  # in the first rows: decoded before the cut
+    frame[160:] = np.random.default_rng(0).integers(0, 256, (80, 320))  # most of the file's bytes
+    _, buf = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, 95])
+    cut = tmp_path / "cut.jpg"
+    cut.write_bytes(buf.tobytes()[: len(buf) // 2])
+    r = run("tag", "decode", str(cut), "--json")
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == f"hri-sim tag decode: warning: {cut}: Premature end of JPEG file (reading what it holds)\n"
+    (d,) = json.loads(r.stdout)["detections"]
+    assert d["value"] == 210
+
+
+def test_plot_without_any_tag_exits_1_and_writes_nothing(tmp_path):
+    grey = tmp_path / "grey.png"
+    cv2.imwrite(str(grey), np.full((120, 160), 128, np.uint8))
+    r = run("tag", "decode", str(grey), "--plot", str(tmp_path / "fig.png"))
+    assert r.returncode == 1 and "no tag found" in r.stderr and not (tmp_path / "fig.png").exists()
+
+
 def test_a_camera_that_does_not_open_exits_2_with_one_line():
     # Device 63 exists on no test machine; OpenCV's back ends would each log their failure.
     r = run("tag", "decode", "--camera", "63")
     assert r.returncode == 2
-    assert r.stderr.strip() == "hri-sim tag: error: cannot open camera device 63", r.stderr
+    assert r.stderr.strip() == "hri-sim tag decode: error: cannot open camera device 63", r.stderr
 
 
 def test_bad_values_exit_2(tmp_path):
