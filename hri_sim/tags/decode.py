@@ -557,7 +557,10 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     midpoint: the readings then disagree with the pixels' own estimate of that harmonic.
 
     The amplitudes (in units of an "on" bit) and their standard errors, from the joint covariance
-    with the geometry free, are reported for the best fit.
+    with the geometry free, are reported for the best fit: the plausible minimum of least residual,
+    or, where its amplitudes fail the consistency tests below and another plausible minimum's pass,
+    the least of those (the pixels cannot tell them apart; every plausible minimum still scores
+    the readings).
 
     Where the model explains less than ``min_r2`` of the window's variance, something it does not
     describe is in the pixels (an occluder, a wrong minimum of a tiny disc, not a tag) and no bit
@@ -670,63 +673,84 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     rss_min = best[0]
     tol = rss_min + _BLUR_MARGIN * best[4] * noise_inflation ** 2
     plausible = [f for f in fits if f[0] <= tol]
-    _, sigma, beta, resid, s2, rho, ell = best
-    contrast = float(beta[3])  # grey level above black, image units
-    noise = math.sqrt(s2)
-    ss_tot = float(((y - y.mean()) ** 2).sum())
-    r2 = 1.0 - rss_min / ss_tot if ss_tot > 0 else 0.0
-    sur = rho > 1.08
-    surround_resid = (float(np.sqrt((resid[sur] ** 2).mean()) / abs(contrast))
-                      if sur.any() and contrast != 0 else math.inf)
-    amps = np.full(n, np.nan)
-    amp_std = np.full(n, np.nan)
     scale = family.grey  # harmonic columns are in intensity units of an "on" bit at unit gain
-    perspective = ell.a >= _PERSPECTIVE_RADIUS
-    m = 8 if perspective else 6
-    # On the refinement's regular subsample; residuals and covariances are scaled to the whole
-    # window (both go as the number of pixels).
-    grams = {id(best): _reading_gram(family, sx, sy, sv, ell, sigma, beta, m)}
-    cov = _covariance(grams[id(best)], len(beta), m) * (len(sv) / len(y)) * s2 * noise_inflation ** 2
-    if contrast > 0:
-        for k in range(min(n, len(beta) - 4)):
-            j = 4 + k
-            amps[k] = beta[j] / contrast * scale
-            var = (cov[j, j] / contrast ** 2 + beta[j] ** 2 * cov[3, 3] / contrast ** 4
-                   - 2 * beta[j] * cov[j, 3] / contrast ** 3) * scale ** 2
-            amp_std[k] = math.sqrt(max(var, 1e-30))
-    bits: list[str] = []
-    conf: list[float] = []
-    # Every resolvable amplitude of a tag the model explains is near 0 or 1. One that is far from
-    # both (beyond noise), or a well-determined one far outside [0, 1], means the model does
-    # not fit this disc (a small disc's radius traded against its blur, an occluder, not a tag):
-    # then no bit of it can be vouched, not even those that look fine (but see one_late below).
-    resolved = np.isfinite(amps)
-    off = np.abs(amps[resolved] - np.clip(np.round(amps[resolved]), 0, 1))
-    sd = amp_std[resolved]
-    outside = np.maximum(np.abs(amps[resolved] - 0.5) - 0.5, 0.0)  # beyond [0, 1]
-    # On small discs the low harmonics trade against the radius and blur, so there any clear
-    # excursion beyond [0, 1] condemns the reading; on larger ones only a well-determined one.
-    impossible = (outside > np.maximum(_OUTSIDE, 2.5 * sd) if ell.a < _SMALL_DISC
-                  else (outside > 0.45) & (sd < 0.15))
-    bad = (off > _CONSISTENCY + 2.5 * sd) | impossible
+    ss_tot = float(((y - y.mean()) ** 2).sum())
     # The bits a reading can decide: those every plausible fit resolves (the blur leaves them).
     n_resolved = min(len(f[2]) for f in plausible) - 4
-    n_read = n_resolved
-    # The largest excursion beyond [0, 1] of a free amplitude, in its standard errors.
-    worst_z = float(np.max(outside / np.maximum(sd, 1e-12))) if resolved.any() else 0.0
-    # Where a single later harmonic is off, and by a few standard errors (the last resolvable ones
-    # are the least determined, and model error at high frequencies is largest relative to their
-    # transfer), the reading is taken up to it: that harmonic and those after it are not seen.
-    # Two or more harmonics off, an excursion of more than _WILD_Z standard errors anywhere, or a
-    # bad MSB or second bit still condemn it (a spectrum off in several places is not a tag's, or
-    # not the model's).
-    first_bad = int(np.argmax(bad)) if bad.any() else len(bad)
-    one_late = int(bad.sum()) == 1 and first_bad >= _TRUNCATE_FROM and worst_z <= _WILD_Z
-    if one_late:
-        n_read = min(n_read, first_bad)
-    # The model explains the window: most of its variance, or all of it but the sensor's noise.
-    adequate = r2 >= min_r2 or (frame_noise is not None and noise <= faint_noise_ratio * frame_noise)
-    consistent = (one_late or not bad.any()) and adequate
+
+    def assess(f):
+        """What the free fit ``f`` says of the disc: its amplitudes and their standard errors,
+        and whether a tag explains them (see the tests below)."""
+        _, sigma, beta, resid, s2, rho, e = f
+        contrast = float(beta[3])  # grey level above black, image units
+        noise = math.sqrt(s2)
+        r2 = 1.0 - rss_min / ss_tot if ss_tot > 0 else 0.0
+        sur = rho > 1.08
+        surround_resid = (float(np.sqrt((resid[sur] ** 2).mean()) / abs(contrast))
+                          if sur.any() and contrast != 0 else math.inf)
+        amps = np.full(n, np.nan)
+        amp_std = np.full(n, np.nan)
+        m = 8 if e.a >= _PERSPECTIVE_RADIUS else 6
+        # On the refinement's regular subsample; residuals and covariances are scaled to the
+        # whole window (both go as the number of pixels).
+        gram = _reading_gram(family, sx, sy, sv, e, sigma, beta, m)
+        cov = _covariance(gram, len(beta), m) * (len(sv) / len(y)) * s2 * noise_inflation ** 2
+        if contrast > 0:
+            for k in range(min(n, len(beta) - 4)):
+                j = 4 + k
+                amps[k] = beta[j] / contrast * scale
+                var = (cov[j, j] / contrast ** 2 + beta[j] ** 2 * cov[3, 3] / contrast ** 4
+                       - 2 * beta[j] * cov[j, 3] / contrast ** 3) * scale ** 2
+                amp_std[k] = math.sqrt(max(var, 1e-30))
+        # Every resolvable amplitude of a tag the model explains is near 0 or 1. One that is far
+        # from both (beyond noise), or a well-determined one far outside [0, 1], means the model
+        # does not fit this disc (a small disc's radius traded against its blur, an occluder, not
+        # a tag): then no bit of it can be vouched, not even those that look fine (but see
+        # one_late below).
+        resolved = np.isfinite(amps)
+        off = np.abs(amps[resolved] - np.clip(np.round(amps[resolved]), 0, 1))
+        sd = amp_std[resolved]
+        outside = np.maximum(np.abs(amps[resolved] - 0.5) - 0.5, 0.0)  # beyond [0, 1]
+        # On small discs the low harmonics trade against the radius and blur, so there any clear
+        # excursion beyond [0, 1] condemns the reading; on larger ones only a well-determined one.
+        impossible = (outside > np.maximum(_OUTSIDE, 2.5 * sd) if e.a < _SMALL_DISC
+                      else (outside > 0.45) & (sd < 0.15))
+        bad = (off > _CONSISTENCY + 2.5 * sd) | impossible
+        n_read = n_resolved
+        # The largest excursion beyond [0, 1] of a free amplitude, in its standard errors.
+        worst_z = float(np.max(outside / np.maximum(sd, 1e-12))) if resolved.any() else 0.0
+        # Where a single later harmonic is off, and by a few standard errors (the last resolvable
+        # ones are the least determined, and model error at high frequencies is largest relative
+        # to their transfer), the reading is taken up to it: that harmonic and those after it are
+        # not seen. Two or more harmonics off, an excursion of more than _WILD_Z standard errors
+        # anywhere, or a bad MSB or second bit still condemn it (a spectrum off in several places
+        # is not a tag's, or not the model's).
+        first_bad = int(np.argmax(bad)) if bad.any() else len(bad)
+        one_late = int(bad.sum()) == 1 and first_bad >= _TRUNCATE_FROM and worst_z <= _WILD_Z
+        if one_late:
+            n_read = min(n_read, first_bad)
+        # The model explains the window: most of its variance, or all of it but the sensor's noise.
+        adequate = r2 >= min_r2 or (frame_noise is not None and noise <= faint_noise_ratio * frame_noise)
+        consistent = (one_late or not bad.any()) and adequate
+        return (f, contrast, noise, r2, surround_resid, amps, amp_std, m, gram, n_read, worst_z, adequate,
+                consistent)
+
+    chosen = assess(best)
+    if not chosen[-1]:
+        # Of the minima the pixels cannot tell apart, the one a tag explains: on a small disc a
+        # larger, sharper one can fit a little better with amplitudes no payload has (a 14 px card
+        # 6 m away in the world's water III). Every plausible fit still scores the readings below.
+        for f in sorted(plausible, key=lambda f: f[0]):
+            if f is not best and (alt := assess(f))[-1]:
+                chosen = alt
+                break
+    (best, contrast, noise, r2, surround_resid, amps, amp_std, m, gram, n_read, worst_z, adequate,
+     consistent) = chosen
+    _, sigma, beta, resid, s2, rho, ell = best
+    perspective = ell.a >= _PERSPECTIVE_RADIUS
+    grams = {id(best): gram}
+    bits: list[str] = []
+    conf: list[float] = []
     # Noise variance of the best fits, inflated: the unit of the likelihood ratios below.
     noise_var = min(f[4] for f in plausible) * noise_inflation ** 2
     # On a small disc, every reading of the bits every plausible fit resolves, fitted in full.

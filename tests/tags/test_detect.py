@@ -293,20 +293,21 @@ def test_near_the_threshold_the_full_fit_of_the_readings_decides():
 
 def test_on_small_discs_every_reading_fitted_in_full_reads_what_the_free_fit_condemns():
     """On a disc of a few pixels the free fit often settles in a wrong minimum of radius and blur,
-    and its amplitudes then condemn the disc. With every reading fitted in full, the bench's
-    12 px discs of seed 0 read more bits: some of them on discs that read none before. None is
-    wrong, and with ``full_fit_radius=0`` nothing changes."""
+    and its amplitudes then condemn the disc (unless another minimum the pixels cannot rule out
+    is one a tag explains). With every reading fitted in full, the bench's 12 px discs of seeds 0
+    and 1 read more bits: some of them on discs that read none before. None is wrong."""
     from hri_sim.bench.tags import iter_bench_frames, score_fourier
 
     full, linear = TagDetector(), TagDetector(full_fit_radius=0.0)
     gained = rescued = lost = 0
-    for fr in iter_bench_frames("fourier", footprints=(12,), trials=40, seed=0):
+    frames = [fr for seed in (0, 1) for fr in iter_bench_frames("fourier", footprints=(12,), trials=40, seed=seed)]
+    for fr in frames:
         a, b = score_fourier(full.detect(fr.image), fr), score_fourier(linear.detect(fr.image), fr)
         assert a.wrong_bits == 0 and b.wrong_bits == 0
         gained += max(a.bits - b.bits, 0)
         lost += max(b.bits - a.bits, 0)
         rescued += a.bits > 0 and b.found and b.bits == 0
-    assert rescued >= 2 and gained >= lost + 2, (gained, lost, rescued)
+    assert rescued >= 2 and gained >= lost + 4, (gained, lost, rescued)
 
 
 def test_a_contour_too_large_is_screened_again_at_smaller_radii():

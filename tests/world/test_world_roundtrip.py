@@ -63,3 +63,16 @@ def test_small_far_disc_with_a_swapped_minimum_vouches_nothing_wrong(detector, v
     world.close()
     truth = format(value, f"0{DEFAULT_FAMILY.payload_bits}b")
     assert d is None or truth.startswith(d.bits), (d.bits, truth)
+
+
+@pytest.mark.parametrize("water", ["III", "I"])
+def test_a_near_tie_with_a_sharper_minimum_no_tag_explains_still_reads(detector, water):
+    """A 14 px card 6 m away (noise seed 3): a larger, sharper disc fits its pixels a little
+    better than the truth, with amplitudes no payload has (1.5, 0.6, -1.0, ...). The reading is
+    taken from the minimum a tag explains among those the pixels cannot tell apart, as every
+    plausible minimum still scores the readings; it read no bit when the best fit alone decided."""
+    world = UnderwaterWorld(card_ahead_config(6.0, value=VALUE, water=water), seed=0)
+    world.reset(seed=3)
+    d = read_card(world, detector)
+    world.close()
+    assert d is not None and len(d.bits) >= 3 and TRUTH.startswith(d.bits), d
