@@ -641,6 +641,9 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         X, _ = _columns(family, sx, sy, e, sg)
         coarse.append((_rss(X, sv, resolvable(e, sg)), sg, k))
     _, sigma, k_best = min(coarse)
+    contour = ell
+    # Where the sharp start won, the best of the others (a small disc refines it too, below).
+    other = min(c for c in coarse if c[2] != k_sharp) if k_best == k_sharp and k_sharp > 1.04 else None
     ell = ell.resized(k_best)
     modes = []
     if refine_geometry:
@@ -666,6 +669,13 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             # refinement also starts from either side, and every minimum the pixels cannot rule
             # out takes part in the vote below.
             modes = [refine(family, sx, sy, sv, ell.resized(kr), sigma * ks) for kr, ks in _SMALL_DISC_STARTS]
+            if other is not None:
+                # The sharp start can lead a small disc that is not sharp to a larger, sharper
+                # minimum from whose sides the truth's is not reached (a 14 px card 6 m away in
+                # the world's water III): the best other start is refined too, with its sides.
+                e2, sg2 = refine(family, sx, sy, sv, contour.resized(other[2]), other[1])
+                modes += [(e2, sg2), *(refine(family, sx, sy, sv, e2.resized(kr), sg2 * ks)
+                                       for kr, ks in _SMALL_DISC_STARTS)]
     # Blurs around each fitted geometry; those the pixels cannot rule out must all agree on a bit.
     # One is ruled out when it raises the residual by more than a chi-square(1) margin of the noise.
     fits = [linear(e, sg * k) for e, sg in [(ell, sigma), *modes] for k in (0.85, 1.0, 1.18)]

@@ -65,14 +65,16 @@ def test_small_far_disc_with_a_swapped_minimum_vouches_nothing_wrong(detector, v
     assert d is None or truth.startswith(d.bits), (d.bits, truth)
 
 
-@pytest.mark.parametrize("water", ["III", "I"])
-def test_a_near_tie_with_a_sharper_minimum_no_tag_explains_still_reads(detector, water):
-    """A 14 px card 6 m away (noise seed 3): a larger, sharper disc fits its pixels a little
-    better than the truth, with amplitudes no payload has (1.5, 0.6, -1.0, ...). The reading is
-    taken from the minimum a tag explains among those the pixels cannot tell apart, as every
-    plausible minimum still scores the readings; it read no bit when the best fit alone decided."""
+@pytest.mark.parametrize("water, seed", [("III", 3), ("I", 3), ("III", 0)])
+def test_a_near_tie_with_a_sharper_minimum_no_tag_explains_still_reads(detector, water, seed):
+    """A 14 px card 6 m away: a larger, sharper disc fits its pixels a little better than the
+    truth, with amplitudes no payload has (1.5, 0.6, -1.0, ...). The reading is taken from the
+    minimum a tag explains among those the pixels cannot tell apart, as every plausible minimum
+    still scores the readings; it read no bit when the best fit alone decided (noise seed 3).
+    On seed 0 the coarse search's sharp start led the refinement to that minimum, from whose
+    sides the truth's was not reached: the best other start is refined too."""
     world = UnderwaterWorld(card_ahead_config(6.0, value=VALUE, water=water), seed=0)
-    world.reset(seed=3)
+    world.reset(seed=seed)
     d = read_card(world, detector)
     world.close()
     assert d is not None and len(d.bits) >= 3 and TRUTH.startswith(d.bits), d
