@@ -289,7 +289,7 @@ def _frame_rate(args) -> float:
 
     first = Path(args.sources[0]) if args.sources else None
     if first is not None and first.suffix.lower() not in IMAGE_SUFFIXES and first.is_file():
-        with _opencv_quiet():
+        with _opencv_quiet(), _native_stderr([]):  # a file it cannot open is reported when it is read
             cap = cv2.VideoCapture(str(first))
             fps = cap.get(cv2.CAP_PROP_FPS) if cap.isOpened() else 0.0
             cap.release()

@@ -164,9 +164,10 @@ def test_a_broken_video_or_a_truncated_jpeg_says_so_in_one_line_of_its_own(tmp_p
 
     clip = tmp_path / "clip.mp4"
     clip.write_bytes(b"\x00\x00\x00\x18ftypmp42" + bytes(200))  # a header and no movie
-    r = run("tag", "decode", str(clip))
-    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
-    assert r.stderr.startswith(f"hri-sim tag decode: error: cannot read {clip}: not an image or video"), r.stderr
+    for extra in ((), ("--annotate", str(tmp_path / "ann.mp4"))):  # --annotate asks its frame rate first
+        r = run("tag", "decode", str(clip), *extra)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+        assert r.stderr.startswith(f"hri-sim tag decode: error: cannot read {clip}: not an image or video"), r.stderr
     frame = np.full((240, 320), 128, np.uint8)
     frame[:144, :144] = render_tag(210, 96, margin=24)  # in the first rows: decoded before the cut
     frame[160:] = np.random.default_rng(0).integers(0, 256, (80, 320))  # most of the file's bytes
