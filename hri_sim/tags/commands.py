@@ -76,8 +76,8 @@ def register(sub) -> None:
                     "Exit status 0 when every source was read; 2 for an unreadable or missing "
                     "source (one line on stderr; every file named must exist before the first is "
                     "read); 1 when --plot was asked but no frame had a tag to plot. A file that "
-                    "decodes only in part (a truncated JPEG) is read as far as it goes, with a "
-                    "warning on stderr.",
+                    "decodes only in part (a truncated JPEG or video) is read as far as it goes, "
+                    "with one warning line on stderr.",
         examples=("hri-sim tag decode frame.png",
                   "hri-sim tag decode frames/*.png --json",
                   "hri-sim tag decode dive.mp4 --json --max-frames 300",
@@ -181,11 +181,13 @@ def _file_frames(source: str):
     if not cap.isOpened():
         raise ValueError(f"cannot read {source}: not an image or video OpenCV can decode"
                          + (f" ({said[-1]})" if said else ""))
-    ok, first = cap.read()
+    with _native_stderr(said):
+        ok, first = cap.read()
     if not ok:
         cap.release()
-        raise ValueError(f"cannot read {source}: no frames")
-    yield from _chain(first, _frames_from_capture(cap))
+        raise ValueError(f"cannot read {source}: no frames" + (f" ({said[-1]})" if said else ""))
+    # What the first read said (damage at the start) joins the rest's summary.
+    yield from _chain(first, _frames_from_capture(cap, str(source), said))
 
 
 @contextlib.contextmanager
@@ -269,17 +271,28 @@ def _chain(first, rest):
     yield from rest
 
 
-def _frames_from_capture(cap):
+def _frames_from_capture(cap, name: str | None = None, said: list[str] | None = None):
+    """The RGB frames of an open capture. For a video file (``name``), what FFmpeg says of damage
+    while the frames are read (joining ``said``) is summed up in one warning after them, not
+    printed line by line."""
     import cv2
 
+    said = [] if said is None else said
     try:
         while True:
-            ok, frame = cap.read()
+            if name is None:
+                ok, frame = cap.read()
+            else:
+                with _native_stderr(said):
+                    ok, frame = cap.read()
             if not ok:
                 return
             yield cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
     finally:
         cap.release()
+        if said:
+            print(f"hri-sim tag decode: warning: {name}: the video is damaged ({len(said)} message(s) from its "
+                  f"decoder, the first: {said[0].rstrip('.')}); read as far as it goes", file=sys.stderr)
 
 
 def _frame_rate(args) -> float:

@@ -179,6 +179,25 @@ def test_a_broken_video_or_a_truncated_jpeg_says_so_in_one_line_of_its_own(tmp_p
     assert r.stderr == f"hri-sim tag decode: warning: {cut}: Premature end of JPEG file (reading what it holds)\n"
     (d,) = json.loads(r.stdout)["detections"]
     assert d["value"] == 210
+    # A video cut short (its index at the front): the frames it holds are read, and the decoder's
+    # complaints about the rest are one warning after them.
+    import imageio.v2 as imageio
+
+    whole = tmp_path / "whole.mp4"
+    with imageio.get_writer(whole, fps=10, codec="libx264", quality=8, macro_block_size=16,
+                            output_params=["-movflags", "+faststart"]) as w:
+        noise = np.random.default_rng(1)
+        for _ in range(20):  # a fresh noisy surround each frame: a file of some size
+            f = noise.integers(0, 256, (160, 160)).astype(np.uint8)
+            f[8:152, 8:152] = render_tag(210, 96, margin=24)
+            w.append_data(np.repeat(f[:, :, None], 3, 2))
+    short = tmp_path / "short.mp4"
+    short.write_bytes(whole.read_bytes()[: whole.stat().st_size // 2])
+    r = run("tag", "decode", str(short), "--json")
+    assert r.returncode == 0 and r.stderr.count("\n") == 1, r.stderr
+    assert r.stderr.startswith(f"hri-sim tag decode: warning: {short}: the video is damaged"), r.stderr
+    got = [json.loads(line)["detections"] for line in r.stdout.splitlines()]
+    assert 0 < len(got) < 20 and all(d and d[0]["value"] == 210 for d in got)
 
 
 def test_plot_without_any_tag_exits_1_and_writes_nothing(tmp_path):
