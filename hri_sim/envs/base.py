@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hri_sim.envs.sensing import SensedFrame, feature_bounds
-from hri_sim.world.config import CAMERA_FOVY_RANGE_DEG
+from hri_sim.world.config import CAMERA_FOVY_RANGE_DEG, CAMERA_PX_RANGE
 
 __all__ = ["OBS_MODES", "RENDER_MODES", "UnderwaterEnv", "Score"]
 
@@ -55,8 +55,9 @@ def _check_size(camera_size) -> tuple[int, int]:
         ok = all(float(v) == int(v) for v in camera_size)
     except (TypeError, ValueError):
         ok = False
-    if not ok or not (16 <= w <= 1024 and 16 <= h <= 1024):
-        raise ValueError(f"camera_size must be (width, height) in pixels, each an integer in [16, 1024], "
+    lo, hi = CAMERA_PX_RANGE  # the world's own range, so a scenario's camera is always one the env takes
+    if not ok or not (lo <= w <= hi and lo <= h <= hi):
+        raise ValueError(f"camera_size must be (width, height) in pixels, each an integer in [{lo}, {hi}], "
                          f"got {camera_size!r}")
     return w, h
 

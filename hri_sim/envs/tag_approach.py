@@ -13,7 +13,10 @@ import numpy as np
 
 from hri_sim.envs.base import Score, UnderwaterEnv, _check_between, _check_positive
 from hri_sim.envs.sensing import TAG_FEATURES, SensedFrame
-from hri_sim.world.config import CARD_DIAMETER_RANGE_M
+from hri_sim.world.config import CARD_DIAMETER_RANGE_M, WorldConfig
+
+# Longest hold of one action, s (the episode is 200 of them).
+_MAX_CONTROL_PERIOD = 2.0
 
 __all__ = ["TagApproachEnv"]
 
@@ -109,7 +112,7 @@ class TagApproachEnv(UnderwaterEnv):
     | camera_fovy_deg | 45.0 | vertical field of view, degrees |
     | card_diameter | 0.3 | coded disc diameter, m |
     | water | "1C" | water preset (Jerlov type) |
-    | control_period | 0.1 | seconds of physics per step |
+    | control_period | 0.1 | seconds of physics per step: whole physics steps of 0.005 s, up to 2 s |
     | distance_range | (2.5, 4.0) | start distance robot-diver, m |
     | standoff | 0.8 | distance robot-card the approach reward aims at, m |
     | diver_clearance, card_clearance | 0.7, 0.45 | collision distances, m |
@@ -132,6 +135,13 @@ class TagApproachEnv(UnderwaterEnv):
         super().__init__(features=TAG_FEATURES, obs_mode=obs_mode, render_mode=render_mode,
                          camera_size=camera_size, camera_fovy_deg=camera_fovy_deg,
                          control_period=control_period)
+        # One action is held for whole physics steps (the world's default step, which this env's
+        # worlds use): anything else would fail only at the first step, in the world's words.
+        dt = WorldConfig.timestep
+        if not (dt <= self.control_period <= _MAX_CONTROL_PERIOD
+                and abs(self.control_period / dt - round(self.control_period / dt)) < 1e-6):
+            raise ValueError(f"control_period must be a whole number of physics steps of {dt:g} s, from {dt:g} "
+                             f"to {_MAX_CONTROL_PERIOD:g} s (e.g. 0.05 or 0.1), got {control_period!r}")
         from hri_sim.water.presets import water_preset  # noqa: PLC0415  (validates the name)
 
         water_preset(water)

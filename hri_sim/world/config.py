@@ -26,7 +26,7 @@ import numpy as np
 from hri_sim.tags import DEFAULT_FAMILY
 from hri_sim.water.presets import water_preset
 
-__all__ = ["CAMERA_FOVY_RANGE_DEG", "CARD_DIAMETER_RANGE_M", "CardShow", "RobotState", "TagMarker", "WorldConfig",
+__all__ = ["CAMERA_FOVY_RANGE_DEG", "CAMERA_PX_RANGE", "CARD_DIAMETER_RANGE_M", "CardShow", "RobotState", "TagMarker", "WorldConfig",
            "WORLD_TABLES", "ROBOT_CAMERA_OFFSET", "card_ahead_config"]
 
 #: Tables of a scenario file that belong to the world.
@@ -39,7 +39,8 @@ ROBOT_CAMERA_OFFSET = (0.34, 0.0, 0.01)
 _MAX_TILT_DEG = 80.0
 # A marker may lie flat (tilt 90: face up, e.g. on the seabed); nobody holds it.
 _MAX_MARKER_TILT_DEG = 90.0
-_MAX_CAMERA_PX = 4096
+#: The camera sizes a world allows, pixels (each of width and height).
+CAMERA_PX_RANGE = (16, 4096)
 #: The robot camera's vertical field of view a world allows, degrees.
 CAMERA_FOVY_RANGE_DEG = (20.0, 120.0)
 #: The card diameters a world allows (the coded disc's), m.
@@ -53,10 +54,15 @@ def _number(value, where: str, *, lo: float | None = None, hi: float | None = No
             or not math.isfinite(float(value)):
         raise ValueError(f"{where} must be a finite number, got {value!r}")
     v = float(value)
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise ValueError(f"{where} must be {'>' if lo_open else '>='} {lo:g}, got {value!r}")
-    if hi is not None and v > hi:
-        raise ValueError(f"{where} must be <= {hi:g}, got {value!r}")
+    if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and v > hi):
+        # The whole allowed range, whichever end was crossed.
+        if hi is None:
+            allowed = f"{'>' if lo_open else '>='} {lo:g}"
+        elif lo is None:
+            allowed = f"<= {hi:g}"
+        else:
+            allowed = f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+        raise ValueError(f"{where} must be {allowed}, got {value!r}")
     return v
 
 
@@ -323,8 +329,8 @@ class WorldConfig:
                                  f"{-self.seabed_depth:g} and 0 m (under water, above the seabed), "
                                  f"got {m.pos[2]:g}")
         _set(self, "markers", tuple(markers))
-        _set(self, "camera_width", _integer(self.camera_width, f"{w}camera_width", lo=16, hi=_MAX_CAMERA_PX))
-        _set(self, "camera_height", _integer(self.camera_height, f"{w}camera_height", lo=16, hi=_MAX_CAMERA_PX))
+        _set(self, "camera_width", _integer(self.camera_width, f"{w}camera_width", lo=CAMERA_PX_RANGE[0], hi=CAMERA_PX_RANGE[1]))
+        _set(self, "camera_height", _integer(self.camera_height, f"{w}camera_height", lo=CAMERA_PX_RANGE[0], hi=CAMERA_PX_RANGE[1]))
         _set(self, "camera_fovy_deg", _number(self.camera_fovy_deg, f"{w}camera_fovy_deg",
                                                     lo=CAMERA_FOVY_RANGE_DEG[0], hi=CAMERA_FOVY_RANGE_DEG[1]))
         _set(self, "card_diameter", _number(self.card_diameter, f"{w}card_diameter",

@@ -73,3 +73,16 @@ def test_scenario_errors_name_the_file_or_the_parameter(tmp_path):
         DiverCommandEnv(scenario=f)
     with pytest.raises(ValueError, match="start_noise"):
         DiverCommandEnv(start_noise=-1.0)
+
+
+def test_a_scenario_camera_the_world_takes_the_env_takes_too(tmp_path):
+    """The env's camera_size range is the world's: a scenario's 1280 px camera is not refused by
+    an argument the user never gave."""
+    from hri_sim.envs.diver_command import scenarios_dir
+
+    text = (scenarios_dir() / "imperative_close.toml").read_text()
+    wide = tmp_path / "wide.toml"
+    wide.write_text(text.replace("camera_width = 320", "camera_width = 1280", 1))
+    env = gym.make(ID, scenario=str(wide))
+    assert env.observation_space is not None and env.unwrapped.camera_size[0] == 1280
+    env.close()

@@ -92,6 +92,10 @@ def test_a_collision_terminates_with_its_penalty():
     ({"camera_fovy_deg": 200.0}, r"camera_fovy_deg must be a finite number in \[20, 120\] degrees, got 200.0"),
     ({"camera_fovy_deg": float("nan")}, "camera_fovy_deg"),
     ({"card_diameter": 2.0}, r"card_diameter must be a finite number in \[0.05, 1\] m, got 2.0"),
+    ({"camera_size": (5000, 120)}, r"camera_size must be .* in \[16, 4096\], got \(5000, 120\)"),
+    # One action is held for whole physics steps: refused when made, not at the first step.
+    ({"control_period": 0.1234}, r"control_period must be a whole number of physics steps of 0.005 s, from 0.005 to 2 s"),
+    ({"control_period": 1000.0}, "control_period"),
 ])
 def test_bad_arguments_name_the_parameter(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -48,7 +48,7 @@ def test_from_dict_maps_every_table():
     ({"world": {"wter": "I"}}, ["x.toml", "[world]", "'wter'", "valid keys", "water", "current"]),
     ({"expect": {}}, ["x.toml", "top level", "'expect'", "world, robot, diver"]),
     ({"world": {"current": [0, 0]}}, ["[world] current must be a list of 3 numbers"]),
-    ({"world": {"timestep": 0.5}}, ["[world] timestep must be <= 0.02"]),
+    ({"world": {"timestep": 0.5}}, ["[world] timestep must be in [0.0005, 0.02], got 0.5"]),
     ({"world": {"camera_width": 64.5}}, ["[world] camera_width must be an integer"]),
     ({"world": {"shadows": "yes"}}, ["[world] shadows must be true or false"]),
     ({"robot": {"pos": [0, 0, 1]}}, ["[robot] pos z must be between"]),
@@ -59,7 +59,7 @@ def test_from_dict_maps_every_table():
     ({"diver": {"cards": [{"value": 1, "t_start": 2, "t_end": 1}]}}, ["#1", "t_end must be > t_start"]),
     ({"diver": {"cards": [{"value": 1, "t_start": 0, "t_end": 1, "tilt": 5}]}},
      ["#1", "'tilt'", "tilt_deg", "token"]),
-    ({"diver": {"cards": [{"value": 1, "t_start": 0, "t_end": 1, "tilt_deg": 85}]}}, ["#1", "tilt_deg must be <= 80"]),
+    ({"diver": {"cards": [{"value": 1, "t_start": 0, "t_end": 1, "tilt_deg": 85}]}}, ["#1", "tilt_deg must be in [-80, 80], got 85"]),
     ({"diver": {"cards": [{"value": 1, "t_start": 0, "t_end": 2}, {"value": 2, "t_start": 1, "t_end": 3}]}},
      ["[[diver.cards]]", "overlap"]),
 ])

@@ -103,8 +103,8 @@ def test_markers_leave_the_card_script_alone(world):
     ([{"value": 5, "pos": [1, 0, -3]}, {"value": 5, "pos": [1, 0, -3], "tilt": 3}],
      ["[[world.markers]] #2", "'tilt'", "valid keys: value, pos, yaw_deg, tilt_deg, diameter, token"]),
     ([{"value": 300, "pos": [1, 0, -3]}], ["[[world.markers]] #1", "value must be in [0, 256)"]),
-    ([{"value": 5, "pos": [1, 0, -3], "tilt_deg": 95}], ["[[world.markers]] #1", "tilt_deg must be <= 90"]),
-    ([{"value": 5, "pos": [1, 0, -3], "diameter": 2}], ["[[world.markers]] #1", "diameter must be <= 1"]),
+    ([{"value": 5, "pos": [1, 0, -3], "tilt_deg": 95}], ["[[world.markers]] #1", "tilt_deg must be in [-90, 90], got 95"]),
+    ([{"value": 5, "pos": [1, 0, -3], "diameter": 2}], ["[[world.markers]] #1", "diameter must be in [0.05, 1], got 2"]),
     ([{"value": 5, "pos": [1, 0, 0.5]}], ["[[world.markers]] #1 pos z", "under water"]),
     ({"value": 5}, ["[world] markers must be an array of tables"]),
 ])
