@@ -10,6 +10,8 @@
   error of the pose each marker gives.
 * :mod:`hri_sim.bench.haze` (``python -m hri_sim.bench.haze``): markers seen through hazy water,
   as the veiling light takes their contrast away.
+* :mod:`hri_sim.bench.truth` (``python -m hri_sim.bench.truth``): the decoder started at each
+  disc's true ellipse beside the detector, which splits what finding costs from what reading does.
 * :mod:`hri_sim.bench.sim` (``hri-sim bench sim``): physics, render and water-model times and an
   episode's real-time factor.
 * :mod:`hri_sim.bench.env` (``hri-sim bench env``): the Gymnasium environments' steps per second.
@@ -17,3 +19,17 @@
 Each prints Markdown tables; the README holds the latest numbers and
 ``hri_sim/bench/README.md`` the record of every change to the detector and what it read.
 """
+
+from collections.abc import Callable  # noqa: E402
+
+
+def run_main(parser, measure: Callable[[], object], report: Callable[[object], str]) -> int:
+    """The end of a bench module's ``main``: ``measure()``, where a ValueError (a bad argument,
+    named) becomes the parser's own error (one line, exit status 2), then ``report`` of the result
+    printed."""
+    try:
+        result = measure()
+    except ValueError as exc:
+        parser.error(str(exc))
+    print(report(result))
+    return 0

@@ -46,7 +46,7 @@ import cv2
 import numpy as np
 
 from hri_sim._checks import check_count, check_number
-from hri_sim.bench import photos
+from hri_sim.bench import photos, run_main
 from hri_sim.bench.tags import (
     _SCENE_HALF_EXTENT,
     PlanarMarker,
@@ -342,13 +342,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be at least 1, got {args.seeds}")
-    try:
-        runs = [reading_bound(seed=s, trials=args.trials, llr_vouch=args.llr_vouch, z_vouch=args.z_vouch)
-                for s in range(args.seed, args.seed + args.seeds)]
-    except ValueError as exc:
-        parser.error(str(exc))
-    print(format_bound_table(pool_rows(runs)))
-    return 0
+    return run_main(parser, lambda: [reading_bound(seed=s, trials=args.trials, llr_vouch=args.llr_vouch,
+                                                   z_vouch=args.z_vouch)
+                                     for s in range(args.seed, args.seed + args.seeds)],
+                    lambda runs: format_bound_table(pool_rows(runs)))
 
 
 if __name__ == "__main__":

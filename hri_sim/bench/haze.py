@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hri_sim._checks import check_count
-from hri_sim.bench import photos
+from hri_sim.bench import photos, run_main
 from hri_sim.bench.tags import (
     _SCENE_HALF_EXTENT,
     MARKERS,
@@ -184,15 +184,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--footprints", type=float, nargs="+", default=list(FOOTPRINTS))
     p.add_argument("--transmissions", type=float, nargs="+", default=list(TRANSMISSIONS))
     args = p.parse_args(argv)
-    try:
-        rows = measure_haze(footprints=args.footprints, transmissions=args.transmissions, trials=args.trials,
-                            seed=args.seed)
-    except ValueError as e:
-        p.error(str(e))
-    print(f"Markers through hazy water (veiling light {VEIL:g} of full scale), {args.trials} trials per cell, "
-          f"seed {args.seed}:\n")
-    print(format_haze_table(rows))
-    return 0
+    return run_main(p, lambda: measure_haze(footprints=args.footprints, transmissions=args.transmissions,
+                                            trials=args.trials, seed=args.seed),
+                    lambda rows: f"Markers through hazy water (veiling light {VEIL:g} of full scale), {args.trials} "
+                                 f"trials per cell, seed {args.seed}:\n\n{format_haze_table(rows)}")
 
 
 if __name__ == "__main__":

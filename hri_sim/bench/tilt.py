@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from hri_sim._checks import check_count
-from hri_sim.bench import photos
+from hri_sim.bench import photos, run_main
 from hri_sim.bench.tags import _SCENE_HALF_EXTENT, MARKERS, PlanarMarker, _check_footprints, match_tolerance
 from hri_sim.tags import DEFAULT_FAMILY
 from hri_sim.tags.printing import card_half_side
@@ -202,13 +202,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--footprints", type=float, nargs="+", default=list(FOOTPRINTS))
     p.add_argument("--tilts", type=float, nargs="+", default=list(TILTS_DEG), help="degrees")
     args = p.parse_args(argv)
-    try:
-        rows = measure_tilt(footprints=args.footprints, tilts_deg=args.tilts, trials=args.trials, seed=args.seed)
-    except ValueError as e:
-        p.error(str(e))
-    print(f"Tilted markers on the optical axis, {args.trials} trials per cell, seed {args.seed}:\n")
-    print(format_tilt_table(rows))
-    return 0
+    return run_main(p, lambda: measure_tilt(footprints=args.footprints, tilts_deg=args.tilts, trials=args.trials,
+                                            seed=args.seed),
+                    lambda rows: f"Tilted markers on the optical axis, {args.trials} trials per cell, seed "
+                                 f"{args.seed}:\n\n{format_tilt_table(rows)}")
 
 
 if __name__ == "__main__":

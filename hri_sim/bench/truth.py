@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 
 from hri_sim._checks import check_count
+from hri_sim.bench import run_main
 from hri_sim.bench.tags import _check_footprints, iter_bench_frames, score_fourier
 from hri_sim.tags import DEFAULT_FAMILY, TagDetector
 from hri_sim.tags.decode import Ellipse, fit_tag
@@ -125,16 +126,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--trials", type=int, default=40, help="frames per footprint and seed (default 40)")
     p.add_argument("--footprints", type=float, nargs="+", default=list(TRUTH_FOOTPRINTS))
     args = p.parse_args(argv)
-    try:
-        seeds = range(check_count("--seed", args.seed, at_least=0),
-                      args.seed + check_count("--seeds", args.seeds))
-        rows = measure_truth_start(seeds=seeds, trials=args.trials, footprints=args.footprints)
-    except ValueError as e:
-        p.error(str(e))
-    print(f"The detector and the decoder started at the true ellipse, seeds {seeds[0]}-{seeds[-1]}, "
-          f"{args.trials} frames per footprint and seed:\n")
-    print(format_truth_table(rows))
-    return 0
+
+    def measure():
+        seeds = range(check_count("--seed", args.seed, at_least=0), args.seed + check_count("--seeds", args.seeds))
+        return seeds, measure_truth_start(seeds=seeds, trials=args.trials, footprints=args.footprints)
+
+    def report(got):
+        seeds, rows = got
+        which = f"seed {seeds[0]}" if len(seeds) == 1 else f"seeds {seeds[0]}-{seeds[-1]}"
+        return (f"The detector and the decoder started at the true ellipse, {which}, {args.trials} frames per "
+                f"footprint and seed:\n\n{format_truth_table(rows)}")
+
+    return run_main(p, measure, report)
 
 
 if __name__ == "__main__":
