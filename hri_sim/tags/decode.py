@@ -19,6 +19,7 @@ import bisect
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -140,6 +141,24 @@ class Ellipse:
     def resized(self, k: float) -> "Ellipse":
         """The disc ``k`` times larger about the same centre, same perspective."""
         return Ellipse(self.cx, self.cy, self.a * k, self.b * k, self.angle, self.k1, self.k2)
+
+
+class _FreeFit(NamedTuple):
+    """What one plausible free fit says of a disc (``fit_tag``'s ``assess``)."""
+
+    fit: tuple                    # the linear fit: (rss, sigma, beta, resid, s2, rho, ellipse)
+    contrast: float
+    noise: float
+    r2: float
+    surround_resid: float
+    amps: np.ndarray
+    amp_std: np.ndarray
+    m: int                        # geometric columns of the reading Gram matrix
+    gram: np.ndarray
+    n_read: int
+    worst_z: float
+    adequate: bool
+    consistent: bool
 
 
 @dataclass(frozen=True)
@@ -742,16 +761,16 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         # The model explains the window: most of its variance, or all of it but the sensor's noise.
         adequate = r2 >= min_r2 or (frame_noise is not None and noise <= faint_noise_ratio * frame_noise)
         consistent = (one_late or not bad.any()) and adequate
-        return (f, contrast, noise, r2, surround_resid, amps, amp_std, m, gram, n_read, worst_z, adequate,
-                consistent)
+        return _FreeFit(f, contrast, noise, r2, surround_resid, amps, amp_std, m, gram, n_read, worst_z,
+                        adequate, consistent)
 
     chosen = assess(best)
-    if not chosen[-1]:
+    if not chosen.consistent:
         # Of the minima the pixels cannot tell apart, the one a tag explains: on a small disc a
         # larger, sharper one can fit a little better with amplitudes no payload has (a 14 px card
         # 6 m away in the world's water III). Every plausible fit still scores the readings below.
         for f in sorted(plausible, key=lambda f: f[0]):
-            if f is not best and (alt := assess(f))[-1]:
+            if f is not best and (alt := assess(f)).consistent:
                 chosen = alt
                 break
     (best, contrast, noise, r2, surround_resid, amps, amp_std, m, gram, n_read, worst_z, adequate,
