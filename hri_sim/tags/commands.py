@@ -176,18 +176,31 @@ def _file_frames(source: str):
             print(f"hri-sim tag decode: warning: {source}: {'; '.join(said)} (reading what it holds)", file=sys.stderr)
         yield cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
         return
-    with _opencv_quiet(), _native_stderr(said):
+    with _opencv_quiet(), _ffmpeg_quiet():
         cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
-        raise ValueError(f"cannot read {source}: not an image or video OpenCV can decode"
-                         + (f" ({said[-1]})" if said else ""))
-    with _native_stderr(said):
-        ok, first = cap.read()
+        raise ValueError(f"cannot read {source}: not an image or video OpenCV can decode")
+    ok, first = cap.read()
     if not ok:
         cap.release()
-        raise ValueError(f"cannot read {source}: no frames" + (f" ({said[-1]})" if said else ""))
-    # What the first read said (damage at the start) joins the rest's summary.
-    yield from _chain(first, _frames_from_capture(cap, str(source), said))
+        raise ValueError(f"cannot read {source}: no frames")
+    yield from _chain(first, _frames_from_capture(cap, str(source), read=1))
+
+
+@contextlib.contextmanager
+def _ffmpeg_quiet():
+    """FFmpeg's own log off for the videos opened in the block (it writes to file descriptor 2
+    from its decoding threads, line by line, also after a read has returned): OpenCV's FFmpeg
+    back end reads ``OPENCV_FFMPEG_LOGLEVEL`` when it opens a file. A level the user set is kept."""
+    key = "OPENCV_FFMPEG_LOGLEVEL"
+    before = os.environ.get(key)
+    if before is None:
+        os.environ[key] = "-8"  # AV_LOG_QUIET
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(key, None)
 
 
 @contextlib.contextmanager
@@ -271,28 +284,28 @@ def _chain(first, rest):
     yield from rest
 
 
-def _frames_from_capture(cap, name: str | None = None, said: list[str] | None = None):
-    """The RGB frames of an open capture. For a video file (``name``), what FFmpeg says of damage
-    while the frames are read (joining ``said``) is summed up in one warning after them, not
-    printed line by line."""
+def _frames_from_capture(cap, name: str | None = None, *, read: int = 0):
+    """The RGB frames of an open capture (``read`` of them already taken). For a video file
+    (``name``) whose frames end more than one short of the count its header gives, one warning
+    says so after them: the file is damaged or cut short, and what it holds has been read."""
     import cv2
 
-    said = [] if said is None else said
+    listed = cap.get(cv2.CAP_PROP_FRAME_COUNT) if name is not None else 0.0
+    ended = False
     try:
         while True:
-            if name is None:
-                ok, frame = cap.read()
-            else:
-                with _native_stderr(said):
-                    ok, frame = cap.read()
+            ok, frame = cap.read()
             if not ok:
+                ended = True
                 return
+            read += 1
             yield cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
     finally:
         cap.release()
-        if said:
-            print(f"hri-sim tag decode: warning: {name}: the video is damaged ({len(said)} message(s) from its "
-                  f"decoder, the first: {said[0].rstrip('.')}); read as far as it goes", file=sys.stderr)
+        # (A header's count can be an estimate from the duration: one frame of slack.)
+        if ended and math.isfinite(listed) and read + 1 < listed:
+            print(f"hri-sim tag decode: warning: {name}: its frames end at {read} of the {listed:.0f} its header "
+                  "lists (damaged or cut short; read as far as it goes)", file=sys.stderr)
 
 
 def _frame_rate(args) -> float:
@@ -302,7 +315,7 @@ def _frame_rate(args) -> float:
 
     first = Path(args.sources[0]) if args.sources else None
     if first is not None and first.suffix.lower() not in IMAGE_SUFFIXES and first.is_file():
-        with _opencv_quiet(), _native_stderr([]):  # a file it cannot open is reported when it is read
+        with _opencv_quiet(), _ffmpeg_quiet():  # a file it cannot open is reported when it is read
             cap = cv2.VideoCapture(str(first))
             fps = cap.get(cv2.CAP_PROP_FPS) if cap.isOpened() else 0.0
             cap.release()

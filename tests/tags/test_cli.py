@@ -1,5 +1,6 @@
 """``hri-sim tag`` end to end through the real console entry point."""
 import json
+import re
 import subprocess
 import sys
 
@@ -179,8 +180,9 @@ def test_a_broken_video_or_a_truncated_jpeg_says_so_in_one_line_of_its_own(tmp_p
     assert r.stderr == f"hri-sim tag decode: warning: {cut}: Premature end of JPEG file (reading what it holds)\n"
     (d,) = json.loads(r.stdout)["detections"]
     assert d["value"] == 210
-    # A video cut short (its index at the front): the frames it holds are read, and the decoder's
-    # complaints about the rest are one warning after them.
+    # A video cut short (its index at the front): the frames it holds are read, FFmpeg's own
+    # complaints (from its decoding threads) stay quiet, and one warning after the frames says
+    # how far they went.
     import imageio.v2 as imageio
 
     whole = tmp_path / "whole.mp4"
@@ -195,7 +197,8 @@ def test_a_broken_video_or_a_truncated_jpeg_says_so_in_one_line_of_its_own(tmp_p
     short.write_bytes(whole.read_bytes()[: whole.stat().st_size // 2])
     r = run("tag", "decode", str(short), "--json")
     assert r.returncode == 0 and r.stderr.count("\n") == 1, r.stderr
-    assert r.stderr.startswith(f"hri-sim tag decode: warning: {short}: the video is damaged"), r.stderr
+    assert re.fullmatch(rf"hri-sim tag decode: warning: {re.escape(str(short))}: its frames end at \d+ of the 20 "
+                        r"its header lists \(damaged or cut short; read as far as it goes\)\n", r.stderr), r.stderr
     got = [json.loads(line)["detections"] for line in r.stdout.splitlines()]
     assert 0 < len(got) < 20 and all(d and d[0]["value"] == 210 for d in got)
 
