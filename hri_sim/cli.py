@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     # The command as typed ("hri-sim tag decode"), as argparse names it in its own errors.
-    name = " ".join(["hri-sim", args.command] + [v for v in (getattr(args, "tag_command", None),) if v])
+    name = f"hri-sim {args.command}" + (f" {args.tag_command}" if getattr(args, "tag_command", None) else "")
     try:
         return int(args.func(args) or 0)
     except (CliError, ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:

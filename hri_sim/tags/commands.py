@@ -176,7 +176,7 @@ def _file_frames(source: str):
             print(f"hri-sim tag decode: warning: {source}: {'; '.join(said)} (reading what it holds)", file=sys.stderr)
         yield cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
         return
-    with _opencv_quiet(), _ffmpeg_quiet():
+    with _opencv_quiet():
         cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
         raise ValueError(f"cannot read {source}: not an image or video OpenCV can decode")
@@ -188,26 +188,10 @@ def _file_frames(source: str):
 
 
 @contextlib.contextmanager
-def _ffmpeg_quiet():
-    """FFmpeg's own log off for the videos opened in the block (it writes to file descriptor 2
-    from its decoding threads, line by line, also after a read has returned): OpenCV's FFmpeg
-    back end reads ``OPENCV_FFMPEG_LOGLEVEL`` when it opens a file. A level the user set is kept."""
-    key = "OPENCV_FFMPEG_LOGLEVEL"
-    before = os.environ.get(key)
-    if before is None:
-        os.environ[key] = "-8"  # AV_LOG_QUIET
-    try:
-        yield
-    finally:
-        if before is None:
-            os.environ.pop(key, None)
-
-
-@contextlib.contextmanager
 def _native_stderr(into: list[str]):
-    """What native libraries (FFmpeg, libjpeg) write straight to file descriptor 2 during the
-    block, collected into ``into`` (one entry per line, FFmpeg's ``[demuxer @ 0x...]`` prefix
-    dropped) instead of reaching the terminal: the command then says it once, in its own words."""
+    """What a native library (libjpeg) writes straight to file descriptor 2 during the block,
+    collected into ``into`` (one entry per line) instead of reaching the terminal: the command
+    then says it once, in its own words."""
     import tempfile
 
     sys.stderr.flush()
@@ -221,21 +205,30 @@ def _native_stderr(into: list[str]):
             os.close(saved)
             tmp.seek(0)
             text = tmp.read().decode("utf-8", errors="replace")
-            into.extend(re.sub(r"^\[[^\]]*@ *0x[0-9a-f]+\] *", "", ln.strip()) for ln in text.splitlines() if ln.strip())
+            into.extend(ln.strip() for ln in text.splitlines() if ln.strip())
 
 
 @contextlib.contextmanager
 def _opencv_quiet():
-    """OpenCV's own log silenced for the block (its level restored after)."""
+    """OpenCV's own log silenced for the block (its level restored after), and FFmpeg's for the
+    videos opened in it: FFmpeg writes to file descriptor 2 from its decoding threads, line by
+    line, also after a read has returned, and OpenCV's FFmpeg back end reads
+    ``OPENCV_FFMPEG_LOGLEVEL`` when it opens a file (a level the user set is kept)."""
     import cv2
 
     log = cv2.utils.logging
     level = log.getLogLevel()
     log.setLogLevel(log.LOG_LEVEL_SILENT)
+    key = "OPENCV_FFMPEG_LOGLEVEL"
+    user_set = key in os.environ
+    if not user_set:
+        os.environ[key] = "-8"  # AV_LOG_QUIET
     try:
         yield
     finally:
         log.setLogLevel(level)
+        if not user_set:
+            os.environ.pop(key, None)
 
 
 def _pose_options(args):
@@ -315,7 +308,7 @@ def _frame_rate(args) -> float:
 
     first = Path(args.sources[0]) if args.sources else None
     if first is not None and first.suffix.lower() not in IMAGE_SUFFIXES and first.is_file():
-        with _opencv_quiet(), _ffmpeg_quiet():  # a file it cannot open is reported when it is read
+        with _opencv_quiet():  # a file it cannot open is reported when it is read
             cap = cv2.VideoCapture(str(first))
             fps = cap.get(cv2.CAP_PROP_FPS) if cap.isOpened() else 0.0
             cap.release()
