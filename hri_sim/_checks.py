@@ -1,6 +1,6 @@
 """Checks of numeric options, shared by every stage's configuration so that they all reject the
 same things (booleans, NaN, infinities, values below their bound) with the same kind of message;
-and the commands' check of an output folder.
+and the commands' check of an output folder and look-up of a shipped file.
 """
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numbers
 import os
 from pathlib import Path
 
-__all__ = ["check_number", "check_count", "output_folder"]
+__all__ = ["check_number", "check_count", "output_folder", "shipped_file"]
 
 
 def check_number(name: str, value, *, bound: float = 0.0, inclusive: bool = False, owner: str = "",
@@ -46,3 +46,19 @@ def output_folder(path, *, option: str):
     if not os.access(folder, os.W_OK | os.X_OK):
         raise ValueError(f"{option}: the folder {folder} is not writable")
     return folder
+
+
+def shipped_file(path: Path, folder: str, root: Path, suffixes: tuple[str, ...] = ("",)) -> Path | None:
+    """The shipped file a relative ``path`` names in ``root`` (the installed copy of the
+    repository's ``folder``), from any working directory: ``path`` below ``root``, without its
+    leading ``folder/`` as the repository spells it, and with each of ``suffixes`` appended in
+    turn; None for an absolute path or where no such file is shipped."""
+    if path.is_absolute():
+        return None
+    parts = path.parts
+    rest = Path(*parts[1:]) if len(parts) > 1 and parts[0] == folder else path
+    for suffix in suffixes:
+        candidate = root / f"{rest}{suffix}"
+        if candidate.is_file():
+            return candidate
+    return None

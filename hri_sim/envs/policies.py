@@ -20,7 +20,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from hri_sim._checks import check_count
+from hri_sim._checks import check_count, shipped_file
 
 __all__ = ["POLICY_KINDS", "Policy", "ScriptedPolicy", "LinearPolicy", "RandomPolicy", "EpisodeResult",
            "load_policy", "run_episode", "evaluate", "policies_dir", "policy_slug"]
@@ -252,12 +252,9 @@ def load_policy(spec: str | Path, *, seed: int = 0) -> Policy:
     path = Path(spec)
     if path.is_dir():
         raise IsADirectoryError(f"policy {str(spec)!r} is a directory, expected a policy .json or .toml file")
-    if not path.exists() and not path.is_absolute():
+    if not path.exists():
         # A shipped policy from any directory, as the repository spells it (policies/NAME.json) or bare.
-        parts = path.parts
-        rest = Path(*parts[1:]) if len(parts) > 1 and parts[0] == "policies" else path
-        if (policies_dir() / rest).is_file():
-            path = policies_dir() / rest
+        path = shipped_file(path, "policies", policies_dir()) or path
     if not path.is_file():
         raise FileNotFoundError(f"policy file not found: {spec} (give a path, a file in {policies_dir()}, "
                                 f"'scripted' or 'random')")

@@ -54,17 +54,11 @@ def register(subparsers) -> None:
     p.set_defaults(func=_demo)
 
 
-def _resolve(path: str) -> Path:
-    """A scenario path as given, else (``envs/NAME.toml`` or ``NAME``) the shipped scenario."""
-    from hri_sim.scenario.spec import scenario_path  # noqa: PLC0415
-
-    return scenario_path(path)
-
-
 def _run(args) -> int:
     from hri_sim.scenario import load_scenario, run_scenario
+    from hri_sim.scenario.spec import scenario_path
 
-    sc = load_scenario(_resolve(args.scenario))
+    sc = load_scenario(scenario_path(args.scenario))
     out = output_folder(Path(args.out) if args.out else Path("out") / sc.name, option="--out")
     result = run_scenario(sc, out_dir=out, seed=args.seed, video=not args.no_video)
     _summary(result, sys.stdout)
@@ -73,8 +67,9 @@ def _run(args) -> int:
 
 def _demo(args) -> int:
     from hri_sim.scenario import load_scenario, run_scenario
+    from hri_sim.scenario.spec import scenario_path
 
-    sc = load_scenario(_resolve(args.scenario))
+    sc = load_scenario(scenario_path(args.scenario))
     result = run_scenario(sc, out_dir=output_folder(args.out, option="--out"), seed=args.seed, video=True)
     _summary(result, sys.stdout)
     return 0 if result.passed in (True, None) else 1

@@ -16,6 +16,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from hri_sim._checks import shipped_file
 from hri_sim.control import ControllerConfig
 from hri_sim.language import IMPERATIVES, PARAMETERS, TOKENS, token_by_name, value_of
 from hri_sim.world.config import WorldConfig
@@ -544,11 +545,8 @@ def scenario_path(name: str | Path) -> Path:
     if p.is_dir():
         raise IsADirectoryError(f"scenario {str(name)!r} is a directory, expected a scenario .toml file")
     envs = scenarios_dir()
-    parts = p.parts
-    rest = Path(*parts[1:]) if len(parts) > 1 and parts[0] == "envs" else p
-    if not p.is_absolute():
-        for candidate in (envs / rest, envs / f"{rest}.toml"):
-            if candidate.is_file():
-                return candidate
+    shipped = shipped_file(p, "envs", envs, ("", ".toml"))
+    if shipped is not None:
+        return shipped
     known = sorted(q.stem for q in envs.glob("*.toml")) if envs.is_dir() else []
     raise FileNotFoundError(f"scenario {str(name)!r} not found (a path, or one of: {', '.join(known)})")

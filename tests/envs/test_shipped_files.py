@@ -5,7 +5,6 @@ import pytest
 
 from hri_sim.envs.diver_command import scenario_path, scenarios_dir
 from hri_sim.envs.policies import load_policy, policies_dir
-from hri_sim.scenario.commands import _resolve
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -19,8 +18,8 @@ def test_shipped_folders_are_the_repository_folders_here():
 def test_names_resolve_from_any_working_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert scenario_path("macro") == scenarios_dir() / "macro.toml"
-    assert _resolve("envs/imperative_close.toml") == scenarios_dir() / "imperative_close.toml"
-    assert _resolve("imperative_close") == scenarios_dir() / "imperative_close.toml"
+    assert scenario_path("envs/imperative_close.toml") == scenarios_dir() / "imperative_close.toml"
+    assert scenario_path("imperative_close") == scenarios_dir() / "imperative_close.toml"
     assert load_policy("tag_approach_cem.json").name == "linear"  # found among the shipped policies
     with pytest.raises(FileNotFoundError, match="not found"):
         scenario_path("no_such_scenario")
