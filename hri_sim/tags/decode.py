@@ -149,7 +149,6 @@ class _FreeFit(NamedTuple):
     fit: tuple                    # the linear fit: (rss, sigma, beta, resid, s2, rho, ellipse)
     contrast: float
     noise: float
-    r2: float
     surround_resid: float
     amps: np.ndarray
     amp_std: np.ndarray
@@ -704,6 +703,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     plausible = [f for f in fits if f[0] <= tol]
     scale = family.grey  # harmonic columns are in intensity units of an "on" bit at unit gain
     ss_tot = float(((y - y.mean()) ** 2).sum())
+    r2 = 1.0 - rss_min / ss_tot if ss_tot > 0 else 0.0  # of the best residual, whichever fit is chosen
     # The bits a reading can decide: those every plausible fit resolves (the blur leaves them).
     n_resolved = min(len(f[2]) for f in plausible) - 4
 
@@ -713,7 +713,6 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         _, sigma, beta, resid, s2, rho, e = f
         contrast = float(beta[3])  # grey level above black, image units
         noise = math.sqrt(s2)
-        r2 = 1.0 - rss_min / ss_tot if ss_tot > 0 else 0.0
         sur = rho > 1.08
         surround_resid = (float(np.sqrt((resid[sur] ** 2).mean()) / abs(contrast))
                           if sur.any() and contrast != 0 else math.inf)
@@ -761,7 +760,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         # The model explains the window: most of its variance, or all of it but the sensor's noise.
         adequate = r2 >= min_r2 or (frame_noise is not None and noise <= faint_noise_ratio * frame_noise)
         consistent = (one_late or not bad.any()) and adequate
-        return _FreeFit(f, contrast, noise, r2, surround_resid, amps, amp_std, m, gram, n_read, worst_z,
+        return _FreeFit(f, contrast, noise, surround_resid, amps, amp_std, m, gram, n_read, worst_z,
                         adequate, consistent)
 
     chosen = assess(best)
@@ -773,7 +772,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             if f is not best and (alt := assess(f)).consistent:
                 chosen = alt
                 break
-    (best, contrast, noise, r2, surround_resid, amps, amp_std, m, gram, n_read, worst_z, adequate,
+    (best, contrast, noise, surround_resid, amps, amp_std, m, gram, n_read, worst_z, adequate,
      consistent) = chosen
     _, sigma, beta, resid, s2, rho, ell = best
     perspective = ell.a >= _PERSPECTIVE_RADIUS

@@ -26,8 +26,8 @@ import numpy as np
 from hri_sim.tags import DEFAULT_FAMILY
 from hri_sim.water.presets import water_preset
 
-__all__ = ["CAMERA_FOVY_RANGE_DEG", "CAMERA_PX_RANGE", "CARD_DIAMETER_RANGE_M", "CardShow", "RobotState", "TagMarker", "WorldConfig",
-           "WORLD_TABLES", "ROBOT_CAMERA_OFFSET", "card_ahead_config"]
+__all__ = ["CAMERA_FOVY_RANGE_DEG", "CAMERA_PX_RANGE", "CARD_DIAMETER_RANGE_M", "CardShow", "RobotState", "TagMarker",
+           "WorldConfig", "WORLD_TABLES", "ROBOT_CAMERA_OFFSET", "card_ahead_config"]
 
 #: Tables of a scenario file that belong to the world.
 WORLD_TABLES = ("world", "robot", "diver")
@@ -329,8 +329,9 @@ class WorldConfig:
                                  f"{-self.seabed_depth:g} and 0 m (under water, above the seabed), "
                                  f"got {m.pos[2]:g}")
         _set(self, "markers", tuple(markers))
-        _set(self, "camera_width", _integer(self.camera_width, f"{w}camera_width", lo=CAMERA_PX_RANGE[0], hi=CAMERA_PX_RANGE[1]))
-        _set(self, "camera_height", _integer(self.camera_height, f"{w}camera_height", lo=CAMERA_PX_RANGE[0], hi=CAMERA_PX_RANGE[1]))
+        px_lo, px_hi = CAMERA_PX_RANGE
+        _set(self, "camera_width", _integer(self.camera_width, f"{w}camera_width", lo=px_lo, hi=px_hi))
+        _set(self, "camera_height", _integer(self.camera_height, f"{w}camera_height", lo=px_lo, hi=px_hi))
         _set(self, "camera_fovy_deg", _number(self.camera_fovy_deg, f"{w}camera_fovy_deg",
                                                     lo=CAMERA_FOVY_RANGE_DEG[0], hi=CAMERA_FOVY_RANGE_DEG[1]))
         _set(self, "card_diameter", _number(self.card_diameter, f"{w}card_diameter",
