@@ -22,7 +22,9 @@ What is counted, per footprint:
   ``ArucoDetector``, default parameters): a decode is a detection of the true id whose centre is
   within the same tolerance; detections of any other id are counted as wrong ids.
 * Time: every detector runs on every frame of the bench (each marker's frames and the tag-free
-  ones), one thread (``cv2.setNumThreads(1)``); the median wall-clock time per call is reported.
+  ones), one thread (``cv2.setNumThreads(1)``); the median, mean and 95th percentile of the
+  wall-clock time per call are reported (the Fourier detector's cost grows with the ring-like
+  candidates a frame holds, so a page of text costs it more than its median frame).
 * False detections: every detector on real tag-free photos (each photo as is, mirrored, and a
   random zoomed crop; same degradations): detections per photo, and how many carried a full
   value (for the square markers every detection carries an id).
@@ -394,6 +396,8 @@ class TagsBenchResult:
     decoded: dict[str, tuple[float, ...]]     # "apriltag"/"aruco": fraction with the true id at the tag
     wrong_ids: dict[str, tuple[int, ...]]     # "apriltag"/"aruco": detections of another id
     ms_per_frame: dict[str, float]            # median detector time per frame, all timed frames
+    ms_mean: dict[str, float]                 # mean detector time per frame, the same frames
+    ms_p95: dict[str, float]                  # 95th percentile of the detector's time per frame
     timed_frames: int
     free_frames: int
     false_per_photo: dict[str, float]         # detections per tag-free frame
@@ -496,6 +500,8 @@ def measure_tags(*, seed: int = 0, trials: int | None = None, quick: bool = Fals
         decoded={k: tuple(v / t) for k, v in decoded.items()},
         wrong_ids={k: tuple(int(x) for x in v) for k, v in wrong_ids.items()},
         ms_per_frame={k: 1000.0 * float(np.median(v)) for k, v in times.items()},
+        ms_mean={k: 1000.0 * float(np.mean(v)) for k, v in times.items()},
+        ms_p95={k: 1000.0 * float(np.percentile(v, 95)) for k, v in times.items()},
         timed_frames=len(times["fourier"]), free_frames=len(free),
         false_per_photo={k: false_n[k] / len(free) for k in MARKERS},
         false_with_bits=dict(false_b), false_with_value=dict(false_v),
@@ -536,13 +542,14 @@ def format_tags_table(r: TagsBenchResult) -> str:
         row("ArUco 4x4_50 decoded", r.decoded["aruco"], f2),
         row("ArUco wrong ids (total)", r.wrong_ids["aruco"], str),
         "",
-        f"| detector | ms per 640x480 frame (median of {r.timed_frames}, 1 thread) | "
+        f"| detector | ms per 640x480 frame, median of {r.timed_frames} (1 thread) | mean | 95th percentile | "
         f"false detections per tag-free photo ({r.free_frames} photos) | of which with >= 1 bit | "
         "of which with a full value |",
-        "|---|---:|---:|---:|---:|",
+        "|---|---:|---:|---:|---:|---:|---:|",
     ]
     for k in MARKERS:
-        lines.append(f"| {_LABELS[k]} | {r.ms_per_frame[k]:.1f} | {r.false_per_photo[k]:.3f} | "
+        lines.append(f"| {_LABELS[k]} | {r.ms_per_frame[k]:.1f} | {r.ms_mean[k]:.1f} | {r.ms_p95[k]:.1f} | "
+                     f"{r.false_per_photo[k]:.3f} | "
                      f"{r.false_with_bits[k]} | {r.false_with_value[k]} |")
     return "\n".join(lines) + "\n"
 

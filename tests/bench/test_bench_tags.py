@@ -79,7 +79,7 @@ def test_quick_bench_end_to_end():
         assert 0 <= r.fourier_others_bits[i] <= r.fourier_others[i]
     # Square markers at 48 px through this chain are always read (the peers' published behaviour).
     assert r.decoded["apriltag"][1] == 1.0 and r.decoded["aruco"][1] == 1.0
-    assert all(r.ms_per_frame[k] > 0 for k in MARKERS)
+    assert all(0 < r.ms_per_frame[k] <= r.ms_p95[k] and r.ms_mean[k] > 0 for k in MARKERS)
     for k in MARKERS:
         assert r.false_with_value[k] <= r.false_with_bits[k] <= r.false_per_photo[k] * r.free_frames
     table = format_tags_table(r)
@@ -88,8 +88,9 @@ def test_quick_bench_end_to_end():
     assert _row(table, "ArUco 4x4_50 decoded")[1] == "1.00"
     assert _row(table, "Fourier: other detections in the tag's frames (total)") == [str(x) for x in r.fourier_others]
     assert _row(table, "Fourier target: mean bits, 0 wrong") == [">= 2", ">= 8"]
-    ms = _row(table, "Fourier tag (hri_sim TagDetector)")[0]
-    assert re.fullmatch(r"\d+\.\d", ms)
+    ms = _row(table, "Fourier tag (hri_sim TagDetector)")[:3]
+    assert all(re.fullmatch(r"\d+\.\d", x) for x in ms)
+    assert ms == [f"{v[k]:.1f}" for v in (r.ms_per_frame, r.ms_mean, r.ms_p95) for k in ["fourier"]]
 
 
 def test_bench_rejects_bad_arguments():
