@@ -1,6 +1,6 @@
 """Checks of numeric options, shared by every stage's configuration so that they all reject the
 same things (booleans, NaN, infinities, values below their bound) with the same kind of message;
-and the commands' check of an output folder and look-up of a shipped file.
+and the commands' check of an output folder, look-up of a shipped file and reading of a text file.
 """
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numbers
 import os
 from pathlib import Path
 
-__all__ = ["check_number", "check_count", "output_folder", "shipped_file"]
+__all__ = ["check_number", "check_count", "output_folder", "shipped_file", "read_text_file"]
 
 
 def check_number(name: str, value, *, bound: float = 0.0, inclusive: bool = False, owner: str = "",
@@ -62,3 +62,15 @@ def shipped_file(path: Path, folder: str, root: Path, suffixes: tuple[str, ...] 
         if candidate.is_file():
             return candidate
     return None
+
+
+def read_text_file(path, *, what: str) -> str:
+    """The text of the UTF-8 file ``path`` (a byte-order mark, which some editors write, is
+    dropped); a ValueError naming the file and the first byte that is not UTF-8 otherwise.
+    ``what`` says what the file was meant to be (``"scenario"``)."""
+    data = Path(path).read_bytes()
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a UTF-8 text file (byte 0x{data[exc.start]:02x} at offset {exc.start}); "
+                         f"expected a {what} file") from None

@@ -117,7 +117,7 @@ class ControllerConfig:
     move_duration : float
         ``forward`` and ``backward`` swim for this long at the ``velocity`` parameter, s.
     turn_deg : float
-        ``turn_left`` and ``turn_right`` turn by this much, degrees.
+        ``turn_left`` and ``turn_right`` turn by this much, degrees, in (0, 180].
     depth_step : float
         ``ascend`` and ``descend`` change the held depth by this much, m.
     hover_duration : float
@@ -131,7 +131,8 @@ class ControllerConfig:
     command_timeout : float
         A turn or a depth change not completed within this long ends as ``"timeout"``, s.
     yaw_tolerance_deg : float
-        A turn is complete within this heading error, degrees (and yaw rate below 0.15 rad/s).
+        A turn is complete within this heading error, degrees, in (0, 45] (and yaw rate below
+        0.15 rad/s).
     depth_tolerance : float
         A depth change is complete within this depth error, m (and vertical speed below 0.1 m/s).
     stop_speed : float
@@ -167,6 +168,11 @@ class ControllerConfig:
             if f.name == "loops":
                 continue
             object.__setattr__(self, f.name, check_number(f.name, getattr(self, f.name), owner="ControllerConfig: "))
+        for name, hi, why in (("turn_deg", 180.0, "a larger turn is one the other way"),
+                              ("yaw_tolerance_deg", 45.0, "a turn must end near its heading")):
+            if getattr(self, name) > hi:
+                raise ValueError(f"ControllerConfig: {name} must be in (0, {hi:g}] degrees ({why}), "
+                                 f"got {getattr(self, name):g}")
         if self.safety_distance >= self.station_distance:
             raise ValueError(f"ControllerConfig: safety_distance must be < station_distance="
                              f"{self.station_distance:g} m, got {self.safety_distance:g}")

@@ -11,6 +11,7 @@ its own renderer in its own thread.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -52,7 +53,8 @@ class Score:
 def _check_size(camera_size) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in camera_size)
-        ok = all(float(v) == int(v) for v in camera_size)
+        ok = all(isinstance(v, (numbers.Real, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+                 and float(v) == int(v) for v in camera_size)
     except (TypeError, ValueError):
         ok = False
     lo, hi = CAMERA_PX_RANGE  # the world's own range, so a scenario's camera is always one the env takes
@@ -121,6 +123,7 @@ class UnderwaterEnv(gym.Env):
         self.senses = None
         self._detector = None
         self._frame: SensedFrame | None = None
+        self._terminated = False
 
     # ------------------------------------------------------------------ task hooks
     def _episode_world(self, rng: np.random.Generator):
@@ -140,6 +143,9 @@ class UnderwaterEnv(gym.Env):
         super().reset(seed=seed)
         if options is not None and not isinstance(options, dict):
             raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
+        if options:  # none is taken: the episode's start comes from the seed and the env's arguments
+            raise ValueError(f"options: this environment takes no reset options (its arguments set the "
+                             f"episodes), got {', '.join(map(repr, options))}")
         from hri_sim.envs.sensing import RobotSenses  # noqa: PLC0415
         from hri_sim.envs.vector import check_not_forked_after_render, note_render  # noqa: PLC0415
         from hri_sim.world import UnderwaterWorld  # noqa: PLC0415  (MuJoCo loads on first reset)
@@ -166,6 +172,7 @@ class UnderwaterEnv(gym.Env):
             self._detector = TagDetector()
         self.senses = RobotSenses(self.world, detector=self._detector)
         self._frame = self.senses.sense()
+        self._terminated = False
         note_render()
         self._after_reset(self._frame)
         return self._observation(self._frame), self._info(self._frame)
@@ -176,6 +183,10 @@ class UnderwaterEnv(gym.Env):
     def step(self, action):
         if self.world is None:
             raise RuntimeError("call reset() before step()")
+        if self._terminated:
+            # Gymnasium leaves a step after the end undefined; here it would go on paying the
+            # final reward terms, so it is refused instead.
+            raise RuntimeError("the episode has terminated; call reset() before step()")
         try:
             a = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError):  # not numbers at all ("go", None, a ragged list)
@@ -191,7 +202,8 @@ class UnderwaterEnv(gym.Env):
         info = self._info(self._frame)
         info.update(score.terms)
         info.update(score.info)
-        return self._observation(self._frame), reward, bool(score.terminated), False, info
+        self._terminated = bool(score.terminated)
+        return self._observation(self._frame), reward, self._terminated, False, info
 
     def render(self):
         if self.render_mode is None:

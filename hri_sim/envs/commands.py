@@ -79,6 +79,7 @@ def _check_env_id(env_id: str) -> None:
 
 
 def _train(args) -> int:
+    import os  # noqa: PLC0415
     from pathlib import Path  # noqa: PLC0415
 
     import hri_sim  # noqa: F401, PLC0415  (registers the ids)
@@ -101,6 +102,12 @@ def _train(args) -> int:
     if taken and not args.overwrite:
         raise ValueError(f"{taken[0]} exists; give another -o FILE.json, or --overwrite to replace it")
     output_folder(out.parent, option="--out")
+    for p in (out, out.with_suffix(".md"), out.with_name(out.stem + "_curve.png")):
+        if p.is_dir():
+            raise ValueError(f"--out: {p} is a directory; give -o FILE.json whose files (.json, .md, "
+                             "_curve.png) can be written")
+        if p.exists() and not os.access(p, os.W_OK):
+            raise ValueError(f"--out: {p} exists and is not writable")
     result = train_cem(args.env_id, config, progress=not args.quiet)
     scores = None
     if args.eval_episodes:
@@ -128,7 +135,7 @@ def _eval(args) -> int:
     from pathlib import Path  # noqa: PLC0415
 
     import hri_sim  # noqa: F401, PLC0415
-    from hri_sim.envs.policies import load_policy  # noqa: PLC0415
+    from hri_sim.envs.policies import LinearPolicy, load_policy  # noqa: PLC0415
     from hri_sim.envs.train import baselines, compare  # noqa: PLC0415
 
     _check_env_id(args.env_id)
@@ -137,7 +144,8 @@ def _eval(args) -> int:
         else load_policy(args.policy, seed=args.seed)
     env_of = getattr(policy, "meta", {}).get("env")
     if env_of is not None and env_of != args.env_id:
-        raise ValueError(f"{args.policy} was trained on {env_of}, not {args.env_id}")
+        raise ValueError(f"{args.policy} was {'trained' if isinstance(policy, LinearPolicy) else 'written'} "
+                         f"for {env_of}, not {args.env_id}")
     name = args.policy if args.policy in ("scripted", "random") else Path(args.policy).stem
     others = {k: v for k, v in baselines(args.env_id, args.seed).items() if k != name}
     scores = compare(args.env_id, {name: policy, **others}, episodes=args.episodes, seed=args.seed)

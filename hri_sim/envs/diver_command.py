@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -131,6 +132,9 @@ class DiverCommandEnv(UnderwaterEnv):
                  card_clearance: float = 0.45) -> None:
         from hri_sim.scenario.spec import load_scenario  # noqa: PLC0415  (pure TOML, no MuJoCo)
 
+        if not isinstance(scenario, (str, os.PathLike)):
+            raise ValueError(f"scenario must be a scenario file's path or a shipped scenario's name (str or "
+                             f"Path), got {scenario!r}")
         self.scenario = load_scenario(scenario_path(scenario))
         sc = self.scenario
         if sc.expect is None or not sc.expect.commands:

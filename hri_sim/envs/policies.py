@@ -20,7 +20,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from hri_sim._checks import check_count, shipped_file
+from hri_sim._checks import check_count, read_text_file, shipped_file
 
 __all__ = ["POLICY_KINDS", "Policy", "ScriptedPolicy", "LinearPolicy", "RandomPolicy", "EpisodeResult",
            "load_policy", "run_episode", "evaluate", "policies_dir", "policy_slug"]
@@ -181,6 +181,8 @@ class ScriptedPolicy(Policy):
         self.options = dict(controller or {})
         self.config = ControllerConfig.from_dict(self.options, source=source)
         self._ctl = None
+        #: The policy file's ``env`` and ``description`` (empty for the default controller).
+        self.meta: dict = {}
 
     def reset(self, env) -> None:
         from hri_sim.control import Controller  # noqa: PLC0415
@@ -260,12 +262,12 @@ def load_policy(spec: str | Path, *, seed: int = 0) -> Policy:
                                 f"'scripted' or 'random')")
     if path.suffix == ".toml":
         try:
-            d = tomllib.loads(path.read_text())
+            d = tomllib.loads(read_text_file(path, what="policy .toml"))
         except tomllib.TOMLDecodeError as exc:
             raise ValueError(f"{path}: not valid TOML: {exc}") from None
     elif path.suffix == ".json":
         try:
-            d = json.loads(path.read_text())
+            d = json.loads(read_text_file(path, what="policy .json"))
         except json.JSONDecodeError as exc:
             raise ValueError(f"{path}: not valid JSON: {exc}") from None
     else:
@@ -281,7 +283,12 @@ def load_policy(spec: str | Path, *, seed: int = 0) -> Policy:
         unknown = sorted(set(d) - {"kind", "env", "description", "controller"})
         if unknown:
             raise ValueError(f"{path}: unknown keys {unknown}; valid: kind, env, description, controller")
-        return ScriptedPolicy(controller=d.get("controller", {}), source=str(path))
+        env = d.get("env")
+        if env is not None and not isinstance(env, str):
+            raise ValueError(f"{path}: env must be an environment id (a string), got {env!r}")
+        policy = ScriptedPolicy(controller=d.get("controller", {}), source=str(path))
+        policy.meta = {k: d[k] for k in ("env", "description") if k in d}
+        return policy
     for key in ("features", "weights", "bias"):
         if key not in d:
             raise ValueError(f"{path}: a linear policy needs '{key}'")

@@ -144,7 +144,10 @@ class TagApproachEnv(UnderwaterEnv):
                              f"to {_MAX_CONTROL_PERIOD:g} s (e.g. 0.05 or 0.1), got {control_period!r}")
         from hri_sim.water.presets import water_preset  # noqa: PLC0415  (validates the name)
 
-        water_preset(water)
+        try:
+            water_preset(water)
+        except ValueError as exc:
+            raise ValueError(f"water: {exc}") from None
         self.water = water
         self.card_diameter = _check_between("card_diameter", card_diameter, *CARD_DIAMETER_RANGE_M, "m")
         try:

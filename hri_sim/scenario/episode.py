@@ -5,6 +5,7 @@ tests call (without video).
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -12,7 +13,7 @@ from hri_sim.scenario.report import Check, build_report, check_expectation, writ
 from hri_sim.scenario.runner import EpisodeLog, run_episode
 from hri_sim.scenario.spec import Scenario, load_scenario
 
-__all__ = ["ScenarioResult", "run_scenario"]
+__all__ = ["ScenarioResult", "run_scenario", "clear_outputs"]
 
 
 @dataclass(frozen=True)
@@ -37,10 +38,13 @@ def run_scenario(scenario: Scenario | str | Path, *, out_dir: str | Path | None 
     """Run a scenario (a :class:`Scenario` or a file) and judge it.
 
     With ``out_dir``, writes ``report.json``, ``plots/{bits,range,reading}.png``,
-    ``pictures/*.png`` and (``video``) ``episode.mp4`` there.
+    ``pictures/*.png`` and (``video``) ``episode.mp4`` there, first removing what an earlier
+    run wrote there (:func:`clear_outputs`), so that the folder holds one run's files.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        clear_outputs(out)
     log = run_episode(sc, seed=seed, out_dir=out, video=video, on_frame=on_frame)
     checks = check_expectation(log)
     files = {}
@@ -56,3 +60,16 @@ def run_scenario(scenario: Scenario | str | Path, *, out_dir: str | Path | None 
         write_report(out / "report.json", report)
     return ScenarioResult(scenario=sc, log=log, checks=tuple(checks), report=report,
                           passed=report["passed"], out_dir=out)
+
+
+def clear_outputs(out: Path) -> None:
+    """Remove the files a run writes (``report.json``, ``episode.mp4``, ``plots/{bits,range,reading}.png``,
+    ``pictures/picture_NNN.png``) from ``out``: a run in a folder used before must not leave the
+    earlier run's video, plots or pictures beside its report. Nothing else is touched."""
+    names = [out / "report.json", out / "episode.mp4", *(out / "plots" / f"{n}.png" for n in ("bits", "range", "reading"))]
+    pictures = out / "pictures"
+    if pictures.is_dir():
+        names += [p for p in pictures.glob("picture_*.png") if re.fullmatch(r"picture_\d{3,}\.png", p.name)]
+    for p in names:
+        if p.is_file():
+            p.unlink()

@@ -16,7 +16,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hri_sim._checks import shipped_file
+from hri_sim._checks import read_text_file, shipped_file
 from hri_sim.control import ControllerConfig
 from hri_sim.language import IMPERATIVES, PARAMETERS, TOKENS, token_by_name, value_of
 from hri_sim.world.config import WorldConfig
@@ -28,6 +28,7 @@ __all__ = ["Scenario", "Expectation", "load_scenario", "parse_scenario", "scenar
 SCENARIO_TABLES = ("scenario", "world", "robot", "diver", "controller", "expect")
 #: Keys of ``[scenario]``.
 SCENARIO_KEYS = ("name", "description", "duration", "seed", "frame_rate", "sentence_timeout")
+DIVER_KEYS = ("pos", "yaw_deg", "kick_hz", "cards", "sentences")
 #: Keys of ``[expect]``.
 EXPECT_KEYS = ("commands", "tokens", "unattended_tokens", "rejected", "rejections", "pictures", "depth", "range",
                "min_range", "approach_within", "parameters", "all_done")
@@ -185,7 +186,10 @@ class _Source:
 
     def error(self, table: str, key: str | None, message: str, *, instance: int = 1,
               label: str | None = None) -> ValueError:
-        line = self.lines.find(table, key, instance) or self.lines.find(table, None, instance)
+        line = self.lines.find(table, key, instance)
+        if line is None and key:  # a key that is a table of its own ([[diver.sentence]], [expect.foo])
+            line = self.lines.find(f"{table}.{key}")
+        line = line or self.lines.find(table, None, instance)
         where = f"{self.path}:{line}" if line else self.path
         label = label or (f"[[{table}]] #{instance}" if table in _ARRAY_TABLES else f"[{table}]")
         field_ = f" {key}" if key else ""
@@ -261,12 +265,21 @@ def _check_label(src: _Source, label, i: int) -> str:
         ok = len(words) == 3 and words[1] in PARAMETERS
     if ok:
         try:
-            float(words[2])
+            ok = math.isfinite(float(words[2]))
         except ValueError:
             ok = False
     if not ok:
         raise src.error("expect", "commands", f"item {i} {label!r} is malformed; {valid}")
-    return f"{head} {words[1]} {float(words[2]):g}"
+    param, number = PARAMETERS[words[1]], float(words[2])
+    if head not in param.verbs:
+        raise src.error("expect", "commands", f"item {i} {label!r}: {param.name} takes "
+                        f"{' or '.join(repr(v) for v in param.verbs)}, not {head!r}")
+    if head == "scale" and not number > 0:
+        raise src.error("expect", "commands", f"item {i} {label!r}: a scale factor must be > 0")
+    if head != "scale" and not param.minimum <= number <= param.maximum:
+        raise src.error("expect", "commands", f"item {i} {label!r}: {param.name} must be in "
+                        f"[{param.minimum:g}, {param.maximum:g}] {param.spoken_unit} (the diver's units)")
+    return f"{head} {words[1]} {number:g}"
 
 
 def _pair(src: _Source, key: str, v) -> tuple[float, float]:
@@ -307,6 +320,8 @@ def _expectation(src: _Source, d) -> Expectation:
     for key in ("depth", "range"):
         if key in d:
             kw[key] = _pair(src, key, d[key])
+            if kw[key][0] < 0:
+                raise src.error("expect", key, f"must be [low, high] with 0 <= low <= high, m, got {d[key]!r}")
     for key in ("min_range", "approach_within"):
         if key in d:
             kw[key] = _num(src, "expect", key, d[key], positive=True)
@@ -449,6 +464,9 @@ def _world(src: _Source, data: dict) -> WorldConfig:
     diver = data.get("diver", {})
     if not isinstance(diver, dict):
         raise src.error("diver", None, f"must be a table, got {diver!r}")
+    # Checked here, not by the world: the sentences are this layer's, and a typo of them
+    # ([[diver.sentence]]) must be named among the keys it could have meant.
+    _keys(src, "diver", diver, DIVER_KEYS)
     cards, origin = _cards(src, diver)
     d = {k: data[k] for k in ("world", "robot") if k in data}
     if isinstance(d.get("world"), dict) and "markers" in d["world"]:
@@ -459,6 +477,12 @@ def _world(src: _Source, data: dict) -> WorldConfig:
         return WorldConfig.from_dict(d, source="")
     except ValueError as exc:
         raise _relocate(src, _strip_source(exc), origin) from None
+
+
+def _plain_name(name: str) -> bool:
+    """Whether ``name`` can be one folder's name: a run writes to ``out/<name>``."""
+    return (0 < len(name) <= 100 and name.strip() == name and name not in (".", "..")
+            and not any(c in name for c in "/\\") and name.isprintable())
 
 
 # ------------------------------------------------------------------------------ loading
@@ -482,6 +506,9 @@ def parse_scenario(text: str, *, path: str = "<scenario>") -> Scenario:
     for key, v in (("name", name), ("description", description)):
         if not isinstance(v, str):
             raise src.error("scenario", key, f"must be a string, got {v!r}")
+    if not _plain_name(name):
+        raise src.error("scenario", "name", f"must be a plain name (the run's folder under out/): not empty, "
+                        f"at most 100 characters, no '/' or '\\', not '.' or '..', got {name!r}")
     duration = _num(src, "scenario", "duration", sc.get("duration", 30.0), lo=0.1, hi=3600.0)
     seed = sc.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -497,6 +524,10 @@ def parse_scenario(text: str, *, path: str = "<scenario>") -> Scenario:
         controller = ControllerConfig.from_dict(data.get("controller", {}), source="")
     except ValueError as exc:
         raise _relocate(src, _strip_source(exc)) from None
+    for key in ("surface_depth", "depth_step"):
+        if getattr(controller, key) >= world.seabed_depth:
+            raise src.error("controller", key, f"must be less than [world] seabed_depth = {world.seabed_depth:g} m, "
+                            f"got {getattr(controller, key):g}")
     expect = _expectation(src, data["expect"]) if "expect" in data else None
     return Scenario(name=name, description=description, path=path, duration=duration, seed=seed,
                     frame_rate=rate, sentence_timeout=timeout, world=world, controller=controller,
@@ -518,7 +549,7 @@ def load_scenario(path: str | Path) -> Scenario:
         raise IsADirectoryError(f"scenario {str(path)!r} is a directory, expected a scenario .toml file")
     if not p.is_file():
         raise FileNotFoundError(f"scenario file not found: {path}")
-    return parse_scenario(p.read_text(encoding="utf-8"), path=str(path))
+    return parse_scenario(read_text_file(p, what="scenario"), path=str(path))
 
 
 def scenarios_dir() -> Path:

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from hri_sim._checks import read_text_file
+
 __all__ = ["WaterPreset", "WATER_TYPES", "load_presets", "water_preset", "PRESETS_PATH"]
 
 #: The file the presets are read from.
@@ -98,7 +100,7 @@ def load_presets(path: str | Path | None = None) -> dict[str, WaterPreset]:
 
 def _read(path: Path) -> dict[str, WaterPreset]:
     try:
-        doc = tomllib.loads(path.read_text())
+        doc = tomllib.loads(read_text_file(path, what="water presets .toml"))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
     return _parse(doc, str(path))

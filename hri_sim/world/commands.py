@@ -13,6 +13,7 @@ import math
 import tomllib
 from pathlib import Path
 
+from hri_sim._checks import read_text_file
 from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register", "load_world_config", "render_scenario"]
@@ -49,7 +50,7 @@ def load_world_config(path: str | Path):
     if not path.is_file():
         raise FileNotFoundError(f"scenario file not found: {path}")
     try:
-        doc = tomllib.loads(path.read_text())
+        doc = tomllib.loads(read_text_file(path, what="scenario"))
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
     return WorldConfig.from_dict({k: doc[k] for k in WORLD_TABLES if k in doc}, source=str(path))

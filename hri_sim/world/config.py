@@ -41,6 +41,9 @@ _MAX_TILT_DEG = 80.0
 _MAX_MARKER_TILT_DEG = 90.0
 #: The camera sizes a world allows, pixels (each of width and height).
 CAMERA_PX_RANGE = (16, 4096)
+#: Fastest water current a world takes, m/s: a strong tidal stream, beyond which no diver works
+#: (and the robot, at 0.62 m/s top surge, only drifts).
+MAX_CURRENT = 3.0
 #: The robot camera's vertical field of view a world allows, degrees.
 CAMERA_FOVY_RANGE_DEG = (20.0, 120.0)
 #: The card diameters a world allows (the coded disc's), m.
@@ -233,7 +236,7 @@ class WorldConfig:
     water : str
         Water preset: ``"I"``, ``"III"``, ``"1C"``, ``"5C"`` or ``"9C"`` (Jerlov types).
     current : (3,) float
-        Uniform water current in the world frame, m/s.
+        Uniform water current in the world frame, m/s; at most :data:`MAX_CURRENT` (3 m/s) fast.
     timestep : float
         Physics step, s, in [0.0005, 0.02].
     seabed_depth : float
@@ -297,6 +300,9 @@ class WorldConfig:
         except ValueError as exc:
             raise ValueError(f"{w}water: {exc}") from None
         _set(self, "current", _vector(self.current, f"{w}current"))
+        if math.hypot(*self.current) > MAX_CURRENT:
+            raise ValueError(f"{w}current must be at most {MAX_CURRENT:g} m/s (a strong tidal stream), got "
+                             f"{math.hypot(*self.current):g} m/s")
         _set(self, "timestep", _number(self.timestep, f"{w}timestep", lo=0.0005, hi=0.02))
         _set(self, "seabed_depth", _number(self.seabed_depth, f"{w}seabed_depth", lo=2.0, hi=200.0))
         _set(self, "robot_pose", _vector(self.robot_pose, f"{w}robot_pose", 4))
@@ -313,6 +319,11 @@ class WorldConfig:
         if isinstance(cards, CardShow) or not isinstance(cards, (tuple, list)) or not all(
                 isinstance(c, CardShow) for c in cards):
             raise ValueError(f"{w}cards must be a sequence of CardShow, got {cards!r}")
+        for i, c in enumerate(cards, start=1):
+            if c.diver_pos is not None and not -self.seabed_depth + 0.5 <= c.diver_pos[2] <= -0.5:
+                raise ValueError(f"{w}cards #{i}: diver_pos z must be between -seabed_depth + 0.5 = "
+                                 f"{-self.seabed_depth + 0.5:g} and -0.5 m (under water, above the seabed), "
+                                 f"got {c.diver_pos[2]:g}")
         cards = tuple(sorted(cards, key=lambda c: c.t_start))
         for a, b in zip(cards, cards[1:]):
             if b.t_start < a.t_end:

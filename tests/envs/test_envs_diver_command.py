@@ -73,6 +73,10 @@ def test_scenario_errors_name_the_file_or_the_parameter(tmp_path):
         DiverCommandEnv(scenario=f)
     with pytest.raises(ValueError, match="start_noise"):
         DiverCommandEnv(start_noise=-1.0)
+    for junk in (None, 123):
+        with pytest.raises(ValueError, match=r"scenario must be a scenario file's path or a shipped scenario's "
+                                             r"name \(str or Path\), got " + repr(junk)):
+            DiverCommandEnv(scenario=junk)
 
 
 def test_a_scenario_camera_the_world_takes_the_env_takes_too(tmp_path):

@@ -79,6 +79,12 @@ def test_a_collision_terminates_with_its_penalty():
     assert term and info["outcome"] in ("collision", "success")
     if info["outcome"] == "collision":
         assert info["reward_collision"] == -10.0 and not info["is_success"]
+    # An ended episode is not stepped on (it would go on paying its last terms); a reset starts anew.
+    with pytest.raises(RuntimeError, match=r"the episode has terminated; call reset\(\) before step\(\)"):
+        env.step(np.zeros(4, np.float32))
+    env.reset(seed=1)
+    env.step(np.zeros(4, np.float32))
+    env.close()
 
 
 @pytest.mark.parametrize("kwargs, match", [
@@ -86,7 +92,9 @@ def test_a_collision_terminates_with_its_penalty():
     ({"camera_size": (8, 8)}, "camera_size"),
     ({"render_mode": "human"}, "render_mode"),
     ({"distance_range": (5.0, 3.0)}, "distance_range"),
-    ({"water": "7X"}, "7X"),
+    ({"water": "7X"}, r"water: unknown water preset '7X'; valid presets: I, III, 1C, 5C, 9C"),
+    ({"camera_size": ("160", "120")}, r"camera_size must be \(width, height\) in pixels"),
+    ({"camera_size": (True, 120)}, r"camera_size must be \(width, height\) in pixels"),
     ({"time_cost": -1.0}, "time_cost"),
     # The world's ranges, refused when the env is made rather than at its first reset.
     ({"camera_fovy_deg": 200.0}, r"camera_fovy_deg must be a finite number in \[20, 120\] degrees, got 200.0"),
@@ -114,4 +122,8 @@ def test_bad_actions_are_refused_and_step_before_reset_says_so():
     for junk in ("go", None, [0, [1, 2], 0, 0]):  # not numbers: named as an action, not numpy's words
         with pytest.raises(ValueError, match=r"action must be 4 finite numbers .*got " + re.escape(repr(junk))):
             env.step(junk)
+    # The episodes come from the seed and the env's arguments: an option would be ignored, so it is refused.
+    with pytest.raises(ValueError, match=r"options: this environment takes no reset options .*got 'distance'"):
+        env.reset(seed=0, options={"distance": 9})
+    env.reset(seed=0, options={})
     env.close()

@@ -117,6 +117,22 @@ def test_policy_files_are_validated(tmp_path):
     opts.write_text('kind = "scripted"\n[controller]\napproach_speed = -1.0\n')
     with pytest.raises(ValueError, match="approach_speed"):
         load_policy(opts)
+    binary = tmp_path / "b.json"
+    binary.write_bytes(b"\xff\xfe\x00{}")
+    with pytest.raises(ValueError, match=r"b\.json: not a UTF-8 text file \(byte 0xff at offset 0\)"):
+        load_policy(binary)
+
+
+def test_cli_eval_refuses_a_scripted_policy_written_for_another_env(tmp_path, capsys):
+    from hri_sim.cli import main
+
+    other = tmp_path / "for_diver.toml"
+    other.write_text('kind = "scripted"\nenv = "hri_sim/DiverCommand-v0"\n')
+    assert main(["eval", str(other), "--env", "hri_sim/TagApproach-v0", "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == (f"hri-sim eval: error: {other} was written for hri_sim/DiverCommand-v0, "
+                           "not hri_sim/TagApproach-v0")
+    assert load_policy(other).meta == {"env": "hri_sim/DiverCommand-v0"}
 
 
 def test_cli_eval_refuses_an_unknown_env_in_one_line(capsys):
@@ -162,6 +178,18 @@ def test_cli_train_refuses_an_output_folder_it_cannot_make_before_training(tmp_p
     assert main(["train", "hri_sim/TagApproach-v0", "--iterations", "1", "-o", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.strip() == f"hri-sim train: error: --out: cannot create the folder {out.parent}: Not a directory"
+    assert "CEM" not in err   # no training was started
+
+
+def test_cli_train_refuses_an_output_that_is_a_folder_before_training(tmp_path, capsys):
+    from hri_sim.cli import main
+
+    out = tmp_path / "d.json"
+    out.mkdir()
+    assert main(["train", "hri_sim/TagApproach-v0", "--iterations", "1", "-o", str(out), "--overwrite"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == (f"hri-sim train: error: --out: {out} is a directory; give -o FILE.json whose files "
+                           "(.json, .md, _curve.png) can be written")
     assert "CEM" not in err   # no training was started
 
 

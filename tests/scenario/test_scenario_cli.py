@@ -79,6 +79,26 @@ def test_same_seed_same_report_apart_from_wall_clock(run_dir, tmp_path):
     assert json.dumps(a) == json.dumps(b)
 
 
+def test_a_run_in_a_used_folder_replaces_the_earlier_runs_files_and_nothing_else(run_dir, tmp_path):
+    import shutil
+
+    tmp, _ = run_dir
+    used = tmp_path / "used"
+    shutil.copytree(tmp / "out", used)
+    (used / "notes.txt").write_text("mine")
+    (used / "pictures" / "holiday.png").write_bytes(b"mine")
+    quiet = write(tmp_path, "quiet.toml", pictures=1).read_text().replace('"take_picture", ', "")
+    (tmp_path / "quiet.toml").write_text(quiet.replace('commands = ["take_picture"]', "commands = []")
+                                         .replace("pictures = 1", "pictures = 0"))
+    assert main(["run", str(tmp_path / "quiet.toml"), "--out", str(used), "--no-video"]) == 0
+    report = json.loads((used / "report.json").read_text())
+    assert report["pictures"] == [] and "video" not in report["files"]
+    # The earlier run's video and picture would have been taken for this run's.
+    assert not (used / "episode.mp4").exists() and not (used / "pictures" / "picture_001.png").exists()
+    assert sorted(p.name for p in (used / "plots").iterdir()) == sorted(n.split("/")[1] for n in report["files"]["plots"])
+    assert (used / "notes.txt").read_text() == "mine" and (used / "pictures" / "holiday.png").read_bytes() == b"mine"
+
+
 def test_failed_expectation_exits_1(tmp_path, capsys):
     rc = main(["run", str(write(tmp_path, pictures=2)), "--out", str(tmp_path / "o"), "--no-video"])
     assert rc == 1

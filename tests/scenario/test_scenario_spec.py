@@ -133,6 +133,12 @@ def test_marker_errors_are_located_in_their_entry(old, new, needle, message):
     ("pictures = -1", "pictures", "[expect] pictures: must be an integer >= 0"),
     ("parameters = { speed = 1 }", "parameters", "[expect] parameters.speed: unknown parameter; valid: velocity"),
     ("colour = 1", "colour", "[expect] colour: unknown key; valid keys: commands, tokens"),
+    ('commands = ["set velocity nan"]', "nan", "[expect] commands: item 1 'set velocity nan' is malformed"),
+    ('commands = ["goto depth -3"]', "goto", "[expect] commands: item 1 'goto depth -3': depth must be in [0, 40] m"),
+    ('commands = ["set velocity 9"]', "velocity", "[expect] commands: item 1 'set velocity 9': velocity must be in"),
+    ('commands = ["set depth 3"]', "set depth", "[expect] commands: item 1 'set depth 3': depth takes 'goto', not 'set'"),
+    ('commands = ["scale gains 0"]', "scale", "[expect] commands: item 1 'scale gains 0': a scale factor must be > 0"),
+    ("depth = [-5, -4]", "depth", "[expect] depth: must be [low, high] with 0 <= low <= high"),
 ])
 def test_expect_errors(expect, needle, message):
     text = BASE + "\n[expect]\n" + expect + "\n"
@@ -165,3 +171,56 @@ def test_controller_errors_are_located():
 def test_missing_file():
     with pytest.raises(FileNotFoundError, match="scenario file not found: nowhere.toml"):
         load_scenario("nowhere.toml")
+
+
+@pytest.mark.parametrize("name", ["/tmp/elsewhere", "", "..", "a/b", "a\\b", " padded"])
+def test_the_scenario_name_must_be_a_plain_folder_name(name):
+    # A run writes to out/<name>: a path there would write anywhere.
+    text = f'[scenario]\nname = "{name}"\n'
+    assert error(text).startswith("envs/x.toml:2: [scenario] name: must be a plain name (the run's folder under out/)")
+
+
+def test_a_typo_of_the_sentences_table_is_named_among_the_diver_keys():
+    text = BASE + '\n[[diver.sentence]]\ntokens = ["start", "go"]\nt_start = 3.0\n'
+    msg = error(text)
+    assert msg.startswith(f"envs/x.toml:{line_of(text, '[[diver.sentence]]')}: [diver] sentence: unknown key; "
+                          "valid keys: pos, yaw_deg, kick_hz, cards, sentences"), msg
+
+
+@pytest.mark.parametrize("z", [5.0, -50.0])
+def test_a_diver_position_of_a_show_must_be_under_water_above_the_seabed(z):
+    text = BASE + f'\n[[diver.sentences]]\ntokens = ["start", "go"]\nt_start = 3.0\ndiver_pos = [2.0, 0.0, {z}]\n'
+    msg = error(text)
+    assert "[[diver.sentences]] #1" in msg and f"diver_pos z must be between -seabed_depth + 0.5 = -9.5 and -0.5 m" in msg
+    assert f"got {z:g}" in msg
+
+
+def test_a_current_faster_than_a_tidal_stream_is_refused():
+    text = BASE.replace('water = "I"', 'water = "I"\ncurrent = [1e9, 0, 0]')
+    msg = error(text)
+    assert msg.startswith(f"envs/x.toml:{line_of(text, 'current')}: [world] current must be at most 3 m/s"), msg
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("turn_deg", 270.0, "turn_deg must be in (0, 180] degrees (a larger turn is one the other way), got 270"),
+    ("turn_deg", 1e300, "turn_deg must be in (0, 180] degrees"),
+    ("yaw_tolerance_deg", 90.0, "yaw_tolerance_deg must be in (0, 45] degrees"),
+    ("surface_depth", 50.0, "surface_depth: must be less than [world] seabed_depth = 10 m, got 50"),
+    ("depth_step", 500.0, "depth_step: must be less than [world] seabed_depth = 10 m, got 500"),
+])
+def test_controller_settings_a_run_cannot_carry_out_are_refused(key, value, message):
+    text = BASE + f"\n[controller]\n{key} = {value!r}\n"
+    msg = error(text)
+    assert msg.startswith(f"envs/x.toml:{line_of(text, key)}: [controller] {message}"), msg
+
+
+def test_a_file_that_is_not_utf8_is_named(tmp_path):
+    bad = tmp_path / "binary.toml"
+    bad.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(ValueError, match=r"binary\.toml: not a UTF-8 text file \(byte 0xff at offset 0\); "
+                                         r"expected a scenario file"):
+        load_scenario(bad)
+    # A byte-order mark is only an encoding's marker: the file reads as without it.
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + BASE.encode())
+    assert load_scenario(bom).duration == 10.0
