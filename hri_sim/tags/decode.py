@@ -40,6 +40,12 @@ _PERSPECTIVE_RADIUS = 12.0
 # Least modulation transfer of a harmonic that is fitted and read (the default min_response of
 # quick_fit and fit_tag; hri_sim.bench.bound counts the resolvable harmonics with it too).
 _MIN_RESPONSE = 0.12
+# Clipped pixels (fit_tag, _unclipped): a pixel within _CLIP_EPS of 0 or 1 is at the end of the
+# image's range; it is taken as clipped where the model lies more than _CLIP_MARGIN (2.5 grey
+# levels of 255) beyond that end, found in up to _CLIP_ROUNDS fits.
+_CLIP_EPS = 1e-6
+_CLIP_MARGIN = 0.01
+_CLIP_ROUNDS = 4
 # Pixels a candidate's quick screening fit works on at least (a regular grid of larger windows).
 _QUICK_PIXELS = 300
 # Pixels the geometry refinement works on at most (a regular subsample of larger windows).
@@ -173,6 +179,7 @@ class FitResult:
     r2: float                     # fraction of the window's variance the model explains
     surround_resid: float         # rms residual in the surround ring / contrast
     black: float                  # fitted black level (the rim), image units
+    clipped: tuple[int, int] = (0, 0)  # window pixels left out as clipped at 0 and at 1 (_unclipped)
 
 
 def excursion_z(amplitudes: np.ndarray, amplitude_std: np.ndarray, *, floor: float = 0.5) -> float:
@@ -519,6 +526,28 @@ def _phi(z: float) -> float:
     return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
 
 
+def _unclipped(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, p: int) -> np.ndarray | None:
+    """Which window pixels to keep, or None to keep them all: those at the end of the range
+    (``y`` of 0 or 1) where the linear fit at ``(ell, sigma)`` puts the model more than
+    :data:`_CLIP_MARGIN` beyond it are dropped. The fit is made again without them (a fit to the
+    clipped values understates how far beyond the range the truth lies) until none is added."""
+    at_end = (y <= _CLIP_EPS) | (y >= 1.0 - _CLIP_EPS)
+    if not at_end.any():
+        return None
+    X, _ = _columns(family, xs, ys, ell, sigma)
+    keep = np.ones(len(y), bool)
+    for _ in range(_CLIP_ROUNDS):
+        if keep.sum() <= p:
+            break
+        beta, _, _ = _solve(X[keep], y[keep], p)
+        model = X[:, :p] @ beta
+        clipped = at_end & (((y <= _CLIP_EPS) & (model < -_CLIP_MARGIN)) | ((y >= 1.0 - _CLIP_EPS) & (model > 1.0 + _CLIP_MARGIN)))
+        if not (clipped & keep).any():
+            break
+        keep &= ~clipped
+    return None if keep.all() else keep
+
+
 def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float = 0.6,
               min_response: float = _MIN_RESPONSE) -> tuple[float, float, float] | None:
     """One linear fit at the given geometry and one blur, with the harmonics that blur leaves:
@@ -612,7 +641,13 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     beyond [0, 1] (the printed letter *o* does, at the third harmonic); the likelihood
     ratios are then those of the full fits. ``0`` keeps the linearised readings on every disc.
 
-    ``prescreen``, if given, is called as ``prescreen(black, contrast, sigma)`` (image units, px)
+    Window pixels at the end of the image's range (0 or 1) where the model lies beyond it were
+    clipped by the camera (an overexposed card, a black below the sensor's zero): they are left
+    out of the fit, found at the outline's geometry and again at the refined one, and counted in
+    ``clipped``; the levels fitted to the rest may then lie beyond the range at that end.
+
+    ``prescreen``, if given, is called as ``prescreen(black, contrast, sigma, clipped)`` (image
+    units, px; ``clipped`` as in the result)
     on the refined geometry, before the costlier checks; where it returns False the fit stops and
     ``None`` is returned (the detector passes the tests it would apply to the result anyway).
 
@@ -645,6 +680,17 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         beta, resid, s2 = _solve(X, y, resolvable(e, sg))
         return float(resid @ resid), sg, beta, resid, s2, rho, e
 
+    # A pixel at the end of the image's range whose model lies beyond it was clipped (an
+    # overexposed card, a black level below the sensor's zero): it says only that the truth is
+    # at least (or at most) that value, and fitted as a value it bends every amplitude.
+    kept = _unclipped(family, xs, ys, y, ell, sigmas[1], resolvable(ell, sigmas[1]))
+    clipped = [0, 0]
+    if kept is not None:
+        clipped = [int((~kept & (y <= 0.5)).sum()), int((~kept & (y > 0.5)).sum())]
+        xs, ys, y = xs[kept], ys[kept], y[kept]
+        if len(y) < 12:
+            return None
+
     # The contour-based radius is good to about a pixel: search scale and blur coarsely first.
     # Geometry needs far fewer pixels than the bits: refine on a regular subsample of large discs.
     step = max(1, len(y) // _REFINE_PIXELS)
@@ -676,9 +722,20 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             # the longer step can leave the basin (seeds 0-2 found fewer 12 px discs).
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS,
                                 project=True, iterations=1)
+    if refine_geometry and kept is not None:
+        # Again at the refined geometry, whose model is the nearer the truth at the rim's edges.
+        more = _unclipped(family, xs, ys, y, ell, sigma, resolvable(ell, sigma))
+        if more is not None:
+            clipped = [clipped[0] + int((~more & (y <= 0.5)).sum()), clipped[1] + int((~more & (y > 0.5)).sum())]
+            xs, ys, y = xs[more], ys[more], y[more]
+            if len(y) < 12:
+                return None
+            step = max(1, len(y) // _REFINE_PIXELS)
+            sx, sy, sv = xs[::step], ys[::step], y[::step]
+            ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS)
     if prescreen is not None:
         b0 = _solve(_columns(family, sx, sy, ell, sigma)[0], sv, resolvable(ell, sigma))[0]
-        if not prescreen(float(b0[0]), float(b0[3]), float(sigma)):
+        if not prescreen(float(b0[0]), float(b0[3]), float(sigma), (clipped[0], clipped[1])):
             return None
     if refine_geometry:
         if ell.a < _SMALL_DISC:
@@ -854,7 +911,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     return FitResult(ellipse=ell, sigma=sigma, bits="".join(bits), confidence=tuple(conf),
                      amplitudes=amps, amplitude_std=amp_std, contrast=contrast,
                      contrast_snr=contrast / max(noise, 1e-9), r2=r2, surround_resid=surround_resid,
-                     black=float(beta[0]))
+                     black=float(beta[0]), clipped=(clipped[0], clipped[1]))
 
 
 # Payload frequencies in cycles per disc radius, by family (asked a dozen times per fit: a dict

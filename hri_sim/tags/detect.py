@@ -493,16 +493,19 @@ class TagDetector:
         return best, best_ell
 
     @staticmethod
-    def _plausible(black: float, contrast: float) -> bool:
+    def _plausible(black: float, contrast: float, clipped: tuple[int, int] = (0, 0)) -> bool:
         # The rim's black and the surround's grey must both lie inside the image's range (with
         # room for noise and clipping): a fit that needs a darker-than-black rim is not a tag.
-        return contrast > 0.02 and black > -0.2 and black + contrast < 1.1
+        # Where the fit left out pixels clipped at that end of the range, the camera did clip
+        # there, and the level beyond it is what the other pixels say (an overexposed card).
+        return (contrast > 0.02 and (black > -0.2 or clipped[0] > 0)
+                and (black + contrast < 1.1 or clipped[1] > 0))
 
-    def _prescreen(self, black: float, contrast: float, sigma: float) -> bool:
+    def _prescreen(self, black: float, contrast: float, sigma: float, clipped: tuple[int, int] = (0, 0)) -> bool:
         # What _accept will ask of the blur and the levels, asked before the decoder's costlier
         # checks (on a tag-free photo most fits fail here), with room for their small changes.
-        return sigma <= 1.2 * self.options.max_sigma and contrast > 0.0 and black > -0.25 \
-            and black + contrast < 1.15
+        return sigma <= 1.2 * self.options.max_sigma and contrast > 0.0 and (black > -0.25 or clipped[0] > 0) \
+            and (black + contrast < 1.15 or clipped[1] > 0)
 
     def _level_noise(self, levels: list[np.ndarray], level: int) -> float:
         """The pixel noise (grey levels) of pyramid ``level``, estimated once per frame."""
@@ -525,7 +528,7 @@ class TagDetector:
         shape_ok = faint or (fit.contrast_snr >= o.min_contrast_snr and fit.r2 >= o.min_r2
                              and fit.surround_resid <= o.max_surround_resid)
         return (shape_ok and fit.ellipse.b >= _MIN_AXIS_RATIO * fit.ellipse.a and fit.sigma <= o.max_sigma
-                and self._plausible(fit.black, fit.contrast)
+                and self._plausible(fit.black, fit.contrast, fit.clipped)
                 # A reading that vouches bits has passed a stricter test than this one.
                 and (bool(fit.bits) or excursion_z(fit.amplitudes, fit.amplitude_std) <= o.max_excursion_z))
 

@@ -199,6 +199,29 @@ def test_the_compiled_lenient_test_of_boxes_is_the_ring_test_of_their_ellipses()
     assert box.any() and (flags == 2).any() and not (flags == 2)[box].any()
 
 
+@pytest.mark.parametrize("value, size, gain, offset", [
+    (220, 64, 2.0, -100.0),   # read 11010010 (210) at confidence 1 before clipped pixels were left out
+    (184, 48, 1.6, -40.0),    # read 185
+    (141, 32, 1.6, -40.0),    # read 143
+])
+def test_an_overexposed_card_is_read_from_the_pixels_that_are_not_clipped(value, size, gain, offset):
+    img = np.clip(np.round(render_tag(value, size, margin=size // 2).astype(float) * gain + offset), 0, 255)
+    (d,) = TagDetector().detect(img.astype(np.uint8))
+    assert d.value == value, (d.bits, format(value, "08b"))
+
+
+def test_clipped_cards_vouch_no_wrong_bit_and_read_most_of_them():
+    det = TagDetector()
+    read = 0
+    for gain, offset in ((1.6, -40.0), (1.0, -60.0)):   # whites above 255 / black below 0
+        for value in range(3, 256, 16):
+            img = np.clip(np.round(render_tag(value, 48, margin=24).astype(float) * gain + offset), 0, 255)
+            for d in det.detect(img.astype(np.uint8)):
+                assert format(value, "08b").startswith(d.bits), (gain, offset, value, d.bits)
+                read += len(d.bits)
+    assert read >= 0.9 * 8 * 32
+
+
 def test_partial_occlusion_keeps_the_prefix_honest():
     canvas = np.full((180, 180), 128, np.uint8)
     _paste(canvas, _card(201, 96), 16, 16)
