@@ -22,6 +22,8 @@ from hri_sim.cli import add_command, int_at_least
 __all__ = ["register"]
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".webp")
+# Largest focal length and principal-point offset --intrinsics takes, pixels (see _pose_options).
+_MAX_INTRINSIC_PX = 1e6
 
 
 def register(sub) -> None:
@@ -107,22 +109,67 @@ def _render(args) -> int:
     import cv2
 
     from hri_sim.tags import DEFAULT_FAMILY, render_tag
+    from hri_sim.tags.family import MAX_RENDER_SIDE, MIN_RENDER_SIZE
 
+    # Every option is checked, by its name, before the (possibly long) render.
+    if args.size < MIN_RENDER_SIZE:
+        raise ValueError(f"--size must be an integer >= {MIN_RENDER_SIZE} px (the disc diameter), got {args.size}")
+    if args.margin is not None and args.margin < 0:
+        raise ValueError(f"--margin must be an integer >= 0 px, got {args.margin}")
     margin = args.margin if args.margin is not None else int(round(DEFAULT_FAMILY.surround * args.size / 2))
-    img = render_tag(args.value, args.size, margin=margin)
+    side = args.size + 2 * margin
+    if side > MAX_RENDER_SIDE:
+        given = f"--margin {margin}" if args.margin is not None else \
+            f"the default --margin of {margin} px (the family's surround)"
+        raise ValueError(f"--size {args.size} and {given} make an image {side} px square; "
+                         f"--size + 2 * --margin must be at most {MAX_RENDER_SIDE} px")
     out = Path(args.output)
+    if out.name.lower() == ".png":
+        raise ValueError(f"--output {args.output!r} has no file name before .png (give one, e.g. tag.png)")
     if out.suffix.lower() != ".png":
         raise ValueError(f"--output must end in .png, got {args.output!r}")
+    _check_output_file(out, option="--output")
+    img = render_tag(args.value, args.size, margin=margin)
     if not cv2.imwrite(str(out), img):
         raise ValueError(f"could not write {args.output!r}")
     print(f"wrote {out} ({img.shape[1]}x{img.shape[0]} px, disc {args.size} px, value {args.value})")
     return 0
 
 
+def _check_output_file(path: Path, *, option: str) -> None:
+    """Refuse an output file that cannot be written, before any work is done: ``path`` names a
+    folder, its folder does not exist, or opening it for writing fails (a folder that is not
+    writable, ``/proc``). An existing file is opened for appending and left as it is; a file
+    that did not exist is removed again. Raises ValueError naming ``option``."""
+    if path.is_dir():
+        raise ValueError(f"{option}: {path} is a directory, expected a file name")
+    if not path.parent.is_dir():
+        raise ValueError(f"{option}: the folder {path.parent} of {path} does not exist")
+    existed = path.exists()
+    try:
+        with open(path, "ab"):
+            pass
+    except OSError as exc:
+        raise ValueError(f"{option}: cannot write {path}: {exc.strerror or exc}") from None
+    finally:
+        if not existed:
+            with contextlib.suppress(OSError):
+                path.unlink()
+
+
 def _print(args) -> int:
-    from hri_sim.tags.printing import print_sheet
+    from hri_sim.tags import DEFAULT_FAMILY
+    from hri_sim.tags.printing import (
+        MIN_DIAMETER_MM,
+        PAGE_SIZES_MM,
+        SHEET_SUFFIXES,
+        max_diameter_mm,
+        print_sheet,
+    )
 
     values = list(args.values)
+    for v in values:
+        DEFAULT_FAMILY.check_value(v)  # the range, with the family's name
     labels = [str(v) for v in values]
     if args.token:
         from hri_sim.language import token_by_name, value_of
@@ -133,8 +180,30 @@ def _print(args) -> int:
             labels.append(name)
     if not values:
         raise ValueError("give at least one VALUE or --token NAME")
-    pages = print_sheet(values, args.output, diameter_mm=args.diameter_mm, labels=labels, page=args.page)
-    print(f"wrote {args.output}: {len(values)} tag(s) of {args.diameter_mm:g} mm on {pages} page(s)")
+    page = {k.lower(): k for k in PAGE_SIZES_MM}.get(args.page.lower())
+    if page is None:
+        raise ValueError(f"--page must be one of {', '.join(PAGE_SIZES_MM)}, got {args.page!r}")
+    # The disc as the sheet is laid out: a value line and a label under each card. Bounds are
+    # rounded down to 0.1 mm, so that the bound the message gives is itself accepted.
+    fits = {k: math.floor(max_diameter_mm(k, labels=True) * 10) / 10 for k in PAGE_SIZES_MM}
+    largest = max(fits, key=fits.get)
+    d = args.diameter_mm
+    if not (math.isfinite(d) and MIN_DIAMETER_MM <= d <= fits[largest]):
+        raise ValueError(f"--diameter-mm must be in [{MIN_DIAMETER_MM:g}, {fits[largest]:g}] mm (below "
+                         f"{MIN_DIAMETER_MM:g} mm a tag cannot be printed and read; {fits[largest]:g} mm is the "
+                         f"largest card that fits {largest}, the largest --page), got {d:g}")
+    if d > fits[page]:
+        bigger = [k for k in PAGE_SIZES_MM if fits[k] >= d]
+        raise ValueError(f"--diameter-mm {d:g} makes a card too large for --page {page}, which takes at most "
+                         f"{fits[page]:g} mm; use --page {' or '.join(bigger)}, or a smaller --diameter-mm")
+    out = Path(args.output)
+    if out.name.lower() in SHEET_SUFFIXES:
+        raise ValueError(f"--output {args.output!r} has no file name before {out.name} (give one, e.g. sheet.pdf)")
+    if out.suffix.lower() not in SHEET_SUFFIXES:
+        raise ValueError(f"--output must end in .pdf or .svg, got {args.output!r}")
+    _check_output_file(out, option="--output")
+    pages = print_sheet(values, args.output, diameter_mm=d, labels=labels, page=page)
+    print(f"wrote {args.output}: {len(values)} tag(s) of {d:g} mm on {pages} page(s)")
     return 0
 
 
@@ -246,6 +315,18 @@ def _pose_options(args):
         k = ()
     if len(k) != 4:
         raise ValueError(f"--intrinsics must be four numbers FX,FY,CX,CY in pixels, got {args.intrinsics!r}")
+    if not all(math.isfinite(v) for v in k):
+        raise ValueError(f"--intrinsics must be four finite numbers FX,FY,CX,CY in pixels, got {args.intrinsics!r}")
+    # A focal length of 1e6 px is a 1 m lens on 1 µm pixels, and a principal point 1e6 px off the
+    # frame is no camera's; far beyond them (1e308) the pose's arithmetic, which squares them,
+    # overflows and blames the image.
+    fx, fy, cx, cy = k
+    if not (0 < fx <= _MAX_INTRINSIC_PX and 0 < fy <= _MAX_INTRINSIC_PX):
+        raise ValueError(f"--intrinsics: focal lengths FX and FY must be in (0, {_MAX_INTRINSIC_PX:g}] pixels, "
+                         f"got FX={fx:g}, FY={fy:g}")
+    if not (abs(cx) <= _MAX_INTRINSIC_PX and abs(cy) <= _MAX_INTRINSIC_PX):
+        raise ValueError(f"--intrinsics: principal point CX and CY must be in [-{_MAX_INTRINSIC_PX:g}, "
+                         f"{_MAX_INTRINSIC_PX:g}] pixels, got CX={cx:g}, CY={cy:g}")
     check_intrinsics(k)
     try:
         check_card_diameter(args.diameter_m)
@@ -330,6 +411,16 @@ class _Annotations:
         if self.path.suffix and not self.video:
             raise ValueError(f"--annotate must be a .mp4 file or a folder, got {out!r}")
         output_folder(self.path.parent if self.video else self.path, option="--annotate")
+        if self.video:
+            _check_output_file(self.path, option="--annotate")
+        else:  # a folder the permission bits allow can still refuse files (/proc, a read-only mount)
+            import tempfile
+
+            try:
+                tempfile.TemporaryFile(dir=self.path).close()
+            except OSError as exc:
+                raise ValueError(f"--annotate: cannot write files in the folder {self.path}: "
+                                 f"{exc.strerror or exc}") from None
         self.fps = fps
         self.frames = 0
         self._writer = None
@@ -384,7 +475,7 @@ def _decode(args) -> int:
     if args.plot:
         from hri_sim.tags.plot import check_plot_path
 
-        check_plot_path(args.plot)   # before the frames are read, not after
+        _check_output_file(check_plot_path(args.plot), option="--plot")   # before the frames are read, not after
     # Outputs first (a camera, once opened, is released only when its frames are read).
     annotate = _Annotations(args.annotate, _frame_rate(args)) if args.annotate else None
     sources = _open_sources(args)

@@ -12,15 +12,36 @@ Everything the decoder needs to know about the pattern lives in :class:`TagFamil
 """
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
-__all__ = ["TagFamily", "DEFAULT_FAMILY", "render_tag", "MIN_RENDER_SIZE"]
+__all__ = ["DEFAULT_FAMILY", "MAX_RENDER_SIDE", "MIN_RENDER_SIZE", "TagFamily", "render_tag"]
 
 #: Smallest footprint, in pixels, that :func:`render_tag` draws: below it the rim is not a pixel.
 MIN_RENDER_SIZE = 8
+#: Largest side, in pixels, of the image :func:`render_tag` draws (``size + 2 * margin``). A disc
+#: 200 mm across rastered at 600 dpi is 4724 px, so 8192 px is more than any print or texture
+#: needs; the render's time grows with the pixel count (about a minute at 8192 px with the
+#: default ``samples``, an hour at 16384 px with ``samples=16``), and its memory with it, so a
+#: mistyped size is refused at once instead of running the machine out of memory.
+MAX_RENDER_SIDE = 8192
+# Pixels :func:`render_tag` works on at a time (whole rows): its float work arrays stay near 100 MB
+# at any image size, and the result is the same as in one piece.
+_RENDER_BLOCK_PX = 1 << 20
+
+
+def _is_real(x) -> bool:
+    """Whether ``x`` is a finite real number (booleans are not numbers here)."""
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_)) and math.isfinite(x)
+
+
+def _is_int(x) -> bool:
+    """Whether ``x`` is an integer, Python or NumPy (booleans are not integers here)."""
+    return isinstance(x, numbers.Integral) and not isinstance(x, (bool, np.bool_))
 
 
 def _j0(x: np.ndarray) -> np.ndarray:
@@ -95,7 +116,8 @@ class TagFamily:
     Parameters
     ----------
     name : str
-        Family name, used in file names and printed sheets.
+        Family name, used in file names and printed sheets: a non-empty string of printable
+        characters without ``/`` or ``\\``.
     payload_bits : int
         Bits a tag carries, most significant first; in [1, 16].
     rim_inner : float
@@ -103,10 +125,21 @@ class TagFamily:
     grey : float
         Surround grey and code-region mean, in (0, 1).
     amplitude_exponent : float
-        How fast bit amplitudes fall with the bit's rank, >= 0.
+        How fast bit amplitudes fall with the bit's rank, finite and >= 0.
     signs : tuple of +1/-1
         Sign of each harmonic, MSB first; ``()`` (the default) takes the signs that allow the
         largest amplitude, found by a deterministic search (for ``ft8``: +, +, -, -, -, -, +, -).
+        A list is taken as the tuple of its entries.
+    check_bits : int
+        Parity bits; must be 0, the only layout the decoder reads (it vouches for each payload
+        bit from its noise model instead).
+    surround : float
+        Width of surround grey a card needs around the disc, in disc radii R; finite and > 0.
+
+    Raises
+    ------
+    ValueError
+        Naming the first field that is not as above, and what it allows.
     """
 
     name: str = "ft8"
@@ -119,18 +152,33 @@ class TagFamily:
     surround: float = 0.5
 
     def __post_init__(self) -> None:
-        if not isinstance(self.payload_bits, int) or not 1 <= self.payload_bits <= 16:
+        if not isinstance(self.name, str) or not self.name or not self.name.isprintable() \
+                or set(self.name) & {"/", "\\"}:
+            raise ValueError("TagFamily: name must be a non-empty string of printable characters without "
+                             f"'/' or '\\' (it is used in file names), got {self.name!r}")
+        if not _is_int(self.payload_bits) or not 1 <= self.payload_bits <= 16:
             raise ValueError(f"TagFamily: payload_bits must be an int in [1, 16], got {self.payload_bits!r}")
-        if not 0.5 < self.rim_inner < 0.95:
-            raise ValueError(f"TagFamily: rim_inner must be in (0.5, 0.95), got {self.rim_inner!r}")
-        if not 0.0 < self.grey < 1.0:
-            raise ValueError(f"TagFamily: grey must be in (0, 1), got {self.grey!r}")
-        if not self.amplitude_exponent >= 0:
-            raise ValueError(f"TagFamily: amplitude_exponent must be >= 0, got {self.amplitude_exponent!r}")
+        object.__setattr__(self, "payload_bits", int(self.payload_bits))
+        if not _is_real(self.rim_inner) or not 0.5 < self.rim_inner < 0.95:
+            raise ValueError(f"TagFamily: rim_inner must be a number in (0.5, 0.95), got {self.rim_inner!r}")
+        if not _is_real(self.grey) or not 0.0 < self.grey < 1.0:
+            raise ValueError(f"TagFamily: grey must be a number in (0, 1), got {self.grey!r}")
+        if not _is_real(self.amplitude_exponent) or not self.amplitude_exponent >= 0:
+            raise ValueError(f"TagFamily: amplitude_exponent must be a finite number >= 0, "
+                             f"got {self.amplitude_exponent!r}")
+        if not _is_int(self.check_bits) or self.check_bits != 0:
+            raise ValueError("TagFamily: check_bits must be 0 (the decoder reads no parity bits: it vouches "
+                             f"for each payload bit from its noise model), got {self.check_bits!r}")
+        if not _is_real(self.surround) or not self.surround > 0:
+            raise ValueError(f"TagFamily: surround must be a finite number > 0 (disc radii of grey around "
+                             f"the disc), got {self.surround!r}")
+        if not isinstance(self.signs, (tuple, list)) or not all(_is_int(s) and s in (1, -1) for s in self.signs):
+            raise ValueError(f"TagFamily: signs must be a tuple of +1/-1 (or () to search them), got {self.signs!r}")
         if not self.signs:
             object.__setattr__(self, "signs", _search_signs(self))
-        if len(self.signs) != self.payload_bits or set(self.signs) - {1, -1}:
+        if len(self.signs) != self.payload_bits:
             raise ValueError(f"TagFamily: signs must be {self.payload_bits} entries of +1/-1, got {self.signs!r}")
+        object.__setattr__(self, "signs", tuple(int(s) for s in self.signs))
 
     # ------------------------------------------------------------------ layout
     @cached_property
@@ -264,10 +312,11 @@ def render_tag(value: int, size: int, *, family: TagFamily = DEFAULT_FAMILY,
         Payload, in ``[0, 2 ** family.payload_bits)``.
     size : int
         Diameter of the coded disc in pixels (the tag's footprint), at least ``MIN_RENDER_SIZE``.
-    family : TagFamily
+    family : TagFamily, keyword-only
         The tag family.
     margin : int, keyword-only
-        Pixels of surround grey added on every side (the output is ``size + 2 * margin`` square).
+        Pixels of surround grey added on every side (the output is ``size + 2 * margin`` square,
+        at most :data:`MAX_RENDER_SIDE`).
     samples : int, keyword-only
         Stratified sub-pixel samples per pixel side (``samples**2`` per pixel), paper §3.1.
 
@@ -275,6 +324,12 @@ def render_tag(value: int, size: int, *, family: TagFamily = DEFAULT_FAMILY,
     -------
     (size + 2*margin, size + 2*margin) uint8
         Black 0, white 255; the disc is centred, pixels outside it are the surround grey.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter: ``family`` not a TagFamily, a bad ``value``, ``size``, ``margin``
+        or ``samples``, or an image side ``size + 2 * margin`` over :data:`MAX_RENDER_SIDE`.
 
     Examples
     --------
@@ -284,21 +339,29 @@ def render_tag(value: int, size: int, *, family: TagFamily = DEFAULT_FAMILY,
     >>> int(img[0, 0]) == round(DEFAULT_FAMILY.grey * 255)
     True
     """
+    if not isinstance(family, TagFamily):
+        raise ValueError(f"family must be a TagFamily, got {type(family).__name__}")
     value = family.check_value(value)
-    if isinstance(size, bool) or not isinstance(size, (int, np.integer)) or size < MIN_RENDER_SIZE:
+    if not _is_int(size) or size < MIN_RENDER_SIZE:
         raise ValueError(f"size must be an int >= {MIN_RENDER_SIZE} pixels (the disc diameter), got {size!r}")
-    if not isinstance(margin, (int, np.integer)) or margin < 0:
+    if not _is_int(margin) or margin < 0:
         raise ValueError(f"margin must be an int >= 0, got {margin!r}")
-    if not isinstance(samples, (int, np.integer)) or not 1 <= samples <= 16:
+    if not _is_int(samples) or not 1 <= samples <= 16:
         raise ValueError(f"samples must be an int in [1, 16], got {samples!r}")
     n = int(size) + 2 * int(margin)
+    if n > MAX_RENDER_SIDE:
+        raise ValueError(f"size + 2 * margin, the image's side, must be at most {MAX_RENDER_SIDE} pixels "
+                         f"(MAX_RENDER_SIDE), got size={int(size)}, margin={int(margin)}: a side of {n}")
     radius = size / 2.0
     off = _stratified_offsets(int(samples))
-    ys, xs = np.mgrid[0:n, 0:n].astype(float)
     c = n / 2.0
-    acc = np.zeros((n, n))
-    for dx, dy in off:
-        rho = np.hypot(xs + dx - c, ys + dy - c) / radius
-        acc += family.profile(value, rho)
-    img = acc / len(off)
-    return np.clip(np.round(img * 255.0), 0, 255).astype(np.uint8)
+    img = np.empty((n, n), np.uint8)
+    rows = max(1, _RENDER_BLOCK_PX // n)
+    for y0 in range(0, n, rows):  # a block of rows at a time: the float work stays small
+        ys, xs = np.mgrid[y0:min(y0 + rows, n), 0:n].astype(float)
+        acc = np.zeros(xs.shape)
+        for dx, dy in off:
+            rho = np.hypot(xs + dx - c, ys + dy - c) / radius
+            acc += family.profile(value, rho)
+        img[y0:y0 + rows] = np.clip(np.round(acc / len(off) * 255.0), 0, 255).astype(np.uint8)
+    return img

@@ -36,8 +36,8 @@ import numpy as np
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 
 __all__ = [
-    "print_sheet", "sheet_layout", "disc_annuli", "page_paths", "card_half_side",
-    "PAGE_SIZES_MM", "SHEET_SUFFIXES", "CARD_SURROUND", "ANNULI_PER_CYCLE", "MIN_CODE_ANNULI",
+    "print_sheet", "sheet_layout", "disc_annuli", "page_paths", "card_half_side", "max_diameter_mm",
+    "PAGE_SIZES_MM", "SHEET_SUFFIXES", "CARD_SURROUND", "ANNULI_PER_CYCLE", "MIN_CODE_ANNULI", "MIN_DIAMETER_MM",
     "Annulus", "CardPlacement", "SheetLayout",
 ]
 
@@ -59,6 +59,12 @@ CARD_SURROUND = 1.35
 ANNULI_PER_CYCLE = 64
 #: Fewest annuli in the code region, whatever the family.
 MIN_CODE_ANNULI = 256
+#: Smallest disc diameter, millimetres, that :func:`print_sheet` prints. At 5 mm the code region's
+#: radius is 2.15 mm and the highest payload frequency of ``ft8`` (4.1 cycles per code radius) has
+#: a cycle of 0.5 mm, a dozen dots of a 600 dpi printer; much smaller, the printer's dots blur the
+#: low-order bits away, a camera must come within centimetres to see the disc 16 px across, and
+#: the annuli (written to 1 µm) shrink towards nothing (at 0.00001 mm every radius is 0).
+MIN_DIAMETER_MM = 5.0
 # Type sizes (millimetres of em height) and spacing. A 2.5 mm em is about 7 pt: small but legible.
 _LABEL_MM = 3.5
 _INFO_MM = 2.5
@@ -116,6 +122,45 @@ def card_half_side(family: TagFamily = DEFAULT_FAMILY) -> float:
     return max(CARD_SURROUND, 1.0 + float(getattr(family, "surround", 0.0)) + 0.05)
 
 
+def _page_key(page) -> str:
+    """The name in :data:`PAGE_SIZES_MM` that ``page`` spells (any case); ValueError otherwise."""
+    key = {k.lower(): k for k in PAGE_SIZES_MM}.get(page.lower()) if isinstance(page, str) else None
+    if key is None:
+        raise ValueError(f"page must be one of {', '.join(PAGE_SIZES_MM)}, got {page!r}")
+    return key
+
+
+def _type_height(labels: bool) -> float:
+    """Height in millimetres of the type below a card: the value line, and a label line with ``labels``."""
+    return _LINE_GAP_MM + _INFO_MM + (_LABEL_MM + _LINE_GAP_MM if labels else 0.0)
+
+
+def max_diameter_mm(page: str = "A4", *, family: TagFamily = DEFAULT_FAMILY, labels: bool = False,
+                    margin_mm: float = 10) -> float:
+    """Largest ``diameter_mm`` whose card and type fit the printable area of ``page``.
+
+    Parameters
+    ----------
+    page : str
+        Paper size, one of :data:`PAGE_SIZES_MM` (any case).
+    family : TagFamily, keyword-only
+        The tag family (its ``surround`` sets the card's size, :func:`card_half_side`).
+    labels : bool, keyword-only
+        Whether each card has a label line above its value line.
+    margin_mm : float, keyword-only
+        Blank border of the page, millimetres.
+
+    Returns
+    -------
+    float
+        ``min(width, height - type) / card_half_side(family)`` of the printable area, millimetres
+        (the type's width, a few tens of millimetres, is narrower than any such card).
+    """
+    w, h = PAGE_SIZES_MM[_page_key(page)]
+    usable_w, usable_h = w - 2 * margin_mm, h - 2 * margin_mm - _type_height(labels)
+    return min(usable_w, usable_h) / card_half_side(family)
+
+
 def _grey8(x: float) -> int:
     return int(np.clip(round(float(x) * 255.0), 0, 255))
 
@@ -164,17 +209,16 @@ def _check_inputs(values, diameter_mm, family, labels, page, margin_mm):
         except ValueError as exc:
             raise ValueError(f"values[{i}]: {exc}") from None
     if isinstance(diameter_mm, bool) or not isinstance(diameter_mm, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(diameter_mm) or diameter_mm <= 0:
-        raise ValueError(f"diameter_mm must be a finite number of millimetres > 0, got {diameter_mm!r}")
+            or not math.isfinite(diameter_mm) or diameter_mm < MIN_DIAMETER_MM:
+        raise ValueError(f"diameter_mm must be a finite number of millimetres >= {MIN_DIAMETER_MM:g} (smaller, "
+                         f"a tag cannot be printed and read), got {diameter_mm!r}")
     if labels is not None:
         if isinstance(labels, str) or len(labels) != len(checked):
             raise ValueError(f"labels must be None or one string per value ({len(checked)}), got {labels!r}")
         for i, lab in enumerate(labels):
             if not isinstance(lab, str):
                 raise ValueError(f"labels[{i}] must be a string, got {lab!r}")
-    key = {k.lower(): k for k in PAGE_SIZES_MM}.get(str(page).lower()) if isinstance(page, str) else None
-    if key is None:
-        raise ValueError(f"page must be one of {', '.join(PAGE_SIZES_MM)}, got {page!r}")
+    key = _page_key(page)
     w, h = PAGE_SIZES_MM[key]
     if isinstance(margin_mm, bool) or not isinstance(margin_mm, (int, float, np.integer, np.floating)) \
             or not math.isfinite(margin_mm) or not 0 <= margin_mm < min(w, h) / 4:
@@ -201,7 +245,7 @@ def sheet_layout(values: Sequence[int], *, diameter_mm: float, family: TagFamily
              for v in vals]
     labs = list(labels) if labels is not None else [None] * len(vals)
     text_w = max(_CHAR_EM * max(len(i) * _INFO_MM, len(lab or "") * _LABEL_MM) for i, lab in zip(infos, labs))
-    text_h = _LINE_GAP_MM + _INFO_MM + (_LABEL_MM + _LINE_GAP_MM if labels is not None else 0.0)
+    text_h = _type_height(labels is not None)
     cell_w = max(card, text_w)
     cell_h = card + text_h
     pw, ph = PAGE_SIZES_MM[page_key]
@@ -210,7 +254,7 @@ def sheet_layout(values: Sequence[int], *, diameter_mm: float, family: TagFamily
     rows = int((usable_h + _GAP_MM) // (cell_h + _GAP_MM))
     if cols < 1 or rows < 1:
         raise ValueError(
-            f"diameter_mm={diameter:g} needs a card {card:.1f} mm square plus {text_h:.1f} mm of type, "
+            f"diameter_mm={diameter:g} needs a card {card:g} mm square plus {text_h:.1f} mm of type, "
             f"larger than the printable area of {page_key} ({usable_w:g} x {usable_h:g} mm with "
             f"margin_mm={margin:g}); use a larger page or a smaller diameter_mm")
     per_page = cols * rows
@@ -248,9 +292,9 @@ def print_sheet(values: Sequence[int], path: str | Path, *, diameter_mm: float,
         Output file; its suffix chooses the format, ``.pdf`` (one multi-page file) or ``.svg``
         (one file per page: ``path``, then ``<stem>-2.svg``, ``<stem>-3.svg``, …).
     diameter_mm : float, keyword-only
-        Diameter of each coded disc (outer edge of the black rim), millimetres, > 0. Each card
-        is ``2 * card_half_side(family)`` radii square, and must fit the printable area with
-        its type.
+        Diameter of each coded disc (outer edge of the black rim), millimetres, at least
+        :data:`MIN_DIAMETER_MM`. Each card is ``2 * card_half_side(family)`` radii square, and
+        must fit the printable area with its type (:func:`max_diameter_mm`).
     family : TagFamily, keyword-only
         The tag family.
     labels : sequence of str, optional, keyword-only
@@ -268,8 +312,8 @@ def print_sheet(values: Sequence[int], path: str | Path, *, diameter_mm: float,
     Raises
     ------
     ValueError
-        Unsupported suffix, bad value, label count, page, margin, or a diameter that is not
-        positive or does not fit the page.
+        Unsupported suffix, bad value, label count, page, margin, or a diameter below
+        :data:`MIN_DIAMETER_MM` or too large for the page.
 
     Examples
     --------

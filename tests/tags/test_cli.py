@@ -3,6 +3,7 @@ import json
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -254,3 +255,103 @@ def test_a_plot_that_cannot_be_written_fails_before_any_frame_is_read(tmp_path, 
         assert main(["tag", "decode", str(png), "--plot", str(plot)]) == 2
         out = capsys.readouterr()
         assert out.out == "" and fragment in out.err and len(out.err.strip().splitlines()) == 1
+
+
+def _one_error_line(capsys, command: str) -> str:
+    """The single line a refused command wrote to stderr (nothing to stdout)."""
+    got = capsys.readouterr()
+    assert got.out == "" and got.err.count("\n") == 1, got
+    assert got.err.startswith(f"hri-sim tag {command}: error: "), got.err
+    return got.err
+
+
+def test_render_refuses_an_image_too_large_before_rendering(tmp_path, capsys):
+    # Before: a numpy _ArrayMemoryError traceback and exit status 1.
+    out = tmp_path / "big.png"
+    for extra, fragment in ((["--size", "40000"], "the default --margin of 10000 px"),
+                            (["--size", "99999999"], "make an image 149999999 px square"),
+                            (["--size", "64", "--margin", "99999999"], "--margin 99999999 make an image")):
+        assert main(["tag", "render", "1", *extra, "-o", str(out)]) == 2, extra
+        err = _one_error_line(capsys, "render")
+        assert fragment in err and "--size + 2 * --margin must be at most 8192 px" in err, err
+    for extra, fragment in ((["--size", "4"], "--size must be an integer >= 8 px"),
+                            (["--size", "64", "--margin", "-1"], "--margin must be an integer >= 0 px")):
+        assert main(["tag", "render", "1", *extra, "-o", str(out)]) == 2, extra
+        assert fragment in _one_error_line(capsys, "render")
+    assert not out.exists()
+
+
+def test_render_names_an_output_without_a_file_name_or_folder(tmp_path, capsys):
+    for output, fragment in ((".png", "--output '.png' has no file name before .png"),
+                             (str(tmp_path / ".PNG"), "has no file name before .png"),
+                             (str(tmp_path / "none" / "t.png"), "--output: the folder"),
+                             (str(tmp_path), "--output must end in .png")):
+        assert main(["tag", "render", "1", "--size", "64", "-o", output]) == 2, output
+        assert fragment in _one_error_line(capsys, "render"), output
+    (tmp_path / "d.png").mkdir()
+    assert main(["tag", "render", "1", "--size", "64", "-o", str(tmp_path / "d.png")]) == 2
+    assert "--output: " + str(tmp_path / "d.png") + " is a directory" in _one_error_line(capsys, "render")
+
+
+def test_annotate_and_plot_outputs_that_cannot_be_written_fail_before_any_frame(tmp_path, capsys):
+    # Before, --annotate into a folder named *.mp4 (or into /proc) exited 0 with FFmpeg's noise,
+    # and --plot /proc/p.png failed only after every frame had been decoded.
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "210", "--size", "64", "-o", str(png)]) == 0
+    (tmp_path / "dir.mp4").mkdir()
+    (tmp_path / "dir.png").mkdir()
+    cases = [(["--annotate", str(tmp_path / "dir.mp4")], f"--annotate: {tmp_path / 'dir.mp4'} is a directory"),
+             (["--plot", str(tmp_path / "dir.png")], f"--plot: {tmp_path / 'dir.png'} is a directory")]
+    if Path("/proc/self").is_dir():  # Linux: a folder no file can be created in, even by root
+        cases += [(["--annotate", "/proc/x.mp4"], "--annotate: cannot write /proc/x.mp4"),
+                  (["--annotate", "/proc"], "--annotate: cannot write files in the folder /proc"),
+                  (["--plot", "/proc/p.png"], "--plot: cannot write /proc/p.png")]
+    capsys.readouterr()
+    for extra, fragment in cases:
+        assert main(["tag", "decode", str(png), *extra]) == 2, extra
+        assert fragment in _one_error_line(capsys, "decode"), extra
+    # A probe leaves nothing behind, and a good output is still written.
+    plot, video = tmp_path / "fig.png", tmp_path / "ann.mp4"
+    assert main(["tag", "decode", str(png), "--plot", str(plot), "--annotate", str(video)]) == 0
+    assert plot.stat().st_size > 10_000 and video.stat().st_size > 0
+
+
+def test_print_names_diameter_mm_and_its_bounds(tmp_path, capsys):
+    out = tmp_path / "tiny.svg"
+    for diameter in ("1e-5", "4.9", "1e300", "nan", "inf"):
+        # Before, 1e-5 wrote r="0" for every circle; 1e300 printed a 300-digit card size.
+        assert main(["tag", "print", "3", "--diameter-mm", diameter, "-o", str(out)]) == 2, diameter
+        err = _one_error_line(capsys, "print")
+        assert "--diameter-mm must be in [5, 258] mm" in err and "diameter_mm" not in err, err
+        assert len(err) < 250, err
+    assert not out.exists()
+    assert main(["tag", "print", "3", "--diameter-mm", "200", "-o", str(out)]) == 2
+    err = _one_error_line(capsys, "print")
+    assert "--diameter-mm 200 makes a card too large for --page A4, which takes at most 122.5 mm; use --page A2" \
+        in err and "margin_mm" not in err, err
+    for extra, fragment in ((["999", "--diameter-mm", "50"], "value must be in [0, 256)"),
+                            (["3", "--diameter-mm", "50", "--page", "B7"], "--page must be one of A5, A4"),
+                            (["3", "--diameter-mm", "50", "-o", str(tmp_path / ".svg")], "has no file name"),
+                            (["3", "--diameter-mm", "50", "-o", str(tmp_path / "x.png")], "--output must end in")):
+        argv = ["tag", "print", *extra] + ([] if "-o" in extra else ["-o", str(out)])
+        assert main(argv) == 2, extra
+        err = _one_error_line(capsys, "print")
+        assert fragment in err and "values[0]" not in err, err
+    assert main(["tag", "print", "3", "--diameter-mm", "5", "-o", str(out)]) == 0
+    assert main(["tag", "print", "3", "--diameter-mm", "258", "--page", "a2", "-o", str(out)]) == 0
+
+
+def test_intrinsics_out_of_any_camera_s_range_are_refused_where_parsed(tmp_path):
+    # Before, these passed and pose estimation failed with numpy RuntimeWarnings, blaming the image.
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "210", "--size", "64", "-o", str(png)]) == 0
+    for k, fragment in (("1e308,1e308,320,240", "focal lengths FX and FY must be in (0, 1e+06] pixels"),
+                        ("500,500,1e300,240", "principal point CX and CY must be in [-1e+06, 1e+06] pixels"),
+                        ("500,500,48,-2e6", "principal point CX and CY"),
+                        ("500,nan,48,48", "--intrinsics must be four finite numbers"),
+                        ("500,500,inf,48", "--intrinsics must be four finite numbers")):
+        r = run("tag", "decode", str(png), "--intrinsics", k, "--diameter-m", "0.2")
+        assert r.returncode == 2 and r.stdout == "" and r.stderr.count("\n") == 1, (k, r.stderr)
+        assert r.stderr.startswith("hri-sim tag decode: error: --intrinsics") and fragment in r.stderr, r.stderr
+    r = run("tag", "decode", str(png), "--intrinsics", "1e6,1e6,-1e6,1e6", "--diameter-m", "0.2")
+    assert r.returncode == 0 and r.stderr == "", r.stderr

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from hri_sim.tags import DEFAULT_FAMILY, MIN_RENDER_SIZE, TagFamily, render_tag
+from hri_sim.tags.family import MAX_RENDER_SIDE
 
 F = DEFAULT_FAMILY
 
@@ -86,3 +87,57 @@ def test_families_of_different_sizes_are_not_told_apart():
     assert d.bits == "01111000" and d.value == 120
     (own,) = TagDetector(family=ft6).detect(render_tag(30, 96, family=ft6, margin=24))
     assert own.bits == "011110" and own.value == 30
+
+
+@pytest.mark.parametrize("size, margin", [(10**9, 0), (MAX_RENDER_SIDE - 1, 1), (64, 10**8)])
+def test_render_refuses_an_image_side_over_the_limit(size, margin):
+    # Before, numpy ran out of memory ("array is too big") without naming either parameter.
+    with pytest.raises(ValueError, match=rf"size \+ 2 \* margin, the image's side, must be at most "
+                                         rf"{MAX_RENDER_SIDE} pixels .*size={size}, margin={margin}"):
+        render_tag(1, size, margin=margin)
+
+
+def test_render_in_blocks_of_rows_is_the_render_in_one_piece(monkeypatch):
+    from hri_sim.tags import family
+
+    whole = render_tag(210, 48, margin=12)
+    monkeypatch.setattr(family, "_RENDER_BLOCK_PX", 100)  # a block of one row of 72 px
+    assert np.array_equal(render_tag(210, 48, margin=12), whole)
+
+
+@pytest.mark.parametrize("family", ["ft8", None, 8])
+def test_render_rejects_a_family_that_is_not_a_tag_family(family):
+    with pytest.raises(ValueError, match="family must be a TagFamily, got"):
+        render_tag(1, 32, family=family)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"margin": True}, "margin must be an int >= 0"),
+    ({"margin": -1}, "margin must be an int >= 0"),
+    ({"samples": True}, r"samples must be an int in \[1, 16\]"),
+    ({"samples": 17}, r"samples must be an int in \[1, 16\]"),
+])
+def test_render_rejects_bad_margin_and_samples(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        render_tag(1, 32, **kwargs)
+
+
+@pytest.mark.parametrize("field, value", [
+    ("name", ""), ("name", 3), ("name", "a/b"),
+    ("payload_bits", True), ("payload_bits", 17), ("payload_bits", 8.0),
+    ("rim_inner", "a"), ("rim_inner", float("nan")), ("rim_inner", True),
+    ("grey", "a"), ("grey", 1.0), ("grey", None),
+    ("amplitude_exponent", -0.1), ("amplitude_exponent", float("inf")), ("amplitude_exponent", "1"),
+    ("signs", 5), ("signs", (True,) * 8), ("signs", (1.0,) * 8),
+    ("check_bits", 5), ("check_bits", False), ("check_bits", 0.0),
+    ("surround", -1.0), ("surround", 0), ("surround", float("inf")), ("surround", True),
+])
+def test_family_refuses_a_bad_field_by_its_name(field, value):
+    with pytest.raises(ValueError, match=rf"TagFamily: {field} must be"):
+        TagFamily(**{field: value})
+
+
+def test_family_takes_numpy_integers_and_a_list_of_signs():
+    f = TagFamily(payload_bits=np.int64(8), signs=list(DEFAULT_FAMILY.signs))
+    assert f == DEFAULT_FAMILY and type(f.payload_bits) is int and isinstance(f.signs, tuple)
+    assert hash(f) == hash(DEFAULT_FAMILY)

@@ -10,7 +10,15 @@ import numpy as np
 import pytest
 
 from hri_sim.tags import DEFAULT_FAMILY
-from hri_sim.tags.printing import card_half_side, disc_annuli, page_paths, print_sheet, sheet_layout
+from hri_sim.tags.printing import (
+    MIN_DIAMETER_MM,
+    card_half_side,
+    disc_annuli,
+    max_diameter_mm,
+    page_paths,
+    print_sheet,
+    sheet_layout,
+)
 
 SVG_NS = {"s": "http://www.w3.org/2000/svg"}
 PT_PER_MM = 72.0 / 25.4
@@ -236,3 +244,31 @@ def test_bad_values(tmp_path, values):
 def test_bad_suffix_names_it_and_the_allowed_ones(tmp_path, name):
     with pytest.raises(ValueError, match=r"suffix .* not supported; use one of \.pdf, \.svg"):
         print_sheet([3], tmp_path / name, diameter_mm=20)
+
+
+@pytest.mark.parametrize("diameter", [1e-5, 4.9])
+def test_a_disc_too_small_to_print_is_refused(tmp_path, diameter):
+    # Before, 1e-5 mm wrote r="0" for every circle.
+    with pytest.raises(ValueError, match=r"diameter_mm must be a finite number of millimetres >= 5 "):
+        print_sheet([3], tmp_path / "x.svg", diameter_mm=diameter)
+    assert not (tmp_path / "x.svg").exists()
+    assert print_sheet([3], tmp_path / "x.svg", diameter_mm=MIN_DIAMETER_MM) == 1
+
+
+def test_a_huge_disc_is_refused_in_a_short_message(tmp_path):
+    with pytest.raises(ValueError, match=r"diameter_mm=1e\+300 needs a card 1\.55e\+300 mm square") as err:
+        print_sheet([3], tmp_path / "x.svg", diameter_mm=1e300)
+    assert len(str(err.value)) < 300
+
+
+@pytest.mark.parametrize("page", ["A5", "A4", "A2", "letter"])
+@pytest.mark.parametrize("labels", [None, ["start"]])
+def test_max_diameter_is_the_largest_that_fits_the_page(page, labels):
+    top = max_diameter_mm(page, labels=labels is not None)
+    layout = sheet_layout([3], diameter_mm=top * (1 - 1e-9), page=page, labels=labels)
+    assert layout.pages == 1 and layout.columns == layout.rows == 1
+    with pytest.raises(ValueError, match=f"larger than the printable area of {page}"):
+        sheet_layout([3], diameter_mm=top * (1 + 1e-6), page=page, labels=labels)
+    assert max_diameter_mm(page.lower(), labels=labels is not None) == top
+    with pytest.raises(ValueError, match="page must be one of"):
+        max_diameter_mm("B7")
