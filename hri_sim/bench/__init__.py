@@ -12,6 +12,8 @@
   as the veiling light takes their contrast away.
 * :mod:`hri_sim.bench.truth` (``python -m hri_sim.bench.truth``): the decoder started at each
   disc's true ellipse beside the detector, which splits what finding costs from what reading does.
+* :mod:`hri_sim.bench.degrade` (``python -m hri_sim.bench.degrade``): clean renders through one
+  camera fault at a time, clipping or coarse JPEG, and the wrong bits each leaves.
 * :mod:`hri_sim.bench.sim` (``hri-sim bench sim``): physics, render and water-model times and an
   episode's real-time factor.
 * :mod:`hri_sim.bench.env` (``hri-sim bench env``): the Gymnasium environments' steps per second.

@@ -61,8 +61,11 @@ _HOLE_SCALE_ARRAY = np.array(_HOLE_SCALES)
 _HOLE_SURROUND_RHOS = (1.2, 1.35)
 _HOLE_SURROUND_RHO_ARRAY = np.array(_HOLE_SURROUND_RHOS)
 # Least pixel noise (grey levels) those tests assume: a noise-free render has none, but its 8-bit
-# levels and anti-aliased edges still spread a ring's samples by about this much.
-_NOISE_FLOOR = 0.5
+# levels and anti-aliased edges still spread a ring's samples by about half a level, and a JPEG
+# of it rings around the rim by a level or two (clean 40 px tags through JPEG quality 50 and 70
+# read 0.75 and 0 bits a card with a floor of 0.5, 5.9 and 5.5 with 1.5, none wrong; frames with a
+# sensor's noise are above either floor: `python -m hri_sim.bench.degrade`).
+_NOISE_FLOOR = 1.5
 # How much an outline's ellipse (the moments of its hull) is shrunk, px at the level searched. On
 # the benchmark's clean outlines (seeds 0 and 1, 12-32 px) it was 0.5-0.8 px larger than the disc
 # (median by footprint); this leaves a candidate about 0.3 px too large, as the hull's
@@ -365,6 +368,8 @@ class TagDetector:
         elif image.ndim != 2:
             raise ValueError('Parameter "image" must be (H, W) grey, (H, W, 1), (H, W, 3) RGB or (H, W, 4) '
                              f"RGBA, got shape {image.shape}")
+        if image.dtype.kind == "f" and image.dtype.itemsize in (4, 8) and not image.dtype.isnative:
+            image = image.astype(image.dtype.newbyteorder("="))  # a big-endian float is the same number
         if image.dtype == np.uint8:
             img = image
         elif image.dtype in (np.float32, np.float64):

@@ -256,6 +256,14 @@ def test_bad_images_raise_value_error_naming_the_parameter(image, match):
     assert '"image"' in str(exc.value)
 
 
+def test_a_float_image_of_either_byte_order_reads_the_same_tag():
+    img = render_tag(210, 48, margin=12).astype(np.float64) / 255.0
+    (a,) = TagDetector().detect(img)
+    (b,) = TagDetector().detect(img.astype(">f8"))
+    (c,) = TagDetector().detect(img.astype(">f4"))
+    assert a.value == b.value == c.value == 210 and a.center == b.center
+
+
 def test_grey_rgb_and_rgba_layouts_read_the_same_tag():
     grey = render_tag(37, 64, margin=16)
     rgb = np.repeat(grey[:, :, None], 3, axis=2)

@@ -1,0 +1,118 @@
+"""Clean renders through one camera fault at a time: clipping, then coarse JPEG.
+
+The tags bench's chain (:mod:`hri_sim.bench.photos`) keeps every pixel inside the sensor's range
+and compresses at quality 85. Cameras do worse: an overexposed card clips its whites at 255, a
+low offset clips its black at 0, and a video stream may be compressed far harder. Here a clean
+render (:func:`hri_sim.tags.render_tag`, a surround of half the disc's width on each side) is
+put through exactly one such fault, and the detector reads it. Per footprint and fault, every
+``step``-th payload value is read once: the mean bits vouched (0 where no disc is found at the
+tag), the total of wrong vouched bits and the wrong full values. The truth is the render's value.
+
+* clipping: ``clip(round(render * gain + offset), 0, 255)`` for each ``(gain, offset)`` of
+  :data:`CLIPS`;
+* JPEG: OpenCV's encoder at each quality of :data:`QUALITIES`, decoded again.
+
+Run ``python -m hri_sim.bench.degrade`` (``--step 4`` reads every 4th value, the default).
+"""
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from hri_sim._checks import check_count
+from hri_sim.bench import run_main
+from hri_sim.tags import DEFAULT_FAMILY, TagDetector, render_tag
+
+__all__ = ["CLIPS", "QUALITIES", "DegradeRow", "measure_degrade", "format_degrade_table"]
+
+#: (gain, offset) of the clipping rows: half the whites clipped; black and whites clipped; black
+#: and the darker code levels clipped.
+CLIPS = ((1.6, -40.0), (2.0, -100.0), (1.0, -60.0))
+#: JPEG qualities of the compression rows.
+QUALITIES = (15, 25, 35, 50, 70, 90)
+#: Footprints (disc diameters, px) read by default.
+DEGRADE_FOOTPRINTS = (32, 40, 48, 56, 64)
+
+
+@dataclass(frozen=True)
+class DegradeRow:
+    """One fault at one footprint: ``cards`` renders read, mean bits, wrong bits and values."""
+
+    fault: str
+    footprint: int
+    cards: int
+    bits: float
+    wrong_bits: int
+    wrong_values: int
+
+
+def _clipped(image: np.ndarray, gain: float, offset: float) -> np.ndarray:
+    return np.clip(np.round(image.astype(float) * gain + offset), 0, 255).astype(np.uint8)
+
+
+def _jpeg(image: np.ndarray, quality: int) -> np.ndarray:
+    ok, buf = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise RuntimeError("OpenCV failed to encode a JPEG")
+    return cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
+
+
+def measure_degrade(*, footprints: Sequence[int] = DEGRADE_FOOTPRINTS, step: int = 4) -> list[DegradeRow]:
+    """Read every ``step``-th value at each footprint through each fault of the module docstring."""
+    step = check_count("step", step)
+    fps = [check_count("footprint", int(f), at_least=16) for f in footprints]
+    n = DEFAULT_FAMILY.payload_bits
+    det = TagDetector()
+    faults = [(f"clipped x{g:g} {o:+g}", lambda im, g=g, o=o: _clipped(im, g, o)) for g, o in CLIPS]
+    faults += [(f"JPEG quality {q}", lambda im, q=q: _jpeg(im, q)) for q in QUALITIES]
+    rows = []
+    for name, fault in faults:
+        for fp in fps:
+            values = range(0, 1 << n, step)
+            bits = wrong = wrong_v = 0
+            for v in values:
+                image = fault(render_tag(v, fp, margin=fp // 2))
+                centre = image.shape[1] / 2.0, image.shape[0] / 2.0
+                at_tag = [d for d in det.detect(image)
+                          if np.hypot(d.center[0] - centre[0], d.center[1] - centre[1]) < fp / 4]
+                if not at_tag:
+                    continue
+                d = max(at_tag, key=lambda d: d.radius)
+                truth = format(v, f"0{n}b")
+                bits += len(d.bits)
+                wrong += sum(a != b for a, b in zip(d.bits, truth))
+                wrong_v += int(d.value is not None and d.value != v)
+            rows.append(DegradeRow(name, fp, len(values), bits / len(values), wrong, wrong_v))
+    return rows
+
+
+def format_degrade_table(rows: Sequence[DegradeRow]) -> str:
+    """Markdown: one row per fault, per footprint ``bits (wrong bits / wrong values)``."""
+    fps = sorted({r.footprint for r in rows})
+    faults = list(dict.fromkeys(r.fault for r in rows))
+    cell = {(r.fault, r.footprint): r for r in rows}
+    lines = ["| fault | " + " | ".join(f"{f} px: bits (wrong bits / values)" for f in fps) + " |",
+             "|---|" + "---:|" * len(fps)]
+    for name in faults:
+        lines.append(f"| {name} | " + " | ".join(
+            f"{cell[name, f].bits:.2f} ({cell[name, f].wrong_bits} / {cell[name, f].wrong_values})" for f in fps) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m hri_sim.bench.degrade", description=__doc__.split("\n\n")[0])
+    p.add_argument("--step", type=int, default=4, help="read every STEP-th payload value (default 4)")
+    p.add_argument("--footprints", type=int, nargs="+", default=list(DEGRADE_FOOTPRINTS),
+                   help="disc diameters, px (default 32 40 48 56 64)")
+    args = p.parse_args(argv)
+    return run_main(p, lambda: measure_degrade(footprints=args.footprints, step=args.step),
+                    lambda rows: f"Clean renders through one fault, every {args.step}th value:\n\n"
+                                 f"{format_degrade_table(rows)}")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
