@@ -10,7 +10,10 @@ tag), the total of wrong vouched bits and the wrong full values. The truth is th
 
 * clipping: ``clip(round(render * gain + offset), 0, 255)`` for each ``(gain, offset)`` of
   :data:`CLIPS`;
-* JPEG: OpenCV's encoder at each quality of :data:`QUALITIES`, decoded again.
+* JPEG: OpenCV's encoder at each quality of :data:`QUALITIES`, decoded again; for the three
+  coarsest also with the card in a frame of smooth random texture and the bench's sensor noise,
+  whose blocks show the compression's steps as a small clean render's cannot (the detector's
+  guard against bits the quantisation erased needs them, :mod:`hri_sim.tags.jpeg`).
 
 Run ``python -m hri_sim.bench.degrade`` (``--step 4`` reads every 4th value, the default).
 """
@@ -61,22 +64,37 @@ def _jpeg(image: np.ndarray, quality: int) -> np.ndarray:
     return cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
 
 
+def _in_texture(card: np.ndarray, seed: int, quality: int):
+    """``card`` pasted into a 320x240 frame of smooth random texture with the sensor noise of
+    the tags bench (sigma 3), then JPEG at ``quality``; the frame and the card's centre."""
+    rng = np.random.default_rng([seed, 0xD16])
+    frame = cv2.GaussianBlur(rng.uniform(40.0, 215.0, (240, 320)), (0, 0), 3.0)
+    frame = np.clip(np.round(frame + rng.normal(0.0, 3.0, frame.shape)), 0, 255).astype(np.uint8)
+    y0, x0 = (240 - card.shape[0]) // 2, (320 - card.shape[1]) // 2
+    frame[y0:y0 + card.shape[0], x0:x0 + card.shape[1]] = card
+    return _jpeg(frame, quality), (x0 + card.shape[1] / 2.0, y0 + card.shape[0] / 2.0)
+
+
 def measure_degrade(*, footprints: Sequence[int] = DEGRADE_FOOTPRINTS, step: int = 4) -> list[DegradeRow]:
     """Read every ``step``-th value at each footprint through each fault of the module docstring."""
     step = check_count("step", step)
     fps = [check_count("footprint", int(f), at_least=16) for f in footprints]
     n = DEFAULT_FAMILY.payload_bits
     det = TagDetector()
-    faults = [(f"clipped x{g:g} {o:+g}", lambda im, g=g, o=o: _clipped(im, g, o)) for g, o in CLIPS]
-    faults += [(f"JPEG quality {q}", lambda im, q=q: _jpeg(im, q)) for q in QUALITIES]
+    def alone(im):
+        return im, (im.shape[1] / 2.0, im.shape[0] / 2.0)
+
+    faults = [(f"clipped x{g:g} {o:+g}", lambda im, v, g=g, o=o: alone(_clipped(im, g, o))) for g, o in CLIPS]
+    faults += [(f"JPEG quality {q}", lambda im, v, q=q: alone(_jpeg(im, q))) for q in QUALITIES]
+    faults += [(f"JPEG quality {q}, in a textured frame", lambda im, v, q=q: _in_texture(im, v, q))
+               for q in QUALITIES[:3]]
     rows = []
     for name, fault in faults:
         for fp in fps:
             values = range(0, 1 << n, step)
             bits = wrong = wrong_v = 0
             for v in values:
-                image = fault(render_tag(v, fp, margin=fp // 2))
-                centre = image.shape[1] / 2.0, image.shape[0] / 2.0
+                image, centre = fault(render_tag(v, fp, margin=fp // 2), v)
                 at_tag = [d for d in det.detect(image)
                           if np.hypot(d.center[0] - centre[0], d.center[1] - centre[1]) < fp / 4]
                 if not at_tag:

@@ -169,7 +169,8 @@ class UnderwaterEnv(gym.Env):
         if self._detector is None:
             from hri_sim.tags import TagDetector  # noqa: PLC0415
 
-            self._detector = TagDetector()
+            # The world's camera model never compresses its frames: no JPEG lattice to look for.
+            self._detector = TagDetector(jpeg_guard=False)
         self.senses = RobotSenses(self.world, detector=self._detector)
         self._frame = self.senses.sense()
         self._terminated = False

@@ -188,7 +188,7 @@ def run_episode(scenario: Scenario, *, seed: int | None = None, out_dir: str | P
     writer = None
     try:
         dt = scenario.dt
-        detector = TagDetector()
+        detector = TagDetector(jpeg_guard=False)  # the world's camera never compresses its frames
         tracker = TagTracker(intrinsics=world.camera_intrinsics("robot"),
                              card_diameter=scenario.world.card_diameter)
         interp = Interpreter(timeout=scenario.sentence_timeout)

@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
 from hri_sim._checks import check_number
 from hri_sim.tags import _kernels
+from hri_sim.tags import jpeg
 from hri_sim.tags.decode import (
     _SHARP_RIM_OFFSET,
     Ellipse,
@@ -66,6 +67,10 @@ _HOLE_SURROUND_RHO_ARRAY = np.array(_HOLE_SURROUND_RHOS)
 # read 0.75 and 0 bits a card with a floor of 0.5, 5.9 and 5.5 with 1.5, none wrong; frames with a
 # sensor's noise are above either floor: `python -m hri_sim.bench.degrade`).
 _NOISE_FLOOR = 1.5
+# Least share of a bit's harmonic energy in DCT coefficients the frame's JPEG quantisation keeps
+# for the bit to be vouched (TagDetector._jpeg_kept_bits). Every wrong bit of clean cards through
+# JPEG 15-50 had 0.00-0.07; the last bit of a clean 32 px card at quality 85, read right, 0.52.
+_JPEG_MIN_SHARE = 0.25
 # How much an outline's ellipse (the moments of its hull) is shrunk, px at the level searched. On
 # the benchmark's clean outlines (seeds 0 and 1, 12-32 px) it was 0.5-0.8 px larger than the disc
 # (median by footprint); this leaves a candidate about 0.3 px too large, as the hull's
@@ -204,6 +209,14 @@ class DetectorOptions:
     decode_radius : float
         Discs larger than this are decoded on a coarser pyramid level (every bit is readable well
         below it and the fit costs grow with the area).
+    jpeg_guard : bool
+        Where the frame was JPEG-compressed at quality 60 or coarser (its blocks' DCT
+        coefficients lie on the quantisation's lattice, :mod:`hri_sim.tags.jpeg`), stop a
+        reading at the first bit whose harmonic keeps under a quarter of its energy in
+        coefficients the quantisation leaves: such a harmonic can have been erased outright, and
+        its bit read as 0 however sure the fit. It costs about 0.5 ms in a frame with a read disc
+        (6 ms more where the frame is that coarse); ``False`` for frames known never to be
+        compressed (a simulator's camera).
     """
 
     min_radius: float = 3.5
@@ -228,6 +241,7 @@ class DetectorOptions:
     max_hole_surround: float = 2.0
     full_fit_band: tuple[float, float] | None = (0.5, 1.5)
     full_fit_radius: float = 7.0
+    jpeg_guard: bool = True
 
     def __post_init__(self) -> None:
         def bad(name, value, allowed):
@@ -252,6 +266,8 @@ class DetectorOptions:
             bad("quick_retry_radii", radii, "a tuple of numbers in [0.5, 1.5] (fractions of the radius), or ()")
         check_full_fit_band(self.full_fit_band, owner="TagDetector: ")
         check_full_fit_radius(self.full_fit_radius, owner="TagDetector: ")
+        if not isinstance(self.jpeg_guard, bool):
+            bad("jpeg_guard", self.jpeg_guard, "True or False")
         if not isinstance(self.hole_candidates, bool):
             bad("hole_candidates", self.hole_candidates, "True or False")
         check_number("faint_noise_ratio", self.faint_noise_ratio, inclusive=True, owner="TagDetector: ",
@@ -420,6 +436,8 @@ class TagDetector:
             levels.append(cv2.pyrDown(levels[-1]))
 
         self._call.frame = img8
+        if hasattr(self._call, "jpeg_steps"):
+            del self._call.jpeg_steps
         # Each pyramid level's pixel noise, the full frame's now, a coarser level's when a disc is
         # first fitted there (_level_noise).
         self._call.level_noise = {0: _noise_sigma(img8)}
@@ -472,7 +490,42 @@ class TagDetector:
         e = fit.ellipse.from_level(dl)
         if e.a < (max(o.min_radius, _HOLE_MIN_RADIUS) if by_hole else o.min_radius):
             return None  # the refinement shrank it below what is searched
+        if fit.bits and o.jpeg_guard:
+            kept = self._jpeg_kept_bits(e, fit.sigma * 2 ** dl, fit)
+            if kept < len(fit.bits):
+                fit = replace(fit, bits=fit.bits[:kept], confidence=fit.confidence[:kept])
         return e, fit
+
+    def _jpeg_kept_bits(self, e: Ellipse, sigma: float, fit: FitResult) -> int:
+        """How many of ``fit``'s vouched bits the frame's JPEG compression cannot have erased
+        (:mod:`hri_sim.tags.jpeg`): reading stops at the first bit whose harmonic, as the fit
+        images it (``e`` and ``sigma`` at full resolution), keeps less than
+        :data:`_JPEG_MIN_SHARE` of its energy in DCT coefficients the quantisation leaves. All of
+        them where the frame shows no JPEG quantisation of quality 60 or coarser (the bench's
+        quality 85 and frames never compressed are read as they are)."""
+        frame = self._call.frame
+        if not hasattr(self._call, "jpeg_steps"):  # once per frame, where a disc vouched bits
+            self._call.jpeg_steps = jpeg.quantisation_steps(frame) if jpeg.coarse_compression(frame) else None
+        steps = self._call.jpeg_steps
+        if steps is None:
+            return len(fit.bits)
+        h, w = frame.shape
+        reach = e.a * 1.3 + 2.0
+        x0, y0 = max(int(e.cx - reach) // 8 * 8, 0), max(int(e.cy - reach) // 8 * 8, 0)
+        x1, y1 = min(-(-int(e.cx + reach + 1) // 8) * 8, w // 8 * 8), min(-(-int(e.cy + reach + 1) // 8) * 8, h // 8 * 8)
+        if x1 - x0 < 8 or y1 - y0 < 8:
+            return len(fit.bits)
+        ys, xs = np.mgrid[y0:y1, x0:x1]
+        from hri_sim.tags.decode import _columns  # noqa: PLC0415
+
+        X, _ = _columns(self.family, xs.ravel() + 0.5, ys.ravel() + 0.5, e, sigma)
+        on = 255.0 * fit.contrast / self.family.grey
+        noise = self._call.level_noise[0]
+        for k in range(len(fit.bits)):
+            pattern = (on * X[:, 4 + k]).reshape(y1 - y0, x1 - x0)
+            if jpeg.surviving_share(pattern, x0, y0, steps, noise) < _JPEG_MIN_SHARE:
+                return k
+        return len(fit.bits)
 
     def _screen(self, im: np.ndarray, ell: Ellipse):
         """The quick fit of a candidate, ``(quick fit or None, the ellipse it was made at)``.

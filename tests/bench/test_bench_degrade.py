@@ -6,7 +6,8 @@ from hri_sim.bench.degrade import CLIPS, QUALITIES, format_degrade_table, main, 
 
 def test_rows_score_every_fault_and_clipped_cards_read_right():
     rows = measure_degrade(footprints=(48,), step=32)
-    assert [r.fault for r in rows] == [f"clipped x{g:g} {o:+g}" for g, o in CLIPS] + [f"JPEG quality {q}" for q in QUALITIES]
+    assert [r.fault for r in rows] == ([f"clipped x{g:g} {o:+g}" for g, o in CLIPS] + [f"JPEG quality {q}" for q in QUALITIES]
+                                       + [f"JPEG quality {q}, in a textured frame" for q in QUALITIES[:3]])
     for r in rows:
         assert r.cards == 8 and 0 <= r.bits <= 8 and r.wrong_values <= r.wrong_bits
     # The clipped pixels are left out of the fit: nothing wrong, nearly every bit read.
@@ -14,7 +15,8 @@ def test_rows_score_every_fault_and_clipped_cards_read_right():
         assert r.wrong_bits == 0 and r.bits >= 7.0, r
     table = format_degrade_table(rows)
     assert table.splitlines()[0] == "| fault | 48 px: bits (wrong bits / values) |"
-    assert f"| JPEG quality 90 | {rows[-1].bits:.2f} ({rows[-1].wrong_bits} / {rows[-1].wrong_values}) |" in table
+    last = rows[len(CLIPS) + len(QUALITIES) - 1]
+    assert f"| JPEG quality 90 | {last.bits:.2f} ({last.wrong_bits} / {last.wrong_values}) |" in table
 
 
 def test_bad_arguments_exit_2_naming_them(capsys):

@@ -1,0 +1,189 @@
+"""What a frame's JPEG compression can have erased: its quantisation steps, and a bit's share
+of harmonic energy that survives them.
+
+JPEG quantises the 2-D DCT of every 8x8 block of the frame, coefficient by coefficient, to a
+multiple of a step ``Q[u, v]``; a coefficient under half its step becomes 0. A weak high harmonic
+of a tag can lie under the half step in every coefficient of every block it covers, and then a
+coarse JPEG deletes it outright: the decoder, which takes the rest of JPEG's error as noise, would
+read that bit as 0 with a ratio far above its threshold (clean 32 px cards at quality 25: 7 wrong
+bits in 64). Sensor noise before the compression dithers the quantiser: where its deviation
+reaches half a step, a weak coefficient is rounded up as often as down and survives on average.
+
+:func:`quantisation_steps` estimates ``Q`` from a decoded frame (its blocks aligned to the frame's
+origin, as a camera or file writes them): the DCT of each decoded block lies within rounding of a
+multiple of each step. The steps of the standard (IJG) luminance table scaled by a quality, which
+libjpeg, OpenCV and most cameras use, are fitted to the low frequencies, where the coefficients
+are many; a frame that shows no quantisation, or steps no scaled standard table has, gives None.
+:func:`surviving_share` is, for an image pattern (a bit's harmonic), the share of its DCT energy
+in coefficients at least half a step large or dithered by the noise.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["coarse_compression", "quantisation_steps", "surviving_share", "block_dct", "STANDARD_LUMINANCE"]
+
+#: The standard luminance quantisation table (ITU-T T.81, Annex K, table K.1), quality 50.
+STANDARD_LUMINANCE = np.array([
+    [16, 11, 10, 16, 24, 40, 51, 61], [12, 12, 14, 19, 26, 58, 60, 55], [14, 13, 16, 24, 40, 57, 69, 56],
+    [14, 17, 22, 29, 51, 87, 80, 62], [18, 22, 37, 56, 68, 109, 103, 77], [24, 35, 55, 64, 81, 104, 113, 92],
+    [49, 64, 78, 87, 103, 121, 120, 101], [72, 92, 95, 98, 112, 100, 103, 99]], float)
+
+# The orthonormal 8-point DCT-II, JPEG's own scaling (its DC is 8 times the block's mean).
+_k = np.arange(8)
+_DCT = np.sqrt(np.where(_k == 0, 1.0, 2.0) / 8.0)[:, None] * np.cos((2 * _k[None, :] + 1) * _k[:, None] * math.pi / 16)
+# Frequencies whose steps are estimated (the low ones, where a frame's coefficients are many).
+_PROBE = ((0, 1), (1, 0), (1, 1), (0, 2), (2, 0), (1, 2), (2, 1), (2, 2))
+# Blocks sampled from a frame, at most.
+_MAX_BLOCKS = 1200
+# A step q fits when this share of a frequency's clearly non-zero coefficients lies within
+# _ROUNDING, or _ROUNDING_SHARE of q, of a multiple of q.
+_FIT_SHARE = 0.9
+_ROUNDING = 1.0
+_ROUNDING_SHARE = 0.06
+_MIN_COEFFICIENTS = 20
+_MIN_MULTIPLES = 4
+_SMALL_STEP = 6
+
+
+def _blocks(img: np.ndarray, most: int | None = None) -> np.ndarray:
+    """``(n, 8, 8)`` float blocks of ``img`` (whole blocks from its origin), row by row; with
+    ``most``, at most that many of them evenly spread, of those not clipped when decoded (no
+    pixel at 0 or 255: clipping moves a block's coefficients off their lattice)."""
+    nby, nbx = img.shape[0] // 8, img.shape[1] // 8
+    # The blocks as a view (no copy of the frame); only those taken are copied.
+    rs, cs = img.strides[:2]
+    grid = np.lib.stride_tricks.as_strided(img, (nby, nbx, 8, 8), (8 * rs, 8 * cs, rs, cs), writeable=False)
+    n = nby * nbx
+    take = np.arange(n) if most is None or n <= 4 * most else np.linspace(0, n - 1, 4 * most).astype(int)
+    blocks = grid[take // nbx, take % nbx]
+    if most is not None:  # a spread sample before the clipping test, which costs per block
+        blocks = blocks[(blocks.min(axis=(1, 2)) > 0) & (blocks.max(axis=(1, 2)) < 255)]
+        if len(blocks) > most:
+            blocks = blocks[np.linspace(0, len(blocks) - 1, most).astype(int)]
+    return blocks.astype(np.float64)
+
+
+def block_dct(img: np.ndarray, *, max_blocks: int | None = None) -> np.ndarray:
+    """``(n, 8, 8)`` DCTs of the frame's 8x8 blocks aligned to its origin (level-shifted by 128,
+    as JPEG codes them), at most ``max_blocks`` of them evenly spread."""
+    blocks = _blocks(img)
+    if max_blocks is not None and len(blocks) > max_blocks:
+        blocks = blocks[np.linspace(0, len(blocks) - 1, max_blocks).astype(int)]
+    return _DCT @ (blocks - 128.0) @ _DCT.T
+
+
+def _step_of(c: np.ndarray) -> int | None:
+    """The step (3 to 255) whose multiples the coefficients ``c`` lie on, or None (too few clear
+    coefficients to tell, or none that fits: not quantised coarsely enough to see). A quantised
+    coefficient that is not 0 is at least one step large, so the candidates are the magnitudes
+    of the smallest clear ones."""
+    c = c[np.abs(c) > 1.5]
+    if len(c) < _MIN_COEFFICIENTS:
+        return None
+    # A lattice shows only where the coefficients spread over several of its multiples: a few
+    # repeated values (a noise-free render's symmetric pattern) fit some step by chance.
+    # The decoder's rounding moves a coefficient by about one, and its integer inverse DCT by a
+    # few per cent of a large step (35.2 for a step of 37 at quality 15): the step is within
+    # that of the smallest magnitudes.
+    small = np.partition(np.abs(c), 3)[:4]
+    candidates = np.array(sorted({int(math.floor(x * (1 + _ROUNDING_SHARE))) + k for x in small for k in (-1, 0, 1, 2)}
+                                 - {-1, 0, 1, 2}), float)
+    if not len(candidates):
+        return None
+    # Every candidate at once: each coefficient's distance from the nearest multiple.
+    ratio = c[None, :] / candidates[:, None]
+    r = np.abs(ratio - np.round(ratio)) * candidates[:, None]
+    tol = np.maximum(_ROUNDING, _ROUNDING_SHARE * candidates)
+    shares = (r <= tol[:, None]).mean(axis=1)
+    best, best_key = None, None
+    for i, q in enumerate(candidates.astype(int)):
+        if shares[i] < _FIT_SHARE or (q < _SMALL_STEP and len(np.unique(np.round(ratio[i]))) < _MIN_MULTIPLES):
+            continue
+        # The step that fits most coefficients, then the one they lie nearest to the multiples
+        # of (a step one too large still fits most within the tolerance), then of steps that fit
+        # equally (a step's divisors do) the largest.
+        key = (round(float(shares[i]), 2), -round(float(r[i].mean()), 1), int(q))
+        if best_key is None or key > best_key:
+            best, best_key = int(q), key
+    return best
+
+
+def coarse_compression(img8: np.ndarray, *, min_step: int = 9) -> bool:
+    """A cheap look at the two lowest frequencies of a few hundred of the frame's blocks:
+    whether the frame was JPEG-compressed with a step of at least ``min_step`` there (9 at
+    (0, 1) is quality 60 or coarser in the standard table), the only case in which
+    :func:`quantisation_steps` is worth its cost to the detector."""
+    if img8.ndim != 2 or min(img8.shape) < 16:
+        return False
+    blocks = _blocks(img8, 150)
+    d = _DCT[:2] @ (blocks - 128.0) @ _DCT[:2].T
+    steps = [_step_of(d[:, 0, 1]), _step_of(d[:, 1, 0])]
+    return any(q is not None and q >= min_step for q in steps)
+
+
+def quantisation_steps(img8: np.ndarray) -> np.ndarray | None:
+    """The ``(8, 8)`` luminance steps a grey uint8 frame was JPEG-compressed with, or None.
+
+    The probed low frequencies' steps are those of :data:`STANDARD_LUMINANCE` scaled by one
+    factor (the IJG quality scaling, ``floor((T s + 50) / 100)`` clipped to [1, 255]); the
+    quality whose table matches most of them gives the whole table. None where fewer than three
+    probed steps show, or two of at least 6 (not a JPEG, its blocks not aligned to the frame's
+    origin, a frame too small or flat), where no quality's table matches two thirds of them within a step (a table of
+    another kind), or where every step is at most 2 (quality near 100: nothing to erase).
+    """
+    if img8.ndim != 2 or min(img8.shape) < 16:
+        return None
+    blocks = _blocks(img8, _MAX_BLOCKS)
+    d = _DCT @ (blocks - 128.0) @ _DCT.T
+    found = [(u, v, q) for u, v in _PROBE if (q := _step_of(d[:, u, v])) is not None]
+    # Three steps, or two large ones (a coarse JPEG leaves few coefficients beyond the lowest
+    # frequencies, and a large step shows unmistakably where it shows).
+    if len(found) < 3 and not (len(found) == 2 and min(q for _, _, q in found) >= _SMALL_STEP):
+        return None
+    need = min(3, len(found))
+    # The IJG scale (percent) of every quality, and how well its table matches the probed steps:
+    # most steps exactly, then most within one (an estimate from few coefficients can be a step
+    # off); all but a third of them must match within one.
+    scored = []
+    for quality in range(1, 101):
+        table = _ijg_table(quality)
+        exact = sum(table[u, v] == q for u, v, q in found)
+        near = sum(abs(table[u, v] - q) <= 1 for u, v, q in found)
+        if 3 * near >= 2 * len(found) and near >= need:
+            scored.append(((exact, near), quality))
+    if not scored:
+        return None
+    top = max(k for k, _ in scored)
+    qualities = [q for k, q in scored if k == top]
+    table = _ijg_table(qualities[len(qualities) // 2])  # the middle of the qualities that match as well
+    return None if table.max() <= 2 else table
+
+
+def _ijg_table(quality: int) -> np.ndarray:
+    """The standard luminance table at an IJG ``quality`` (1-100), as libjpeg scales it."""
+    s = 5000.0 / quality if quality < 50 else 200.0 - 2.0 * quality
+    return np.clip(np.floor((STANDARD_LUMINANCE * s + 50) / 100), 1, 255)
+
+
+def surviving_share(pattern: np.ndarray, x0: int, y0: int, steps: np.ndarray, noise: float) -> float:
+    """Share of ``pattern``'s DCT energy that the quantisation ``steps`` cannot have erased.
+
+    ``pattern`` (grey levels) covers the frame's pixels from column ``x0`` and row ``y0``, both
+    multiples of 8, in whole blocks. A coefficient survives where it is at least half its step,
+    or where the frame's pixel ``noise`` (grey levels; the orthonormal DCT keeps white noise's
+    deviation) reaches half the step and dithers it. 1 for a pattern without energy.
+    """
+    if x0 % 8 or y0 % 8 or pattern.shape[0] % 8 or pattern.shape[1] % 8:
+        raise ValueError(f"pattern must cover whole 8x8 blocks from a multiple of 8, got origin ({x0}, {y0}) "
+                         f"and shape {pattern.shape}")
+    d = block_dct(pattern + 128.0)
+    energy = d ** 2
+    total = float(energy.sum())
+    if total <= 0:
+        return 1.0
+    half = steps[None] / 2.0
+    survives = (np.abs(d) >= half) | (noise >= half)
+    return float(energy[survives].sum()) / total
