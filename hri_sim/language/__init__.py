@@ -28,9 +28,9 @@ from hri_sim.language.interpreter import (
 )
 from hri_sim.language.parser import GRAMMAR, MAX_SENTENCE_TOKENS, ParseError, Parser, parse_sentence
 from hri_sim.language.program import (
-    IMPERATIVES, MACRO_IDS, PARAMETERS, REPEAT_RANGE, SCALE_RANGE, Command, ExecuteMacro,
-    GoToDepth, Imperative, Parameter, RecordMacro, Repeat, ScaleParameter, SetParameter,
-    parameter_table_markdown,
+    IMPERATIVES, MACRO_IDS, MAX_PROGRAM_COMMANDS, PARAMETERS, REPEAT_RANGE, SCALE_RANGE, Command,
+    ExecuteMacro, GoToDepth, Imperative, Parameter, RecordMacro, Repeat, ScaleParameter, SetParameter,
+    parameter_table_markdown, program_length,
 )
 from hri_sim.language.tokens import (
     CLASS_BITS, TOKENS, Token, TokenClass, bits_to_identify, class_of_prefix, token_by_name,
@@ -45,7 +45,7 @@ __all__ = [
     # typed commands and parameters
     "IMPERATIVES", "MACRO_IDS", "PARAMETERS", "REPEAT_RANGE", "SCALE_RANGE", "Command",
     "ExecuteMacro", "GoToDepth", "Imperative", "Parameter", "RecordMacro", "Repeat",
-    "ScaleParameter", "SetParameter", "parameter_table_markdown",
+    "ScaleParameter", "SetParameter", "parameter_table_markdown", "MAX_PROGRAM_COMMANDS", "program_length",
     # grammar and parser
     "GRAMMAR", "MAX_SENTENCE_TOKENS", "ParseError", "Parser", "parse_sentence",
     # interpreter

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from types import MappingProxyType
 
 from hri_sim.language.parser import ParseError, Parser
-from hri_sim.language.program import Command, ExecuteMacro, RecordMacro, Repeat
+from hri_sim.language.program import MAX_PROGRAM_COMMANDS, Command, ExecuteMacro, RecordMacro, Repeat, program_length
 from hri_sim.language.tokens import Token, token_by_name
 
 __all__ = ["DEFAULT_TIMEOUT", "Event", "Interpreter", "SentenceAccepted", "SentenceRejected",
@@ -104,16 +104,26 @@ def expand_macros(commands, macros: Mapping[int, tuple]) -> tuple[tuple, dict[in
     Raises
     ------
     ParseError
-        If a macro is executed that has not been recorded.
+        If a macro is executed that has not been recorded, or the program or a recorded macro
+        would run more than :data:`~hri_sim.language.program.MAX_PROGRAM_COMMANDS` commands
+        with its repeats unrolled.
     """
     table = dict(macros)
     program: list[Command] = []
     for command in commands:
         if isinstance(command, RecordMacro):
             table[command.id] = _expand(command.commands, table)
+            _check_length(table[command.id], f"macro {command.id} would hold")
         else:
             program.extend(_expand((command,), table))
+            _check_length(program, "the sentence would run")
     return tuple(program), table
+
+
+def _check_length(commands, what: str) -> None:
+    n = program_length(commands)
+    if n > MAX_PROGRAM_COMMANDS:
+        raise ParseError(f"{what} {n} commands with its repeats unrolled; at most {MAX_PROGRAM_COMMANDS}")
 
 
 def _expand(steps, table: Mapping[int, tuple]) -> tuple:

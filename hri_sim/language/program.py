@@ -16,7 +16,7 @@ __all__ = [
     "IMPERATIVES", "Parameter", "PARAMETERS", "parameter_table_markdown", "SCALE_RANGE",
     "REPEAT_RANGE", "MACRO_IDS",
     "Command", "Imperative", "SetParameter", "ScaleParameter", "GoToDepth", "RecordMacro",
-    "ExecuteMacro", "Repeat",
+    "ExecuteMacro", "Repeat", "MAX_PROGRAM_COMMANDS", "program_length",
 ]
 
 #: Imperative commands (paper §4, class 1); each is also the name of its token.
@@ -236,3 +236,18 @@ class RecordMacro:
 
 #: Any typed command.
 Command = Imperative | SetParameter | ScaleParameter | GoToDepth | RecordMacro | ExecuteMacro | Repeat
+
+
+#: Most commands a program or a recorded macro may run once its repeats are unrolled. A diver's
+#: command takes seconds, so a thousand is past an hour's dive; and without a bound a macro that
+#: repeats another nine times, nested, unrolls to 99**9 commands from a few short sentences.
+MAX_PROGRAM_COMMANDS = 1000
+
+
+def program_length(commands) -> int:
+    """How many commands ``commands`` run with every :class:`Repeat` unrolled (a macro executed
+    inside counts as one step: expand macros first), computed without unrolling them."""
+    n = 0
+    for c in commands:
+        n += c.times * program_length(c.commands) if isinstance(c, Repeat) else 1
+    return n

@@ -223,8 +223,8 @@ def token_for_value(value: int, *, family: TagFamily = DEFAULT_FAMILY) -> Token 
     ValueError
         If ``value`` is not a payload of ``family`` (not an int in ``[0, 2 ** payload_bits)``).
     """
-    value = family.check_value(value)
     _check_family(family)
+    value = family.check_value(value)
     return _value_table(family).get(value)
 
 

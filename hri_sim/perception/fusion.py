@@ -97,7 +97,10 @@ def frame_evidence(bits: str, confidence, n_bits: int, *, max_frame_llr: float =
     >>> frame_evidence("10", (0.9, 0.8), 4).round(3).tolist()
     [2.197, -1.386, 0.0, 0.0]
     """
-    if len(bits) > n_bits or set(bits) - {"0", "1"}:
+    if isinstance(max_frame_llr, bool) or not isinstance(max_frame_llr, (int, float)) or not max_frame_llr > 0 \
+            or not math.isfinite(max_frame_llr):
+        raise ValueError(f"max_frame_llr must be a finite number > 0 (nats), got {max_frame_llr!r}")
+    if not isinstance(bits, str) or len(bits) > n_bits or set(bits) - {"0", "1"}:
         raise ValueError(f"bits must be at most {n_bits} characters of 0/1, got {bits!r}")
     if len(confidence) != len(bits):
         raise ValueError(f"confidence must have one entry per vouched bit ({len(bits)}), got {len(confidence)}")
@@ -125,6 +128,10 @@ class BitFusion:
     """
 
     def __init__(self, n_bits: int, config: FusionConfig = FusionConfig()) -> None:
+        if isinstance(n_bits, bool) or not isinstance(n_bits, (int, np.integer)) or not 1 <= n_bits <= 16:
+            raise ValueError(f"BitFusion: n_bits must be an int in [1, 16] (a family's payload bits), got {n_bits!r}")
+        if not isinstance(config, FusionConfig):
+            raise ValueError(f"BitFusion: config must be a FusionConfig, got {type(config).__name__}")
         self.n_bits = int(n_bits)
         self.config = config
         self.llr = np.zeros(self.n_bits)
@@ -170,6 +177,8 @@ class BitFusion:
         e = np.asarray(evidence, float)
         if e.shape != (self.n_bits,):
             raise ValueError(f"evidence must have shape ({self.n_bits},), got {e.shape}")
+        if not np.isfinite(e).all():
+            raise ValueError(f"evidence must be finite log-likelihood ratios, got {e.tolist()!r}")
         k = self.n_vouched
         fused, new = self.llr[:k], e[:k]
         if np.any((fused * new < 0) & (np.abs(new) >= cfg.contradiction_llr)):

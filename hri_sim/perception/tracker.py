@@ -280,6 +280,22 @@ class _TrackState:
         self.accepted_value = None
 
 
+# A detection's pixel quantities must be numbers (not bools or strings) no larger than this: far
+# beyond any camera, the filter's arithmetic overflows.
+_MAX_PX = 1e6
+_MIN_RADIUS_PX = 0.5
+
+
+def _numbers(values, n: int, limit: float) -> bool:
+    """Whether ``values`` is ``n`` finite real numbers (not bools) of magnitude at most ``limit``."""
+    try:
+        ok = len(values) == n
+    except TypeError:
+        return False
+    return ok and all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+                      and math.isfinite(v) and abs(v) <= limit for v in values)
+
+
 class TagTracker:
     """Tracks tag cards over frames, fuses their bits and accepts held values.
 
@@ -435,10 +451,18 @@ class TagTracker:
         for i, d in enumerate(dets):
             if not isinstance(d, TagDetection):
                 raise ValueError(f"detections[{i}] must be a TagDetection, got {type(d).__name__}")
-            if len(d.center) != 2 or not all(math.isfinite(float(c)) for c in d.center):
-                raise ValueError(f"detections[{i}].center must be two finite pixel coordinates, got {d.center!r}")
-            if not math.isfinite(float(d.radius)) or d.radius <= 0:
-                raise ValueError(f"detections[{i}].radius must be a finite number of pixels > 0, got {d.radius!r}")
+            if not _numbers(d.center, 2, _MAX_PX):
+                raise ValueError(f"detections[{i}].center must be two finite pixel coordinates (|x|, |y| <= "
+                                 f"{_MAX_PX:g}), got {d.center!r}")
+            if not _numbers((d.radius,), 1, _MAX_PX) or not d.radius >= _MIN_RADIUS_PX:
+                raise ValueError(f"detections[{i}].radius must be a number of pixels in [{_MIN_RADIUS_PX:g}, "
+                                 f"{_MAX_PX:g}], got {d.radius!r}")
+            if not _numbers(d.axes, 2, _MAX_PX) or min(d.axes) < 0:
+                raise ValueError(f"detections[{i}].axes must be two finite numbers of pixels >= 0, got {d.axes!r}")
+            if not _numbers((d.angle,), 1, 1e6):
+                raise ValueError(f"detections[{i}].angle must be a finite number of radians, got {d.angle!r}")
+            if not isinstance(d.confidence, (tuple, list)):
+                raise ValueError(f"detections[{i}].confidence must be a tuple of probabilities, got {d.confidence!r}")
             try:
                 evidence.append(frame_evidence(d.bits, d.confidence, n, max_frame_llr=self.config.max_frame_llr))
             except ValueError as err:

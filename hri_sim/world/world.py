@@ -260,8 +260,7 @@ class UnderwaterWorld:
         duration : float
             Seconds, a non-negative integer multiple of the physics timestep.
         """
-        if command is not None:
-            self.data.ctrl[self._thrusters] = self.allocate(command)
+        # Everything is checked before anything changes: a refused call leaves the controls alone.
         dt = self.model.opt.timestep
         if isinstance(duration, bool) or not isinstance(duration, (int, float, np.floating, np.integer)) \
                 or not math.isfinite(duration) or duration < 0:
@@ -270,6 +269,8 @@ class UnderwaterWorld:
         if abs(n * dt - duration) > 1e-6 * max(1.0, duration):
             raise ValueError(f"duration should be an integer multiple of the physics timestep: got "
                              f"{duration!r} and {dt!r}")
+        if command is not None:
+            self.data.ctrl[self._thrusters] = self.allocate(command)
         while n > 0:  # mj_step counts its steps in a C int
             k = min(n, _MAX_STEPS_PER_CALL)
             mujoco.mj_step(self.model, self.data, nstep=k)

@@ -5,6 +5,7 @@ elevation of the card from the robot's camera) with a reading that depends on ra
 the detector and the tracker deliver; the full camera chain is exercised by tests/scenario.
 """
 import math
+import re
 
 import numpy as np
 import pytest
@@ -263,3 +264,24 @@ def test_time_must_not_go_backwards(world):
     ctl.update(1.0, world.robot_state())
     with pytest.raises(ValueError, match="t must not decrease: got 0.5 s after 1 s"):
         ctl.update(0.5, world.robot_state())
+
+
+@pytest.mark.parametrize("t", [float("nan"), float("inf"), "0", None, True])
+def test_every_entry_point_refuses_a_time_that_is_not_one(world, t):
+    ctl = fresh(world)
+    for call in (lambda: ctl.update(t, world.robot_state()), lambda: ctl.enqueue(t, (Imperative("hover"),)),
+                 lambda: ctl.acknowledge(t), lambda: ctl.reject(t)):
+        with pytest.raises(ValueError, match=r"t must be a finite time in seconds, got " + re.escape(repr(t))):
+            call()
+
+
+def test_a_program_too_long_once_unrolled_is_refused_before_it_is_unrolled(world):
+    from hri_sim.language import MAX_PROGRAM_COMMANDS
+
+    ctl = fresh(world)
+    nested = (Imperative("turn_left"),)
+    for _ in range(5):  # 99**5 commands: unrolling would take hours and gigabytes
+        nested = (Repeat(99, nested),)
+    with pytest.raises(ValueError, match=rf"commands would run {99 ** 5} commands .*at most {MAX_PROGRAM_COMMANDS}"):
+        ctl.enqueue(0.0, nested)
+    ctl.enqueue(0.0, (Repeat(10, (Imperative("turn_left"),)),))   # a long but sane program is taken

@@ -4,6 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hri_sim.language import (
+    program_length,
     DEFAULT_TIMEOUT, TOKENS, ExecuteMacro, GoToDepth, Imperative, Interpreter, ParseError,
     RecordMacro, Repeat, ScaleParameter, SentenceAccepted, SentenceRejected, SetParameter, TokenIgnored, expand_macros,
     token_by_name,
@@ -136,6 +137,22 @@ def test_executing_an_unrecorded_macro_rejects():
     [event] = show(it, "start forward and execute macro_5 go")
     assert isinstance(event, SentenceRejected)
     assert event.reason == "macro 5 has not been recorded (recorded: none yet)"
+
+
+def test_macros_that_repeat_macros_are_bounded_once_unrolled():
+    # Each sentence is valid and short, but a macro repeating the last one 99 times, nested,
+    # would unroll to 99**k commands: the sentence that passes the bound is rejected whole.
+    it = Interpreter()
+    [ok] = show(it, "start record macro_1 turn_left repeat 9 9 end go")
+    assert isinstance(ok, SentenceAccepted)
+    [too] = show(it, "start record macro_2 execute macro_1 repeat 9 9 end go", t0=20.0)
+    assert isinstance(too, SentenceRejected)
+    assert too.reason == "macro 2 would hold 9801 commands with its repeats unrolled; at most 1000"
+    [run] = show(it, "start execute macro_1 repeat 9 go", t0=40.0)   # 99 * 9 = 891 commands: taken
+    assert isinstance(run, SentenceAccepted) and program_length(run.commands) == 891
+    [bad] = show(it, "start execute macro_1 repeat 1 1 go", t0=60.0)  # 99 * 11 = 1089: refused
+    assert isinstance(bad, SentenceRejected)
+    assert bad.reason == "the sentence would run 1089 commands with its repeats unrolled; at most 1000"
 
 
 def test_expand_macros_does_not_modify_its_input():

@@ -34,6 +34,20 @@ def test_frame_evidence_rejects_bad_records(bits, conf, match):
         frame_evidence(bits, conf, 8)
 
 
+def test_fusion_parameters_are_checked_where_given():
+    # A negative clip would turn a confident "1" into evidence for "0".
+    for clip in (-1.0, float("nan"), True):
+        with pytest.raises(ValueError, match=r"max_frame_llr must be a finite number > 0"):
+            frame_evidence("1", (0.99,), 4, max_frame_llr=clip)
+    for n in (0, 8.7, True, 17):
+        with pytest.raises(ValueError, match=r"BitFusion: n_bits must be an int in \[1, 16\]"):
+            BitFusion(n)
+    with pytest.raises(ValueError, match="BitFusion: config must be a FusionConfig, got str"):
+        BitFusion(8, config="x")
+    with pytest.raises(ValueError, match="evidence must be finite"):
+        BitFusion(8).add(np.full(8, np.nan))
+
+
 def test_no_single_frame_vouches_but_two_do():
     f = BitFusion(8)
     f.add(ev("1011"))

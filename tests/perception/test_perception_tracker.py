@@ -203,6 +203,14 @@ def test_bad_input_is_a_clear_value_error():
         tracker.update(1.0, [bad_bits])
     with pytest.raises(ValueError, match=r"detections\[0\].radius"):
         tracker.update(1.0, [TagDetection((10.0, 10.0), 0.0, "", (), None)])
+    # Each field a detection's geometry comes from, not only the centre and radius.
+    for kwargs, field in (({"axes": (25.0, float("nan"))}, "axes"), ({"angle": float("inf")}, "angle"),
+                          ({"center": (1e300, 240.0)}, "center"), ({"center": "33"}, "center"),
+                          ({"radius": True}, "radius"), ({"radius": 1e-300}, "radius"),
+                          ({"radius": "25"}, "radius"), ({"confidence": None}, "confidence")):
+        fields = {"center": (10.0, 10.0), "radius": 5.0, "bits": "", "confidence": (), "value": None, **kwargs}
+        with pytest.raises(ValueError, match=rf"detections\[0\]\.{field} must be"):
+            tracker.update(1.0, [TagDetection(**fields)])
     with pytest.raises(ValueError, match="gap_time must be <= coast_time"):
         TrackerConfig(gap_time=2.0, coast_time=1.0)
     with pytest.raises(ValueError, match="TrackerConfig: max_llr must be > bit_threshold"):

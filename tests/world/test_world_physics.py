@@ -162,6 +162,17 @@ def test_bad_commands_are_refused(world, call, fragment):
         call(world)
 
 
+def test_a_refused_step_changes_no_control(world):
+    world.reset()
+    before = world.data.ctrl.copy()
+    with pytest.raises(ValueError, match="integer multiple of the physics timestep"):
+        world.step([0.0, 1.0, 0.0, 0.0], 0.0033)
+    assert np.array_equal(world.data.ctrl, before)
+    with pytest.raises(ValueError, match="duration must be a finite number"):
+        world.step([1.0, 0.0, 0.0, 0.0], float("nan"))
+    assert np.array_equal(world.data.ctrl, before)
+
+
 def test_direct_thruster_control(world):
     world.reset()
     assert world.thruster_names == tuple(f"robot/thruster_{n}" for n in ("fl", "fr", "rl", "rr", "vl", "vr"))
