@@ -55,6 +55,8 @@ def _check_inputs(image: np.ndarray, range_m: np.ndarray) -> tuple[np.ndarray, n
     if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
         raise ValueError(f'Parameter "image" must be an (H, W, 3) uint8 RGB array, got shape '
                          f"{image.shape} dtype {image.dtype}")
+    if image.shape[0] == 0 or image.shape[1] == 0:
+        raise ValueError(f'Parameter "image" must not be empty, got shape {image.shape}')
     if range_m.shape != image.shape[:2]:
         raise ValueError(f'Parameter "range_m" must have shape {image.shape[:2]} (the image\'s H, W), '
                          f"got {range_m.shape}")
@@ -186,9 +188,12 @@ class WaterImageModel:
                  motion_blur_angle_deg: float = 0.0,
                  seed: int | np.random.Generator | None = 0) -> None:
         self.preset = water_preset(water)
-        for name, value in (("noise_sigma", noise_sigma), ("shot_noise", shot_noise),
-                            ("defocus_px", defocus_px), ("motion_blur_px", motion_blur_px)):
+        # The world's own ranges (WorldConfig), so that a model the world would refuse is refused here.
+        for name, value, hi in (("noise_sigma", noise_sigma, 50.0), ("shot_noise", shot_noise, 5.0),
+                                ("defocus_px", defocus_px, 20.0), ("motion_blur_px", motion_blur_px, 50.0)):
             check_number(name, value, inclusive=True, owner="WaterImageModel: ")
+            if value > hi:
+                raise ValueError(f"WaterImageModel: {name} must be in [0, {hi:g}], got {value!r}")
         if not isinstance(motion_blur_angle_deg, (int, float)) or not math.isfinite(motion_blur_angle_deg):
             raise ValueError(f"WaterImageModel: motion_blur_angle_deg must be finite, got {motion_blur_angle_deg!r}")
         self.noise_sigma = float(noise_sigma)

@@ -43,7 +43,10 @@ def texture_from_image(image: np.ndarray) -> np.ndarray:
     image : (N, N) or (N, N, 3) uint8
         The face as seen from the front, row 0 at the top.
     """
-    image = np.asarray(image, np.uint8)
+    if not isinstance(image, np.ndarray) or image.dtype != np.uint8:
+        # A float image cast to uint8 would show 0.7 as 0 and 300 as 44: refused, not converted.
+        raise ValueError(f'Parameter "image" must be a uint8 array, got '
+                         f"{type(image).__name__ if not isinstance(image, np.ndarray) else image.dtype}")
     if image.ndim == 2:
         image = np.repeat(image[:, :, None], 3, axis=2)
     if image.shape != (CARD_TEXTURE_PX, CARD_TEXTURE_PX, 3):

@@ -495,6 +495,7 @@ def card_ahead_config(distance: float, *, value: int | None = 210, water: str = 
     shows ``value`` for the whole episode. Further keyword arguments go to :class:`WorldConfig`.
     """
     distance = _number(distance, "distance", lo=0.3, hi=50.0)
+    depth = _number(depth, "depth", lo=0.5, hi=199.5)  # the world checks it against its seabed
     cx, cy, cz = ROBOT_CAMERA_OFFSET
     offset = (0.45, 0.0, 0.0)
     # The diver faces -x, so the card (offset ahead of the diver) sits at diver_x - 0.45.

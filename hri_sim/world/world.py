@@ -230,8 +230,12 @@ class UnderwaterWorld:
 
     def allocate(self, command) -> np.ndarray:
         """Normalised thruster controls ``(n,)`` for a ``[surge, sway, heave, yaw]`` effort."""
-        c = np.asarray(command, dtype=float)
-        if c.shape != (4,) or not np.all(np.isfinite(c)):
+        try:
+            raw = np.asarray(command)
+            c = raw.astype(float) if raw.dtype.kind in "iuf" else None
+        except (TypeError, ValueError):
+            c = None
+        if c is None or c.shape != (4,) or not np.all(np.isfinite(c)):
             raise ValueError(f"command must be 4 finite numbers [surge, sway, heave, yaw], got {command!r}")
         if np.abs(c).max() > 1.0 + 1e-9:
             raise ValueError(f"command efforts must be in [-1, 1] ([surge, sway, heave, yaw]), got {c.tolist()}")
@@ -293,6 +297,8 @@ class UnderwaterWorld:
 
     def set_light(self, on: bool) -> None:
         """Switch the acknowledgement light (a spotlight ahead and the glowing lamp on top)."""
+        if not isinstance(on, (bool, np.bool_)):
+            raise ValueError(f"on must be True or False, got {on!r}")
         on = bool(on)
         self.model.light_active[self._light] = on
         self.model.geom_matid[self._lamp] = self._lamp_mat[1 if on else 0]
@@ -461,11 +467,17 @@ class UnderwaterWorld:
 
     def project(self, point, camera: str = "robot") -> tuple[np.ndarray, float]:
         """Pixel ``(x, y)`` (pinhole, as :meth:`camera_intrinsics` states) and depth in metres
-        along the view axis of a world point seen by ``camera``."""
+        along the view axis of a world point seen by ``camera``. ValueError for a point that is
+        not 3 finite coordinates or not in front of the camera (no pinhole image there)."""
         fx, fy, cx, cy = self.camera_intrinsics(camera)
         pos, rot = self.camera_pose(camera)
-        c = rot.T @ (np.asarray(point, float) - pos)
+        p = np.asarray(point, float)
+        if p.shape != (3,) or not np.isfinite(p).all():
+            raise ValueError(f"point must be 3 finite coordinates in metres (world frame), got {point!r}")
+        c = rot.T @ (p - pos)
         depth = float(-c[2])
+        if depth <= 0:
+            raise ValueError(f"point {p.tolist()} is not in front of the {camera!r} camera (depth {depth:g} m)")
         return np.array([cx + fx * c[0] / depth, cy - fy * c[1] / depth]), depth
 
     def _rays(self, cid: int) -> np.ndarray:

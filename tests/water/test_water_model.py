@@ -107,6 +107,8 @@ def test_defocus_and_motion_blur_smooth_along_the_streak():
     ({"shot_noise": float("nan")}, "shot_noise"),
     ({"defocus_px": "2"}, "defocus_px"),
     ({"motion_blur_angle_deg": float("inf")}, "motion_blur_angle_deg"),
+    ({"noise_sigma": 1e300}, r"noise_sigma must be in \[0, 50\], got 1e\+300"),
+    ({"motion_blur_px": 80.0}, r"motion_blur_px must be in \[0, 50\]"),
 ])
 def test_bad_options_are_named(kwargs, fragment):
     with pytest.raises(ValueError, match=fragment):
@@ -128,3 +130,5 @@ def test_bad_inputs_are_named():
         m.apply(img, np.full((48, 64), np.nan))
     with pytest.raises(ValueError, match="valid presets"):
         WaterImageModel("clear")
+    with pytest.raises(ValueError, match='"image" must not be empty, got shape \\(0, 0, 3\\)'):
+        m.apply(np.zeros((0, 0, 3), np.uint8), np.zeros((0, 0)))

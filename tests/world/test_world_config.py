@@ -88,3 +88,10 @@ def test_cards_are_sorted_and_active_half_open():
     assert [s.value for s in c.cards] == [1, 2]
     assert c.cards[0].active(0.0) and not c.cards[0].active(5.0) and c.cards[1].active(5.0)
 
+
+
+def test_card_ahead_config_names_a_depth_that_is_not_a_number():
+    from hri_sim.world.config import card_ahead_config
+
+    with pytest.raises(ValueError, match="depth must be a finite number, got '3'"):
+        card_ahead_config(2.0, depth="3")

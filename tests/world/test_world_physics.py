@@ -156,6 +156,13 @@ def test_water_parameters_are_sea_water_and_added_mass_is_in_the_dynamics(world)
     (lambda w: w.step(np.zeros(4), -1.0), "duration"),
     (lambda w: w.set_thrusters(np.ones(3)), "6 finite numbers"),
     (lambda w: w.set_thrusters(np.full(6, 1.5)), "in \\[-1, 1\\]"),
+    (lambda w: w.step([True, False, False, False], 0.1), "4 finite numbers"),
+    (lambda w: w.step("abcd", 0.1), "command must be 4 finite numbers .*got 'abcd'"),
+    (lambda w: w.set_light("off"), "on must be True or False, got 'off'"),
+    (lambda w: w.set_light(np.array([0, 1])), "on must be True or False"),
+    (lambda w: w.show_card_image(np.full((256, 256), 0.7)), 'Parameter "image" must be a uint8 array, got float64'),
+    (lambda w: w.project([float("nan"), 0, 0]), "point must be 3 finite coordinates"),
+    (lambda w: w.project(w.camera_pose("robot")[0]), "not in front of the 'robot' camera"),
 ])
 def test_bad_commands_are_refused(world, call, fragment):
     with pytest.raises(ValueError, match=fragment):
