@@ -125,7 +125,7 @@ class ControllerConfig:
     follow_duration : float
         ``follow_me`` follows the diver for this long, or until the next sentence, s.
     surface_depth : float
-        Depth ``surface`` (and ``goto depth 0``) goes to: the hull just awash, m.
+        Depth ``surface`` (and ``goto depth 0``) goes to: the hull just awash, m, in (0, 2].
     picture_hold : float
         ``take_picture`` holds still for this long after the shot, s.
     command_timeout : float
@@ -168,10 +168,11 @@ class ControllerConfig:
             if f.name == "loops":
                 continue
             object.__setattr__(self, f.name, check_number(f.name, getattr(self, f.name), owner="ControllerConfig: "))
-        for name, hi, why in (("turn_deg", 180.0, "a larger turn is one the other way"),
-                              ("yaw_tolerance_deg", 45.0, "a turn must end near its heading")):
+        for name, hi, unit, why in (("turn_deg", 180.0, "degrees", "a larger turn is one the other way"),
+                                    ("yaw_tolerance_deg", 45.0, "degrees", "a turn must end near its heading"),
+                                    ("surface_depth", 2.0, "m", "the hull just awash")):
             if getattr(self, name) > hi:
-                raise ValueError(f"ControllerConfig: {name} must be in (0, {hi:g}] degrees ({why}), "
+                raise ValueError(f"ControllerConfig: {name} must be in (0, {hi:g}] {unit} ({why}), "
                                  f"got {getattr(self, name):g}")
         if self.safety_distance >= self.station_distance:
             raise ValueError(f"ControllerConfig: safety_distance must be < station_distance="

@@ -37,6 +37,9 @@ ROBOT_CAMERA_OFFSET = (0.34, 0.0, 0.01)
 
 # Limits that keep a card readable and the arm's inverse kinematics meaningful.
 _MAX_TILT_DEG = 80.0
+# Farthest a held card's centre lies from the diver's torso along any axis, m (an arm's reach
+# and a little: the default holds it 0.45 m ahead).
+_MAX_CARD_REACH = 1.2
 # A marker may lie flat (tilt 90: face up, e.g. on the seabed); nobody holds it.
 _MAX_MARKER_TILT_DEG = 90.0
 #: The camera sizes a world allows, pixels (each of width and height).
@@ -100,8 +103,9 @@ class CardShow:
     t_start, t_end : float
         Simulated seconds; ``0 <= t_start < t_end``.
     offset : (3,) float
-        Centre of the card in the diver's frame (x forward, y left, z up), metres. The default
-        holds it at chest height, an arm's length ahead and a little to the diver's right.
+        Centre of the card in the diver's frame (x forward, y left, z up), metres, each within
+        1.2 m (an arm's reach). The default holds it at chest height, an arm's length ahead and a
+        little to the diver's right.
     tilt_deg : float
         Top edge tipped back, away from a viewer the card faces (towards the diver), degrees,
         in [-80, 80].
@@ -140,6 +144,9 @@ class CardShow:
         if self.t_end <= self.t_start:
             raise ValueError(f"{where}.t_end must be > t_start={self.t_start:g}, got {self.t_end:g}")
         _set(self, "offset", _vector(self.offset, f"{where}.offset"))
+        if max(abs(v) for v in self.offset) > _MAX_CARD_REACH:
+            raise ValueError(f"{where}.offset must lie within an arm's reach of the diver, each coordinate in "
+                             f"[-{_MAX_CARD_REACH:g}, {_MAX_CARD_REACH:g}] m, got {self.offset}")
         _set(self, "tilt_deg", _number(self.tilt_deg, f"{where}.tilt_deg", lo=-_MAX_TILT_DEG, hi=_MAX_TILT_DEG))
         _set(self, "turn_deg", _number(self.turn_deg, f"{where}.turn_deg", lo=-_MAX_TILT_DEG, hi=_MAX_TILT_DEG))
         if self.diver_pos is not None:

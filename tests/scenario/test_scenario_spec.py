@@ -205,7 +205,7 @@ def test_a_current_faster_than_a_tidal_stream_is_refused():
     ("turn_deg", 270.0, "turn_deg must be in (0, 180] degrees (a larger turn is one the other way), got 270"),
     ("turn_deg", 1e300, "turn_deg must be in (0, 180] degrees"),
     ("yaw_tolerance_deg", 90.0, "yaw_tolerance_deg must be in (0, 45] degrees"),
-    ("surface_depth", 50.0, "surface_depth: must be less than [world] seabed_depth = 10 m, got 50"),
+    ("surface_depth", 50.0, "surface_depth must be in (0, 2] m (the hull just awash), got 50"),
     ("depth_step", 500.0, "depth_step: must be less than [world] seabed_depth = 10 m, got 500"),
 ])
 def test_controller_settings_a_run_cannot_carry_out_are_refused(key, value, message):
@@ -224,3 +224,9 @@ def test_a_file_that_is_not_utf8_is_named(tmp_path):
     bom = tmp_path / "bom.toml"
     bom.write_bytes(b"\xef\xbb\xbf" + BASE.encode())
     assert load_scenario(bom).duration == 10.0
+
+
+def test_a_card_held_beyond_arms_reach_is_refused():
+    text = BASE.replace("t_end = 2.0", "t_end = 2.0\noffset = [100.0, 0.0, 0.0]")
+    msg = error(text)
+    assert "[[diver.cards]] #1" in msg and "offset must lie within an arm's reach of the diver" in msg, msg
