@@ -30,7 +30,7 @@ from hri_sim._checks import check_count
 from hri_sim.bench import run_main
 from hri_sim.tags import DEFAULT_FAMILY, TagDetector, render_tag
 
-__all__ = ["CLIPS", "QUALITIES", "DegradeRow", "measure_degrade", "format_degrade_table"]
+__all__ = ["CLIPS", "QUALITIES", "DegradeRow", "format_degrade_table", "measure_degrade"]
 
 #: (gain, offset) of the clipping rows: half the whites clipped; black and whites clipped; black
 #: and the darker code levels clipped.

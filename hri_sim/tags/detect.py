@@ -23,12 +23,12 @@ import cv2
 import numpy as np
 
 from hri_sim._checks import check_number
-from hri_sim.tags import _kernels
-from hri_sim.tags import jpeg
+from hri_sim.tags import _kernels, jpeg
 from hri_sim.tags.decode import (
     _SHARP_RIM_OFFSET,
     Ellipse,
     FitResult,
+    _columns,
     check_full_fit_band,
     check_full_fit_radius,
     excursion_z,
@@ -516,8 +516,6 @@ class TagDetector:
         if x1 - x0 < 8 or y1 - y0 < 8:
             return len(fit.bits)
         ys, xs = np.mgrid[y0:y1, x0:x1]
-        from hri_sim.tags.decode import _columns  # noqa: PLC0415
-
         X, _ = _columns(self.family, xs.ravel() + 0.5, ys.ravel() + 0.5, e, sigma)
         on = 255.0 * fit.contrast / self.family.grey
         noise = self._call.level_noise[0]

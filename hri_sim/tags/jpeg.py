@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-__all__ = ["coarse_compression", "quantisation_steps", "surviving_share", "block_dct", "STANDARD_LUMINANCE"]
+__all__ = ["STANDARD_LUMINANCE", "block_dct", "coarse_compression", "quantisation_steps", "surviving_share"]
 
 #: The standard luminance quantisation table (ITU-T T.81, Annex K, table K.1), quality 50.
 STANDARD_LUMINANCE = np.array([
@@ -89,7 +89,7 @@ def _step_of(c: np.ndarray) -> int | None:
     # few per cent of a large step (35.2 for a step of 37 at quality 15): the step is within
     # that of the smallest magnitudes.
     small = np.partition(np.abs(c), 3)[:4]
-    candidates = np.array(sorted({int(math.floor(x * (1 + _ROUNDING_SHARE))) + k for x in small for k in (-1, 0, 1, 2)}
+    candidates = np.array(sorted({math.floor(x * (1 + _ROUNDING_SHARE)) + k for x in small for k in (-1, 0, 1, 2)}
                                  - {-1, 0, 1, 2}), float)
     if not len(candidates):
         return None
