@@ -9,7 +9,7 @@ import numbers
 import os
 from pathlib import Path
 
-__all__ = ["check_number", "check_count", "output_folder", "shipped_file", "read_text_file"]
+__all__ = ["check_number", "check_count", "check_time", "output_folder", "shipped_file", "read_text_file"]
 
 
 def check_number(name: str, value, *, bound: float = 0.0, inclusive: bool = False, owner: str = "",
@@ -23,6 +23,15 @@ def check_number(name: str, value, *, bound: float = 0.0, inclusive: bool = Fals
         raise ValueError(f"{owner}{name} must be a finite number {'>=' if inclusive else '>'} {bound:g}{unit}, "
                          f"got {value!r}")
     return float(value)
+
+
+def check_time(t) -> float:
+    """``t`` as a float if it is a finite real number of seconds (a Python or NumPy one, not a
+    bool); otherwise a ValueError ``"t must be a finite time in seconds, got {t!r}"``. The stages
+    that take a clock (the interpreter, the tracker, the controller) check it alike."""
+    if isinstance(t, bool) or not isinstance(t, numbers.Real) or not math.isfinite(t):
+        raise ValueError(f"t must be a finite time in seconds, got {t!r}")
+    return float(t)
 
 
 def check_count(name: str, value, *, at_least: int = 1, owner: str = "", unit: str = "") -> int:

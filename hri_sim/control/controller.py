@@ -23,7 +23,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from hri_sim._checks import check_number
+from hri_sim._checks import check_number, check_time
 from hri_sim.control.loops import InnerLoops, LoopGains, Setpoint, wrap_angle
 from hri_sim.language.program import (
     MAX_PROGRAM_COMMANDS, PARAMETERS, GoToDepth, Imperative, Repeat, ScaleParameter, SetParameter, program_length,
@@ -417,16 +417,9 @@ class Controller:
         return self._depth_hold
 
     # ------------------------------------------------------------------ language events
-    @staticmethod
-    def _check_time(t) -> float:
-        """``t`` as a float if it is a finite time in seconds (not a bool); ValueError otherwise."""
-        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) or not math.isfinite(t):
-            raise ValueError(f"t must be a finite time in seconds, got {t!r}")
-        return float(t)
-
     def acknowledge(self, t: float) -> None:
         """A token was read at ``t``: one flash."""
-        self._schedule(self._check_time(t), _ACK_FLASH)
+        self._schedule(check_time(t), _ACK_FLASH)
 
     def enqueue(self, t: float, commands) -> None:
         """A sentence was accepted at ``t``: queue its program (two flashes).
@@ -434,7 +427,7 @@ class Controller:
         A program that begins with ``stop`` first aborts the running command and drops the
         queue; any new program ends a running ``follow_me``.
         """
-        t = self._check_time(t)
+        t = check_time(t)
         n = program_length(commands) if isinstance(commands, (tuple, list)) else 0
         if n > MAX_PROGRAM_COMMANDS:  # checked before unrolling: nested repeats grow as a power
             raise ValueError(f"commands would run {n} commands with their repeats unrolled; at most "
@@ -451,7 +444,7 @@ class Controller:
 
     def reject(self, t: float) -> None:
         """A sentence was rejected at ``t``: five quick flashes and, when idle, a head shake."""
-        t = self._check_time(t)
+        t = check_time(t)
         self._schedule(t, _REJECT_FLASHES)
         if not self.busy:
             self._shake_t0 = t
@@ -484,7 +477,7 @@ class Controller:
         sentence_open : bool, keyword-only
             Whether the language stage has an open sentence (the robot then stays where it reads).
         """
-        t = self._check_time(t)
+        t = check_time(t)
         if self._t is not None and t < self._t - 1e-9:
             raise ValueError(f"t must not decrease: got {t:g} s after {self._t:g} s")
         dt = self.dt if self._t is None else max(t - self._t, 0.0)

@@ -19,6 +19,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
+from hri_sim._checks import check_time
 from hri_sim.language.parser import ParseError, Parser
 from hri_sim.language.program import MAX_PROGRAM_COMMANDS, Command, ExecuteMacro, RecordMacro, Repeat, program_length
 from hri_sim.language.tokens import Token, token_by_name
@@ -254,11 +255,10 @@ class Interpreter:
 
     # ------------------------------------------------------------------ helpers
     def _advance(self, t: float) -> None:
-        if isinstance(t, bool) or not isinstance(t, numbers.Real) or not math.isfinite(t):
-            raise ValueError(f"t must be a finite time in seconds, got {t!r}")
+        t = check_time(t)
         if t < self._now:
             raise ValueError(f"t must not decrease: got {t:g} s after {self._now:g} s")
-        self._now = float(t)
+        self._now = t
 
     def _open(self, token: Token, t: float) -> None:
         self._pending = [token]

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-from hri_sim._checks import check_count, check_number
+from hri_sim._checks import check_count, check_number, check_time
 from hri_sim.perception.fusion import BitFusion, FusionConfig, frame_evidence
 from hri_sim.perception.geometry import check_card_diameter, check_intrinsics, range_bearing
 from hri_sim.tags.detection import TagDetection
@@ -434,9 +434,7 @@ class TagTracker:
 
     # ------------------------------------------------------------------ parts
     def _check_time(self, t) -> float:
-        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) or not math.isfinite(t):
-            raise ValueError(f"t must be a finite time in seconds, got {t!r}")
-        t = float(t)
+        t = check_time(t)
         if self._t is not None and t <= self._t:
             raise ValueError(f"t must increase from frame to frame, got {t} after {self._t}")
         return t

@@ -67,6 +67,10 @@ def _check_inputs(image: np.ndarray, range_m: np.ndarray) -> tuple[np.ndarray, n
     return np.ascontiguousarray(image), d
 
 
+#: Largest value of each camera degradation (grey levels, a factor, px, px), the same for the
+#: model and for a world (:class:`hri_sim.world.WorldConfig` takes its ranges from here).
+DEGRADATION_MAX = {"noise_sigma": 50.0, "shot_noise": 5.0, "defocus_px": 20.0, "motion_blur_px": 50.0}
+
 #: Pixels per strip of rows: the frame is processed strip by strip so that a strip's float
 #: buffers stay in the CPU's cache between the dozen passes over it; at 640x480 whole-frame
 #: passes go to main memory and cost about twice as much.
@@ -188,11 +192,10 @@ class WaterImageModel:
                  motion_blur_angle_deg: float = 0.0,
                  seed: int | np.random.Generator | None = 0) -> None:
         self.preset = water_preset(water)
-        # The world's own ranges (WorldConfig), so that a model the world would refuse is refused here.
-        for name, value, hi in (("noise_sigma", noise_sigma, 50.0), ("shot_noise", shot_noise, 5.0),
-                                ("defocus_px", defocus_px, 20.0), ("motion_blur_px", motion_blur_px, 50.0)):
+        for name, value in (("noise_sigma", noise_sigma), ("shot_noise", shot_noise),
+                            ("defocus_px", defocus_px), ("motion_blur_px", motion_blur_px)):
             check_number(name, value, inclusive=True, owner="WaterImageModel: ")
-            if value > hi:
+            if value > (hi := DEGRADATION_MAX[name]):
                 raise ValueError(f"WaterImageModel: {name} must be in [0, {hi:g}], got {value!r}")
         if not isinstance(motion_blur_angle_deg, (int, float)) or not math.isfinite(motion_blur_angle_deg):
             raise ValueError(f"WaterImageModel: motion_blur_angle_deg must be finite, got {motion_blur_angle_deg!r}")

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from hri_sim.tags import DEFAULT_FAMILY
+from hri_sim.water.model import DEGRADATION_MAX
 from hri_sim.water.presets import water_preset
 
 __all__ = ["CAMERA_FOVY_RANGE_DEG", "CAMERA_PX_RANGE", "CARD_DIAMETER_RANGE_M", "CardShow", "RobotState", "TagMarker",
@@ -315,11 +316,7 @@ class WorldConfig:
         _set(self, "robot_pose", _vector(self.robot_pose, f"{w}robot_pose", 4))
         _set(self, "diver_pose", _vector(self.diver_pose, f"{w}diver_pose", 4))
         for name in ("robot_pose", "diver_pose"):
-            z = getattr(self, name)[2]
-            if not -self.seabed_depth + 0.5 <= z <= -0.5:
-                raise ValueError(f"{w}{name} z must be between -seabed_depth + 0.5 = "
-                                 f"{-self.seabed_depth + 0.5:g} and -0.5 m (under water, above the "
-                                 f"seabed), got {z:g}")
+            self._check_swimming_z(getattr(self, name)[2], f"{w}{name}")
         _set(self, "robot_buoyancy", _number(self.robot_buoyancy, f"{w}robot_buoyancy", lo=0.8, hi=1.2))
         _set(self, "diver_kick_hz", _number(self.diver_kick_hz, f"{w}diver_kick_hz", lo=0.0, hi=3.0))
         cards = self.cards
@@ -327,10 +324,8 @@ class WorldConfig:
                 isinstance(c, CardShow) for c in cards):
             raise ValueError(f"{w}cards must be a sequence of CardShow, got {cards!r}")
         for i, c in enumerate(cards, start=1):
-            if c.diver_pos is not None and not -self.seabed_depth + 0.5 <= c.diver_pos[2] <= -0.5:
-                raise ValueError(f"{w}cards #{i}: diver_pos z must be between -seabed_depth + 0.5 = "
-                                 f"{-self.seabed_depth + 0.5:g} and -0.5 m (under water, above the seabed), "
-                                 f"got {c.diver_pos[2]:g}")
+            if c.diver_pos is not None:
+                self._check_swimming_z(c.diver_pos[2], f"{w}cards #{i}: diver_pos")
         cards = tuple(sorted(cards, key=lambda c: c.t_start))
         for a, b in zip(cards, cards[1:]):
             if b.t_start < a.t_end:
@@ -354,14 +349,19 @@ class WorldConfig:
                                                     lo=CAMERA_FOVY_RANGE_DEG[0], hi=CAMERA_FOVY_RANGE_DEG[1]))
         _set(self, "card_diameter", _number(self.card_diameter, f"{w}card_diameter",
                                                   lo=CARD_DIAMETER_RANGE_M[0], hi=CARD_DIAMETER_RANGE_M[1]))
-        _set(self, "noise_sigma", _number(self.noise_sigma, f"{w}noise_sigma", lo=0.0, hi=50.0))
-        _set(self, "shot_noise", _number(self.shot_noise, f"{w}shot_noise", lo=0.0, hi=5.0))
-        _set(self, "defocus_px", _number(self.defocus_px, f"{w}defocus_px", lo=0.0, hi=20.0))
-        _set(self, "motion_blur_px", _number(self.motion_blur_px, f"{w}motion_blur_px", lo=0.0, hi=50.0))
+        for name, hi in DEGRADATION_MAX.items():
+            _set(self, name, _number(getattr(self, name), f"{w}{name}", lo=0.0, hi=hi))
         _set(self, "shadows", _boolean(self.shadows, f"{w}shadows"))
         _set(self, "reflections", _boolean(self.reflections, f"{w}reflections"))
 
     # ------------------------------------------------------------------ scenario files
+    def _check_swimming_z(self, z: float, name: str) -> None:
+        """Raise ValueError unless a swimmer's height ``z`` (the robot's, the diver's) is under
+        water and above the seabed, half a metre clear of each."""
+        if not -self.seabed_depth + 0.5 <= z <= -0.5:
+            raise ValueError(f"{name} z must be between -seabed_depth + 0.5 = {-self.seabed_depth + 0.5:g} and "
+                             f"-0.5 m (under water, above the seabed), got {z:g}")
+
     @classmethod
     def from_dict(cls, d: dict, *, source: str) -> "WorldConfig":
         """Build a config from the ``[world]``, ``[robot]``, ``[diver]`` tables of a scenario.
