@@ -9,7 +9,33 @@ import numbers
 import os
 from pathlib import Path
 
-__all__ = ["check_number", "check_count", "check_time", "output_folder", "shipped_file", "read_text_file"]
+import numpy as np
+
+__all__ = ["check_number", "check_count", "check_time", "is_finite_real", "shown", "output_folder", "shipped_file",
+           "read_text_file"]
+
+# Integers longer than this are named by their length in messages (a file can hold thousands of digits).
+_SHOWN_DIGITS = 24
+
+
+def shown(value) -> str:
+    """``repr(value)`` for an error message, but an integer of more than a few dozen digits as
+    ``"an integer of N digits"``."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10 ** _SHOWN_DIGITS:
+        return f"an integer of {len(str(abs(value))) if abs(value) < 10 ** 4000 else 'over 4000'} digits"
+    return repr(value)
+
+
+def is_finite_real(value) -> bool:
+    """Whether ``value`` is a real number (Python or NumPy; booleans are not numbers here) that
+    a float holds finitely: not NaN, not infinite, and no integer beyond a float's range (a TOML
+    file can hold one; ``math.isfinite`` raises OverflowError on it)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def check_number(name: str, value, *, bound: float = 0.0, inclusive: bool = False, owner: str = "",
@@ -17,11 +43,10 @@ def check_number(name: str, value, *, bound: float = 0.0, inclusive: bool = Fals
     """``value`` as a float if it is a finite real number above ``bound`` (or at it, with
     ``inclusive``); otherwise a ValueError ``"{owner}{name} must be a finite number > {bound}{unit},
     got {value!r}"``. Booleans are not numbers here."""
-    ok = (not isinstance(value, bool) and isinstance(value, (int, float)) and math.isfinite(value)
-          and (value >= bound if inclusive else value > bound))
+    ok = is_finite_real(value) and (value >= bound if inclusive else value > bound)
     if not ok:
         raise ValueError(f"{owner}{name} must be a finite number {'>=' if inclusive else '>'} {bound:g}{unit}, "
-                         f"got {value!r}")
+                         f"got {shown(value)}")
     return float(value)
 
 
@@ -29,8 +54,8 @@ def check_time(t) -> float:
     """``t`` as a float if it is a finite real number of seconds (a Python or NumPy one, not a
     bool); otherwise a ValueError ``"t must be a finite time in seconds, got {t!r}"``. The stages
     that take a clock (the interpreter, the tracker, the controller) check it alike."""
-    if isinstance(t, bool) or not isinstance(t, numbers.Real) or not math.isfinite(t):
-        raise ValueError(f"t must be a finite time in seconds, got {t!r}")
+    if not is_finite_real(t):
+        raise ValueError(f"t must be a finite time in seconds, got {shown(t)}")
     return float(t)
 
 

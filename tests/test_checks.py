@@ -5,7 +5,7 @@ import re
 import numpy as np
 import pytest
 
-from hri_sim._checks import check_count, check_number
+from hri_sim._checks import check_count, check_number, check_time, is_finite_real, shown
 from hri_sim.bench.bound import reading_bound
 from hri_sim.bench.tags import iter_bench_frames, make_free_frames
 from hri_sim.envs.policies import load_policy
@@ -22,6 +22,20 @@ def test_check_number_bounds_and_message():
         assert str(err.value) == f"Loops: gain must be a finite number > 0 (1/s), got {bad!r}"
     with pytest.raises(ValueError, match=r"^gain must be a finite number >= 0, got -0.5$"):
         check_number("gain", -0.5, inclusive=True)
+
+
+def test_integers_beyond_a_floats_range_are_not_finite_numbers():
+    # math.isfinite raises OverflowError on them; every check refuses them by name instead.
+    huge = 10 ** 400
+    assert not is_finite_real(huge) and not is_finite_real(-huge)
+    assert is_finite_real(10 ** 300) and is_finite_real(np.int64(3)) and is_finite_real(np.float32(0.5))
+    assert not any(is_finite_real(v) for v in (True, np.True_, math.nan, -math.inf, "1", None, 1j))
+    with pytest.raises(ValueError, match=r"^gain must be a finite number > 0, got an integer of 401 digits$"):
+        check_number("gain", huge)
+    with pytest.raises(ValueError, match=r"^t must be a finite time in seconds"):
+        check_time(huge)
+    assert shown(10 ** 23) == repr(10 ** 23) and shown(-(10 ** 30)) == "an integer of 31 digits"
+    assert shown(10 ** 5000) == "an integer of over 4000 digits" and shown(2.5) == "2.5"
 
 
 def test_check_count_bounds_and_message():

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from hri_sim._checks import is_finite_real
 from hri_sim.envs.sensing import SensedFrame, feature_bounds
 from hri_sim.world.config import CAMERA_FOVY_RANGE_DEG, CAMERA_PX_RANGE
 
@@ -65,8 +66,7 @@ def _check_size(camera_size) -> tuple[int, int]:
 
 
 def _check_positive(name: str, value, *, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(float(value)) or value < 0 or (value == 0 and not allow_zero):
+    if not is_finite_real(value) or value < 0 or (value == 0 and not allow_zero):
         raise ValueError(f"{name} must be a finite number {'>=' if allow_zero else '>'} 0, got {value!r}")
     return float(value)
 

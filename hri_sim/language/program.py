@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass
 from types import MappingProxyType
 
+from hri_sim._checks import is_finite_real
+
 __all__ = [
     "IMPERATIVES", "Parameter", "PARAMETERS", "parameter_table_markdown", "SCALE_RANGE",
     "REPEAT_RANGE", "MACRO_IDS",
@@ -107,7 +109,7 @@ def parameter_table_markdown() -> str:
 
 
 def _check_number(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not is_finite_real(value):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
     return float(value)
 

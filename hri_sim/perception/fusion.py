@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hri_sim._checks import check_number
+from hri_sim._checks import check_number, is_finite_real
 
 __all__ = ["FusionConfig", "BitFusion", "frame_evidence"]
 
@@ -97,8 +97,7 @@ def frame_evidence(bits: str, confidence, n_bits: int, *, max_frame_llr: float =
     >>> frame_evidence("10", (0.9, 0.8), 4).round(3).tolist()
     [2.197, -1.386, 0.0, 0.0]
     """
-    if isinstance(max_frame_llr, bool) or not isinstance(max_frame_llr, (int, float)) or not max_frame_llr > 0 \
-            or not math.isfinite(max_frame_llr):
+    if not is_finite_real(max_frame_llr) or not max_frame_llr > 0:
         raise ValueError(f"max_frame_llr must be a finite number > 0 (nats), got {max_frame_llr!r}")
     if not isinstance(bits, str) or len(bits) > n_bits or set(bits) - {"0", "1"}:
         raise ValueError(f"bits must be at most {n_bits} characters of 0/1, got {bits!r}")

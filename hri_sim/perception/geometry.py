@@ -16,6 +16,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hri_sim._checks import is_finite_real
+
 __all__ = ["MAX_INTRINSIC_PX", "MIN_FOCAL_PX", "MIN_RADIUS_PX", "RangeBearing", "range_bearing", "intrinsics_from_fovy",
            "check_intrinsics"]
 
@@ -92,8 +94,7 @@ def check_card_diameter(card_diameter) -> float:
     ValueError
         Naming ``card_diameter`` and what is allowed.
     """
-    if isinstance(card_diameter, bool) or not isinstance(card_diameter, (int, float, np.floating, np.integer)) \
-            or not math.isfinite(card_diameter) or card_diameter <= 0:
+    if not is_finite_real(card_diameter) or card_diameter <= 0:
         raise ValueError(f"card_diameter must be a finite length in metres > 0, got {card_diameter!r}")
     return float(card_diameter)
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hri_sim._checks import is_finite_real
 from hri_sim.perception.geometry import MAX_INTRINSIC_PX, MIN_RADIUS_PX, check_card_diameter, check_intrinsics
 
 __all__ = ["PoseEstimate", "TagPose", "estimate_pose", "outline_conic"]
@@ -204,8 +205,7 @@ def estimate_pose(detection, intrinsics, *, card_diameter: float = 0.20,
     """
     fx, fy, cx, cy = check_intrinsics(intrinsics)
     check_card_diameter(card_diameter)
-    if isinstance(margin_px, bool) or not isinstance(margin_px, (int, float, np.floating)) \
-            or not math.isfinite(margin_px) or margin_px < 0:
+    if not is_finite_real(margin_px) or margin_px < 0:
         raise ValueError(f"margin_px must be a finite number of pixels >= 0, got {margin_px!r}")
     try:
         center = tuple(float(v) for v in detection.center)

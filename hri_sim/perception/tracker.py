@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-from hri_sim._checks import check_count, check_number, check_time
+from hri_sim._checks import check_count, check_number, check_time, is_finite_real
 from hri_sim.perception.fusion import BitFusion, FusionConfig, frame_evidence
 from hri_sim.perception.geometry import (
     MAX_INTRINSIC_PX,
@@ -297,8 +297,7 @@ def _numbers(values, n: int, limit: float) -> bool:
         ok = len(values) == n
     except TypeError:
         return False
-    return ok and all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
-                      and math.isfinite(v) and abs(v) <= limit for v in values)
+    return ok and all(is_finite_real(v) and abs(v) <= limit for v in values)
 
 
 class TagTracker:

@@ -16,7 +16,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hri_sim._checks import read_text_file, shipped_file
+from hri_sim._checks import is_finite_real, read_text_file, shipped_file, shown
 from hri_sim.control import ControllerConfig
 from hri_sim.language import IMPERATIVES, PARAMETERS, TOKENS, token_by_name, value_of
 from hri_sim.world.config import WorldConfig
@@ -203,8 +203,8 @@ _ARRAY_TABLES = ("diver.cards", "diver.sentences", "world.markers")
 # ------------------------------------------------------------------------------ validators
 def _num(src: _Source, table: str, key: str, v, *, lo: float | None = None, hi: float | None = None,
          positive: bool = False, instance: int = 1) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise src.error(table, key, f"must be a finite number, got {v!r}", instance=instance)
+    if not is_finite_real(v):
+        raise src.error(table, key, f"must be a finite number, got {shown(v)}", instance=instance)
     if positive and v <= 0:
         raise src.error(table, key, f"must be > 0, got {v!r}", instance=instance)
     if lo is not None and v < lo or hi is not None and v > hi:
@@ -228,7 +228,12 @@ def _with_token_value(src, table: str, entry: dict, instance: int) -> dict:
     if "token" in entry:
         name = _token_name(src, table, "token", entry["token"], instance=instance)
         value = value_of(name)
-        if "value" in entry and entry["value"] != value:
+        given = entry.get("value")
+        if "value" in entry and (isinstance(given, bool) or not isinstance(given, int)):
+            # As a card's value alone must be (8.0 is not the int 8 there either).
+            raise src.error(table, "value", f"must be an int, got {given!r}; or give token {name!r} alone",
+                            instance=instance)
+        if "value" in entry and given != value:
             raise src.error(table, "value", f"{entry['value']!r} contradicts token {name!r} "
                             f"(value {value}); give one of them", instance=instance)
         entry["value"] = value

@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hri_sim._checks import check_number
+from hri_sim._checks import check_number, is_finite_real
 from hri_sim.tags import _kernels
 from hri_sim.tags.family import TagFamily
 
@@ -413,7 +413,7 @@ def check_full_fit_band(band, *, owner: str = "") -> None:
     if band is None:
         return
     if not (isinstance(band, tuple) and len(band) == 2
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in band)
+            and all(is_finite_real(v) for v in band)
             and 0 <= band[0] <= band[1]):
         raise ValueError(f"{owner}full_fit_band must be None or a tuple (low, high) of finite numbers with "
                          f"0 <= low <= high (multiples of the likelihood ratio a bit needs), got {band!r}")

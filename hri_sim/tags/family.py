@@ -12,12 +12,13 @@ Everything the decoder needs to know about the pattern lives in :class:`TagFamil
 """
 from __future__ import annotations
 
-import math
 import numbers
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+
+from hri_sim._checks import is_finite_real
 
 __all__ = ["DEFAULT_FAMILY", "MAX_RENDER_SIDE", "MIN_RENDER_SIZE", "TagFamily", "render_tag"]
 
@@ -36,7 +37,7 @@ _RENDER_BLOCK_PX = 1 << 20
 
 def _is_real(x) -> bool:
     """Whether ``x`` is a finite real number (booleans are not numbers here)."""
-    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_)) and math.isfinite(x)
+    return is_finite_real(x)
 
 
 def _is_int(x) -> bool:

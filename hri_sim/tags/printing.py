@@ -33,6 +33,7 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
+from hri_sim._checks import is_finite_real
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 
 __all__ = [
@@ -211,8 +212,7 @@ def _check_inputs(values, diameter_mm, family, labels, page, margin_mm):
             checked.append(family.check_value(v))
         except ValueError as exc:
             raise ValueError(f"values[{i}]: {exc}") from None
-    if isinstance(diameter_mm, bool) or not isinstance(diameter_mm, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(diameter_mm) or diameter_mm < MIN_DIAMETER_MM:
+    if not is_finite_real(diameter_mm) or diameter_mm < MIN_DIAMETER_MM:
         raise ValueError(f"diameter_mm must be a finite number of millimetres >= {MIN_DIAMETER_MM:g} (smaller, "
                          f"a tag cannot be printed and read), got {diameter_mm!r}")
     if labels is not None:

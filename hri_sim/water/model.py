@@ -30,7 +30,7 @@ from statistics import NormalDist
 import cv2
 import numpy as np
 
-from hri_sim._checks import check_count, check_number
+from hri_sim._checks import check_count, check_number, is_finite_real
 from hri_sim.water.presets import WaterPreset, water_preset
 
 __all__ = ["WaterImageModel", "form_image"]
@@ -197,7 +197,7 @@ class WaterImageModel:
             check_number(name, value, inclusive=True, owner="WaterImageModel: ")
             if value > (hi := DEGRADATION_MAX[name]):
                 raise ValueError(f"WaterImageModel: {name} must be in [0, {hi:g}], got {value!r}")
-        if not isinstance(motion_blur_angle_deg, (int, float)) or not math.isfinite(motion_blur_angle_deg):
+        if not is_finite_real(motion_blur_angle_deg):
             raise ValueError(f"WaterImageModel: motion_blur_angle_deg must be finite, got {motion_blur_angle_deg!r}")
         self.noise_sigma = float(noise_sigma)
         self.shot_noise = float(shot_noise)

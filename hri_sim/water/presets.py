@@ -7,13 +7,12 @@ valid ones.
 """
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from hri_sim._checks import read_text_file
+from hri_sim._checks import is_finite_real, read_text_file
 
 __all__ = ["WaterPreset", "WATER_TYPES", "load_presets", "water_preset", "PRESETS_PATH"]
 
@@ -54,8 +53,7 @@ class WaterPreset:
 def _triple(value, where: str, *, upper: float | None = None, positive: bool = False
             ) -> tuple[float, float, float]:
     ok = isinstance(value, list) and len(value) == 3 and all(
-        isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-        and (x > 0 if positive else x >= 0) and (upper is None or x <= upper) for x in value)
+        is_finite_real(x) and (x > 0 if positive else x >= 0) and (upper is None or x <= upper) for x in value)
     if not ok:
         bound = f"[0, {upper:g}]" if upper is not None else ("> 0" if positive else ">= 0")
         raise ValueError(f"{where} must be a list of 3 finite numbers {bound} (R, G, B), got {value!r}")

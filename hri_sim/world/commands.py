@@ -9,11 +9,10 @@ file ``hri-sim run`` accepts renders; :func:`load_world_config` reads a file's w
 from __future__ import annotations
 
 import argparse
-import math
 import tomllib
 from pathlib import Path
 
-from hri_sim._checks import read_text_file
+from hri_sim._checks import is_finite_real, read_text_file
 from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register", "load_world_config", "render_scenario"]
@@ -78,7 +77,7 @@ def render_scenario(path: str | Path, *, time: float = 0.0, camera: str = "robot
 
     from hri_sim.world.world import UnderwaterWorld  # noqa: PLC0415
 
-    if not math.isfinite(time) or time < 0:
+    if not is_finite_real(time) or time < 0:
         raise ValueError(f"--time must be a finite number of seconds >= 0, got {time!r}")
     config, duration = _scenario_world(path)
     if duration is not None and time > duration:

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from hri_sim._checks import is_finite_real, shown
 from hri_sim.tags import DEFAULT_FAMILY
 from hri_sim.water.model import DEGRADATION_MAX
 from hri_sim.water.presets import water_preset
@@ -60,9 +61,8 @@ SEABED_HALF_EXTENT = 400.0
 # ---------------------------------------------------------------------------------- validators
 def _number(value, where: str, *, lo: float | None = None, hi: float | None = None,
             lo_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(float(value)):
-        raise ValueError(f"{where} must be a finite number, got {value!r}")
+    if not is_finite_real(value):
+        raise ValueError(f"{where} must be a finite number, got {shown(value)}")
     v = float(value)
     if (lo is not None and (v < lo or (lo_open and v == lo))) or (hi is not None and v > hi):
         # The whole allowed range, whichever end was crossed.

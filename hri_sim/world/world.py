@@ -18,6 +18,7 @@ import dataclasses
 import math
 import warnings
 
+from hri_sim._checks import is_finite_real
 from hri_sim.world.gl import import_mujoco
 
 import_mujoco()  # chooses the GL backend before mujoco loads it
@@ -284,8 +285,7 @@ class UnderwaterWorld:
         """
         # Everything is checked before anything changes: a refused call leaves the controls alone.
         dt = self.model.opt.timestep
-        if isinstance(duration, bool) or not isinstance(duration, (int, float, np.floating, np.integer)) \
-                or not math.isfinite(duration) or duration < 0:
+        if not is_finite_real(duration) or duration < 0:
             raise ValueError(f"duration must be a finite number of seconds >= 0, got {duration!r}")
         n = round(duration / dt)
         if abs(n * dt - duration) > 1e-6 * max(1.0, duration):

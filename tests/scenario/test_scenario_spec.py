@@ -230,3 +230,22 @@ def test_a_card_held_beyond_arms_reach_is_refused():
     text = BASE.replace("t_end = 2.0", "t_end = 2.0\noffset = [100.0, 0.0, 0.0]")
     msg = error(text)
     assert "[[diver.cards]] #1" in msg and "offset must lie within an arm's reach of the diver" in msg, msg
+
+
+@pytest.mark.parametrize("given", ["8.0", "true", '"8"'])
+def test_a_value_beside_a_token_must_be_an_int_as_it_must_alone(given):
+    text = BASE.replace('token = "start"', f'token = "start"\nvalue = {given}')
+    msg = error(text)
+    assert msg.startswith(f"envs/x.toml:{line_of(text, 'value =')}: [[diver.cards]] #1 value: must be an int, got "), msg
+
+
+@pytest.mark.parametrize("old, new, key", [
+    ("duration = 10", "duration = 1" + "0" * 400, "[scenario] duration"),
+    ('water = "I"', 'water = "I"\ntimestep = 1' + "0" * 400, "[world] timestep"),
+    ("t_end = 2.0", "t_end = 1" + "0" * 400, "[[diver.cards]] #1: t_end"),
+])
+def test_an_integer_beyond_a_floats_range_is_refused_by_name(old, new, key):
+    # math.isfinite raises OverflowError on such an int; the file's reader names it instead.
+    text = BASE.replace(old, new)
+    msg = error(text)
+    assert key in msg and "must be a finite number, got an integer of 401 digits" in msg, msg
