@@ -10,8 +10,6 @@ its own renderer in its own thread.
 """
 from __future__ import annotations
 
-import math
-import numbers
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -52,12 +50,13 @@ class Score:
 
 
 def _check_size(camera_size) -> tuple[int, int]:
-    try:
-        w, h = (int(v) for v in camera_size)
-        ok = all(isinstance(v, (numbers.Real, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
-                 and float(v) == int(v) for v in camera_size)
-    except (TypeError, ValueError):
-        ok = False
+    ok = False
+    if isinstance(camera_size, (tuple, list, np.ndarray)):  # not a dict or a set, whose keys would be taken
+        try:
+            w, h = (int(v) for v in camera_size)
+            ok = all(is_finite_real(v) and float(v) == int(v) for v in camera_size)
+        except (TypeError, ValueError, OverflowError):
+            ok = False
     lo, hi = CAMERA_PX_RANGE  # the world's own range, so a scenario's camera is always one the env takes
     if not ok or not (lo <= w <= hi and lo <= h <= hi):
         raise ValueError(f"camera_size must be (width, height) in pixels, each an integer in [{lo}, {hi}], "
@@ -74,8 +73,7 @@ def _check_positive(name: str, value, *, allow_zero: bool = False) -> float:
 def _check_between(name: str, value, lo: float, hi: float, unit: str) -> float:
     """A finite number in ``[lo, hi]`` (the range the world accepts, so a bad value fails when the
     env is made, not at its first reset)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(float(value)) or not lo <= value <= hi:
+    if not is_finite_real(value) or not lo <= value <= hi:
         raise ValueError(f"{name} must be a finite number in [{lo:g}, {hi:g}] {unit}, got {value!r}")
     return float(value)
 
@@ -110,7 +108,9 @@ class UnderwaterEnv(gym.Env):
         self.control_period = _check_positive("control_period", control_period)
         self.obs_mode = obs_mode
         self.render_mode = render_mode
-        self.metadata = dict(self.metadata, render_fps=round(1.0 / self.control_period))
+        # The steps' own rate, unrounded: a 2 s period is 0.5 fps, and rounding it gave 0 (refused
+        # by RecordVideo and check_env).
+        self.metadata = dict(self.metadata, render_fps=1.0 / self.control_period)
         self.features = tuple(features)
         low, high = feature_bounds(self.features)
         feature_space = spaces.Box(low, high, dtype=np.float32)
@@ -189,8 +189,11 @@ class UnderwaterEnv(gym.Env):
             # final reward terms, so it is refused instead.
             raise RuntimeError("the episode has terminated; call reset() before step()")
         try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):  # not numbers at all ("go", None, a ragged list)
+            a = np.asarray(action)
+            # Real numbers only: NumPy would parse strings, drop an imaginary part and take
+            # booleans as 0 and 1.
+            a = a.astype(np.float64) if a.dtype.kind in "iuf" else None
+        except (TypeError, ValueError):  # a ragged list
             a = None
         if a is None or a.shape != (4,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be 4 finite numbers [surge, sway, heave, yaw], got {action!r}")

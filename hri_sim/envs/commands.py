@@ -83,18 +83,22 @@ def _train(args) -> int:
     from pathlib import Path  # noqa: PLC0415
 
     import hri_sim  # noqa: F401, PLC0415  (registers the ids)
-    from hri_sim._checks import output_folder  # noqa: PLC0415
+    from hri_sim._checks import is_finite_real, output_folder  # noqa: PLC0415
     from hri_sim.envs.policies import policies_dir, policy_slug  # noqa: PLC0415
     from hri_sim.envs.train import CemConfig, baselines, compare, save_artifacts, train_cem  # noqa: PLC0415
 
     _check_env_id(args.env_id)
+    if not is_finite_real(args.init_std) or args.init_std <= 0:  # named as the option, not the config field
+        raise ValueError(f"--init-std must be a finite number > 0, got {args.init_std!r}")
     if args.elite > args.population:  # named as the options are, before the config's own check
         raise ValueError(f"--elite ({args.elite}) must be at most --population ({args.population}); "
                          "give a smaller --elite")
     config = CemConfig(iterations=args.iterations, population=args.population, elite=args.elite,
                        episodes=args.episodes, init=args.init, imitation_episodes=args.imitation_episodes,
                        init_std=args.init_std, seed=args.seed, select_episodes=args.select_episodes)
-    out = Path(args.out) if args.out else policies_dir() / f"{policy_slug(args.env_id)}_cem.json"
+    if args.out is not None and not args.out.strip():
+        raise ValueError("--out must name a .json file, got an empty name")
+    out = Path(args.out) if args.out is not None else policies_dir() / f"{policy_slug(args.env_id)}_cem.json"
     if out.suffix != ".json":
         raise ValueError(f"--out must be a .json file, got {out}")
     # Before any training: a run must not silently replace a policy (the shipped ones included).
@@ -147,6 +151,8 @@ def _eval(args) -> int:
         raise ValueError(f"{args.policy} was {'trained' if isinstance(policy, LinearPolicy) else 'written'} "
                          f"for {env_of}, not {args.env_id}")
     name = args.policy if args.policy in ("scripted", "random") else Path(args.policy).stem
+    if name != args.policy and name in ("scripted", "random"):  # a file named like a baseline keeps its suffix
+        name = Path(args.policy).name
     others = {k: v for k, v in baselines(args.env_id, args.seed).items() if k != name}
     scores = compare(args.env_id, {name: policy, **others}, episodes=args.episodes, seed=args.seed)
     print(_table(args.env_id, scores, args.seed))

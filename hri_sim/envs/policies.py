@@ -178,6 +178,8 @@ class ScriptedPolicy(Policy):
     def __init__(self, *, controller: dict | None = None, source: str = "scripted policy") -> None:
         from hri_sim.control import ControllerConfig  # noqa: PLC0415
 
+        if controller is not None and not isinstance(controller, dict):
+            raise ValueError(f"{source}: controller must be a table of controller options, got {controller!r}")
         self.options = dict(controller or {})
         self.config = ControllerConfig.from_dict(self.options, source=source)
         self._ctl = None
@@ -246,11 +248,13 @@ def load_policy(spec: str | Path, *, seed: int = 0) -> Policy:
     Raises
     ------
     FileNotFoundError, IsADirectoryError, ValueError
-        Missing file, a directory, unknown suffix or ``kind``, malformed contents (the message
-        names the file).
+        Missing file, a directory, an empty name, unknown suffix or ``kind``, malformed contents
+        (the message names the file).
     """
     if isinstance(spec, str) and spec in ("random", "scripted"):
         return RandomPolicy(seed=seed) if spec == "random" else ScriptedPolicy()
+    if not str(spec).strip():  # Path("") is the working directory
+        raise ValueError("policy must name a policy .json or .toml file, 'scripted' or 'random', got an empty name")
     path = Path(spec)
     if path.is_dir():
         raise IsADirectoryError(f"policy {str(spec)!r} is a directory, expected a policy .json or .toml file")

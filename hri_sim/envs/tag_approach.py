@@ -230,7 +230,8 @@ class TagApproachEnv(UnderwaterEnv):
             terms["reward_collision"] = -w["collision_penalty"]
         if lost:
             terms["reward_lost"] = -w["lost_penalty"]
-        outcome = ("success" if success else "wrong" if wrong else "collision" if collision
+        # A collision decides the outcome, as it decides is_success (and as in DiverCommand).
+        outcome = ("collision" if collision else "success" if success else "wrong" if wrong
                    else "lost" if lost else None)
         return Score(terms=terms, terminated=outcome is not None,
                      info={"is_success": bool(success) and not collision, "outcome": outcome,

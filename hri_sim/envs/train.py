@@ -133,6 +133,21 @@ class TrainResult:
     selection: dict = field(default_factory=dict)
 
 
+def _recordable(name: str, value):
+    """``value`` as the policy file's JSON records it (a path as its string, NumPy arrays and
+    scalars as lists and numbers); a ValueError naming ``name`` where JSON cannot hold it."""
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, (np.ndarray, np.generic)):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_recordable(name, v) for v in value]
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    raise ValueError(f"{name} must be a number, string, bool, path or list of them (the policy file records "
+                     f"it), got {type(value).__name__}")
+
+
 def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict | None = None,
               progress: bool = True) -> TrainResult:
     """Train a :class:`LinearPolicy` on ``env_id`` with the cross-entropy method.
@@ -152,7 +167,11 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
 
     if not isinstance(config, CemConfig):
         raise ValueError(f"config must be a CemConfig, got {type(config).__name__}")
-    kwargs = dict(env_kwargs or {}, obs_mode="features")
+    if env_kwargs is not None and not isinstance(env_kwargs, dict):
+        raise ValueError(f"env_kwargs must be a dict or None, got {type(env_kwargs).__name__}")
+    # As the policy file will record them, checked before any training.
+    kwargs = {k: _recordable(f"env_kwargs[{k!r}]", v) for k, v in (env_kwargs or {}).items()}
+    kwargs["obs_mode"] = "features"
     env = gym.make(env_id, **kwargs)
     names = tuple(f.name for f in env.unwrapped.features)
     n = LinearPolicy.size(len(names))

@@ -574,7 +574,11 @@ def scenario_path(name: str | Path) -> Path:
         ``name`` is a directory.
     FileNotFoundError
         Neither a file nor a shipped scenario; the message lists the shipped ones.
+    ValueError
+        ``name`` is empty.
     """
+    if not str(name).strip():  # Path("") is the working directory
+        raise ValueError("scenario must name a scenario .toml file, got an empty name")
     p = Path(name)
     if p.is_file():
         return p

@@ -95,6 +95,10 @@ def test_a_collision_terminates_with_its_penalty():
     ({"water": "7X"}, r"water: unknown water preset '7X'; valid presets: I, III, 1C, 5C, 9C"),
     ({"camera_size": ("160", "120")}, r"camera_size must be \(width, height\) in pixels"),
     ({"camera_size": (True, 120)}, r"camera_size must be \(width, height\) in pixels"),
+    # Not a pair, though iterating gives two numbers; nor one beyond a float's range.
+    ({"camera_size": {160: 1, 120: 2}}, r"camera_size must be \(width, height\) in pixels"),
+    ({"camera_size": {160, 120}}, r"camera_size must be \(width, height\) in pixels"),
+    ({"camera_size": (10 ** 400, 120)}, r"camera_size must be \(width, height\) in pixels"),
     ({"time_cost": -1.0}, "time_cost"),
     # The world's ranges, refused when the env is made rather than at its first reset.
     ({"camera_fovy_deg": 200.0}, r"camera_fovy_deg must be a finite number in \[20, 120\] degrees, got 200.0"),
@@ -119,7 +123,9 @@ def test_bad_actions_are_refused_and_step_before_reset_says_so():
         env.step(np.array([np.nan, 0, 0, 0]))
     with pytest.raises(ValueError, match="4 finite numbers"):
         env.step(np.zeros(3))
-    for junk in ("go", None, [0, [1, 2], 0, 0]):  # not numbers: named as an action, not numpy's words
+    # Not real numbers, though NumPy would take them (parsing strings, dropping an imaginary part).
+    for junk in ("go", None, [0, [1, 2], 0, 0], ["1", "0", "0", "0"], np.array([1 + 1j, 0, 0, 0]),
+                 [True, False, True, False]):
         with pytest.raises(ValueError, match=r"action must be 4 finite numbers .*got " + re.escape(repr(junk))):
             env.step(junk)
     # The episodes come from the seed and the env's arguments: an option would be ignored, so it is refused.
@@ -127,3 +133,19 @@ def test_bad_actions_are_refused_and_step_before_reset_says_so():
         env.reset(seed=0, options={"distance": 9})
     env.reset(seed=0, options={})
     env.close()
+
+
+def test_a_collision_decides_the_outcome_as_it_decides_is_success():
+    # A clearance larger than the start distance: the first step collides, whatever is read.
+    env = TagApproachEnv(diver_clearance=5.0, **SMALL)
+    env.reset(seed=0)
+    _, _, term, _, info = env.step(np.zeros(4, np.float32))
+    assert term and info["outcome"] == "collision" and not info["is_success"]
+    env.close()
+
+
+@pytest.mark.parametrize("period", [2.0, 0.15, 0.1])
+def test_the_render_rate_is_the_steps_own(period):
+    # Rounded, a 2 s period gave 0 fps, which RecordVideo and check_env refuse.
+    env = TagApproachEnv(control_period=period, **SMALL)
+    assert env.metadata["render_fps"] == pytest.approx(1.0 / period)

@@ -68,7 +68,7 @@ def test_record_video_writes_an_episode(tmp_path):
 def test_a_short_training_run_finishes_and_its_policy_loads(tmp_path):
     result = train_cem(ID, CemConfig(iterations=1, population=2, elite=1, imitation_episodes=1, seed=3,
                                      select_episodes=1),
-                       env_kwargs={"camera_size": (96, 96), "max_episode_steps": 8}, progress=False)
+                       env_kwargs={"camera_size": np.array([96, 96]), "max_episode_steps": 8}, progress=False)
     paths = save_artifacts(result, tmp_path / "tiny.json")
     assert all(p.is_file() for p in paths.values())
     policy = load_policy(paths["policy"])
@@ -77,6 +77,8 @@ def test_a_short_training_run_finishes_and_its_policy_loads(tmp_path):
     meta = json.loads(paths["policy"].read_text())
     # 2 candidates, 1 scripted episode, then the final mean and the best candidate on 1 episode each
     assert meta["env"] == ID and meta["train_seed"] == 3 and meta["budget"]["episodes"] == 5
+    # An array argument is recorded as JSON holds it (saving used to fail after the training).
+    assert meta["env_kwargs"] == {"camera_size": [96, 96], "max_episode_steps": 8, "obs_mode": "features"}
     sel = meta["selection"]
     assert sel["chosen"] in ("final mean", "best candidate") and sel["best_generation"] == 1
     assert (sel["chosen"] == "best candidate") == (sel["best_candidate_return"] > sel["final_mean_return"])
@@ -235,3 +237,39 @@ def test_cli_train_names_its_own_options_when_elite_exceeds_population(capsys):
     assert main(["train", "hri_sim/TagApproach-v0", "--population", "2"]) == 2
     assert capsys.readouterr().err.strip() == ("hri-sim train: error: --elite (3) must be at most --population (2); "
                                                "give a smaller --elite")
+
+
+def test_env_arguments_a_policy_file_cannot_record_are_refused_before_training():
+    with pytest.raises(ValueError, match=r"^env_kwargs\['camera_size'\] must be a number, string, bool, path or list"):
+        train_cem(ID, CemConfig(iterations=1, population=1, elite=1), env_kwargs={"camera_size": {96: 96}},
+                  progress=False)
+
+
+def test_a_scripted_policys_controller_must_be_a_table_and_a_policy_must_be_named(tmp_path):
+    for value in ("5", "[1, 2]", '"abc"', "false"):
+        path = tmp_path / "c.toml"
+        path.write_text(f'kind = "scripted"\ncontroller = {value}\n')
+        with pytest.raises(ValueError, match=rf"c\.toml: controller must be a table of controller options, got "):
+            load_policy(path)
+    with pytest.raises(ValueError, match="policy must name a policy .json or .toml file, 'scripted' or 'random', "
+                                         "got an empty name"):
+        load_policy("")
+
+
+def test_cli_eval_keeps_both_baselines_beside_a_policy_file_named_like_one(tmp_path, capsys):
+    from hri_sim.cli import main
+
+    path = tmp_path / "scripted.toml"
+    path.write_text('kind = "scripted"\n')
+    assert main(["eval", str(path), "--env", "hri_sim/TagApproach-v0", "--episodes", "1", "--seed", "5"]) == 0
+    rows = [ln.split("|")[1].strip() for ln in capsys.readouterr().out.splitlines() if ln.startswith("| ")]
+    assert {"scripted.toml", "scripted", "random"} <= set(rows), rows
+
+
+def test_cli_train_refuses_an_empty_output_name_and_names_init_std(capsys):
+    from hri_sim.cli import main
+
+    assert main(["train", ID, "-o", ""]) == 2
+    assert capsys.readouterr().err.strip() == "hri-sim train: error: --out must name a .json file, got an empty name"
+    assert main(["train", ID, "--init-std", "nan"]) == 2
+    assert capsys.readouterr().err.strip() == "hri-sim train: error: --init-std must be a finite number > 0, got nan"

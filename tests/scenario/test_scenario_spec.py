@@ -249,3 +249,10 @@ def test_an_integer_beyond_a_floats_range_is_refused_by_name(old, new, key):
     text = BASE.replace(old, new)
     msg = error(text)
     assert key in msg and "must be a finite number, got an integer of 401 digits" in msg, msg
+
+
+def test_an_empty_scenario_name_is_named_as_empty_not_as_the_working_directory():
+    from hri_sim.scenario.spec import scenario_path
+
+    with pytest.raises(ValueError, match="^scenario must name a scenario .toml file, got an empty name$"):
+        scenario_path("")
