@@ -88,7 +88,8 @@ def _summary(result, stream) -> None:
         elif e["type"] == "rejected":
             print(f"  t={e['t']:6.1f} s  rejected: {e['reason']}", file=stream)
     print("commands executed: " + (", ".join(f"{e['command']} ({e['status']}, t={e['t_start']:.1f}-{e['t_end']:.1f} s)"
-                                              for e in rep["executed"]) or "-"), file=stream)
+                                              for e in rep["executed"]) or "-")
+          + (f"; still running at the end: {rep['running']}" if rep["running"] else ""), file=stream)
     if result.out_dir is not None:
         files = rep["files"]
         if "video" in files:

@@ -13,7 +13,7 @@ from hri_sim.scenario.report import Check, build_report, check_expectation, writ
 from hri_sim.scenario.runner import EpisodeLog, run_episode
 from hri_sim.scenario.spec import Scenario, load_scenario
 
-__all__ = ["ScenarioResult", "run_scenario", "clear_outputs"]
+__all__ = ["ScenarioResult", "run_scenario", "check_outputs", "clear_outputs"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,7 @@ def run_scenario(scenario: Scenario | str | Path, *, out_dir: str | Path | None 
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
+        check_outputs(out)
         clear_outputs(out)
     log = run_episode(sc, seed=seed, out_dir=out, video=video, on_frame=on_frame)
     checks = check_expectation(log)
@@ -60,6 +61,20 @@ def run_scenario(scenario: Scenario | str | Path, *, out_dir: str | Path | None 
         write_report(out / "report.json", report)
     return ScenarioResult(scenario=sc, log=log, checks=tuple(checks), report=report,
                           passed=report["passed"], out_dir=out)
+
+
+def check_outputs(out: Path) -> None:
+    """Refuse, before the episode runs, a folder in which a run's files cannot be written: one of
+    ``report.json``, ``episode.mp4`` or the plots there is a folder, or ``plots`` or ``pictures``
+    is a file (found only after the whole episode, the run would be lost half written)."""
+    folders = [out / "plots", out / "pictures"]
+    files = [out / "report.json", out / "episode.mp4", *(out / "plots" / f"{n}.png" for n in ("bits", "range", "reading"))]
+    for f in folders:
+        if f.exists() and not f.is_dir():
+            raise ValueError(f"{f} is a file where the run writes a folder; move it or choose another output folder")
+    for f in files:
+        if f.is_dir():
+            raise ValueError(f"{f} is a folder where the run writes a file; move it or choose another output folder")
 
 
 def clear_outputs(out: Path) -> None:

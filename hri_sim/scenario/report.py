@@ -135,6 +135,7 @@ def build_report(log: EpisodeLog, checks: list[Check], *, files: dict | None = N
         "expected": sc.expect.as_dict() if sc.expect is not None else None,
         "checks": [{k: _r(v) for k, v in c.as_dict().items()} for c in checks],
         "executed": executed,
+        "running": log.running,
         "pending": list(log.pending),
         "tokens": tokens,
         "events": events,

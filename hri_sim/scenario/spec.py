@@ -19,6 +19,7 @@ from pathlib import Path
 from hri_sim._checks import is_finite_real, read_text_file, shipped_file, shown
 from hri_sim.control import ControllerConfig
 from hri_sim.language import IMPERATIVES, PARAMETERS, TOKENS, token_by_name, value_of
+from hri_sim.language.program import SCALE_RANGE
 from hri_sim.world.config import WorldConfig
 
 __all__ = ["Scenario", "Expectation", "load_scenario", "parse_scenario", "scenario_path", "scenarios_dir",
@@ -279,8 +280,9 @@ def _check_label(src: _Source, label, i: int) -> str:
     if head not in param.verbs:
         raise src.error("expect", "commands", f"item {i} {label!r}: {param.name} takes "
                         f"{' or '.join(repr(v) for v in param.verbs)}, not {head!r}")
-    if head == "scale" and not number > 0:
-        raise src.error("expect", "commands", f"item {i} {label!r}: a scale factor must be > 0")
+    if head == "scale" and not SCALE_RANGE[0] <= number <= SCALE_RANGE[1]:
+        raise src.error("expect", "commands", f"item {i} {label!r}: a scale factor must be in "
+                        f"[{SCALE_RANGE[0]:g}, {SCALE_RANGE[1]:g}], as the language scales")
     if head != "scale" and not param.minimum <= number <= param.maximum:
         raise src.error("expect", "commands", f"item {i} {label!r}: {param.name} must be in "
                         f"[{param.minimum:g}, {param.maximum:g}] {param.spoken_unit} (the diver's units)")
@@ -302,7 +304,7 @@ def _count(src: _Source, key: str, v) -> int:
     return v
 
 
-def _expectation(src: _Source, d) -> Expectation:
+def _expectation(src: _Source, d, *, seabed_depth: float) -> Expectation:
     _keys(src, "expect", d, EXPECT_KEYS)
     kw: dict = {}
     if "commands" in d:
@@ -345,6 +347,16 @@ def _expectation(src: _Source, d) -> Expectation:
         if not isinstance(d["all_done"], bool):
             raise src.error("expect", "all_done", f"must be true or false, got {d['all_done']!r}")
         kw["all_done"] = d["all_done"]
+    # Expectations that no episode can meet together are refused now, not failed after the run.
+    if "rejected" in kw and "rejections" in kw and len(kw["rejections"]) != kw["rejected"]:
+        raise src.error("expect", "rejections", f"lists {len(kw['rejections'])} reasons, but rejected = "
+                        f"{kw['rejected']}; give as many reasons as rejections (or one of the two keys)")
+    if "min_range" in kw and "approach_within" in kw and kw["approach_within"] < kw["min_range"]:
+        raise src.error("expect", "approach_within", f"{kw['approach_within']:g} m is less than min_range = "
+                        f"{kw['min_range']:g} m: the robot cannot come within it without coming closer than that")
+    if "depth" in kw and kw["depth"][0] > seabed_depth:
+        raise src.error("expect", "depth", f"{list(kw['depth'])} lies below the seabed, [world] seabed_depth = "
+                        f"{seabed_depth:g} m")
     return Expectation(**kw)
 
 
@@ -525,6 +537,10 @@ def parse_scenario(text: str, *, path: str = "<scenario>") -> Scenario:
     if abs(steps - round(steps)) > 1e-6:
         raise src.error("scenario", "frame_rate", f"its period 1/{rate:g} s must be a whole number of physics "
                         f"steps ([world] timestep = {world.timestep:g} s)")
+    frames = duration * rate
+    if abs(frames - round(frames)) > 1e-6 * max(1.0, frames):  # the episode's frames would end before or after it
+        raise src.error("scenario", "duration", f"must be a whole number of frame periods (1/frame_rate = "
+                        f"{1.0 / rate:g} s), got {duration:g}")
     try:
         controller = ControllerConfig.from_dict(data.get("controller", {}), source="")
     except ValueError as exc:
@@ -533,7 +549,7 @@ def parse_scenario(text: str, *, path: str = "<scenario>") -> Scenario:
         if getattr(controller, key) >= world.seabed_depth:
             raise src.error("controller", key, f"must be less than [world] seabed_depth = {world.seabed_depth:g} m, "
                             f"got {getattr(controller, key):g}")
-    expect = _expectation(src, data["expect"]) if "expect" in data else None
+    expect = _expectation(src, data["expect"], seabed_depth=world.seabed_depth) if "expect" in data else None
     return Scenario(name=name, description=description, path=path, duration=duration, seed=seed,
                     frame_rate=rate, sentence_timeout=timeout, world=world, controller=controller,
                     expect=expect)

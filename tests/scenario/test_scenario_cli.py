@@ -153,3 +153,31 @@ def test_an_output_folder_that_cannot_be_made_fails_before_the_episode(tmp_path,
     err = capsys.readouterr()
     assert err.err.strip() == f"hri-sim {command}: error: --out: cannot create the folder {blocker / 'out'}: Not a directory"
     assert err.out == ""   # nothing simulated
+
+
+@pytest.mark.parametrize("clash, kind", [("plots", "file"), ("report.json", "folder"), ("episode.mp4", "folder"),
+                                         ("pictures", "file")])
+def test_a_used_folder_whose_files_cannot_be_written_fails_before_the_episode(tmp_path, capsys, clash, kind):
+    # Found only after the episode, these lost the run half written (a video and no report).
+    out = tmp_path / "out"
+    out.mkdir()
+    if kind == "file":
+        (out / clash).write_text("x")
+    else:
+        (out / clash).mkdir()
+    assert main(["run", str(write(tmp_path)), "--out", str(out)]) == 2
+    err = capsys.readouterr()
+    other = "folder" if kind == "file" else "file"
+    assert err.err.strip() == (f"hri-sim run: error: {out / clash} is a {kind} where the run writes a {other}; "
+                               "move it or choose another output folder")
+    assert err.out == "" and sorted(p.name for p in out.iterdir()) == [clash]
+
+
+def test_a_command_running_when_the_episode_ends_is_reported(tmp_path, capsys):
+    p = tmp_path / "hover.toml"
+    p.write_text(SHORT.format(duration=7.0, pictures=0).replace('"take_picture"', '"hover"')
+                 .replace("pictures = 0", "all_done = false"))
+    assert main(["run", str(p), "--out", str(tmp_path / "o"), "--no-video"]) == 0
+    report = json.loads((tmp_path / "o" / "report.json").read_text())
+    assert report["executed"] == [] and report["running"] == "hover" and report["pending"] == []
+    assert "still running at the end: hover" in capsys.readouterr().out

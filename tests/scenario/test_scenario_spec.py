@@ -137,7 +137,14 @@ def test_marker_errors_are_located_in_their_entry(old, new, needle, message):
     ('commands = ["goto depth -3"]', "goto", "[expect] commands: item 1 'goto depth -3': depth must be in [0, 40] m"),
     ('commands = ["set velocity 9"]', "velocity", "[expect] commands: item 1 'set velocity 9': velocity must be in"),
     ('commands = ["set depth 3"]', "set depth", "[expect] commands: item 1 'set depth 3': depth takes 'goto', not 'set'"),
-    ('commands = ["scale gains 0"]', "scale", "[expect] commands: item 1 'scale gains 0': a scale factor must be > 0"),
+    ('commands = ["scale gains 0"]', "scale", "[expect] commands: item 1 'scale gains 0': a scale factor must be in "
+     "[0.1, 10], as the language scales"),
+    ('commands = ["scale velocity 20"]', "scale", "[expect] commands: item 1 'scale velocity 20': a scale factor"),
+    # Expectations no episode can meet together.
+    ('rejected = 0\nrejections = ["timed out"]', "rejections", "[expect] rejections: lists 1 reasons, but rejected = 0"),
+    ("min_range = 1.0\napproach_within = 0.5", "approach_within",
+     "[expect] approach_within: 0.5 m is less than min_range = 1 m"),
+    ("depth = [50, 60]", "depth", "[expect] depth: [50.0, 60.0] lies below the seabed, [world] seabed_depth = 10 m"),
     ("depth = [-5, -4]", "depth", "[expect] depth: must be [low, high] with 0 <= low <= high"),
 ])
 def test_expect_errors(expect, needle, message):
@@ -160,6 +167,14 @@ def test_unknown_table_and_scenario_keys():
 def test_frame_period_must_be_whole_physics_steps():
     msg = error("[scenario]\nframe_rate = 7.0\n")
     assert msg.startswith("envs/x.toml:2: [scenario] frame_rate: its period 1/7 s must be a whole number")
+
+
+def test_the_duration_must_be_whole_frame_periods():
+    # Rounded, 0.8 s at 2 Hz ran frames to 1.0 s, and 0.4 s at 1 Hz one frame and no physics.
+    for text in ("[scenario]\nduration = 0.8\nframe_rate = 2.0\n", "[scenario]\nduration = 0.4\nframe_rate = 1.0\n"):
+        msg = error(text)
+        assert msg.startswith("envs/x.toml:2: [scenario] duration: must be a whole number of frame periods"), msg
+    assert parse_scenario("[scenario]\nduration = 0.3\nframe_rate = 10.0\n").duration == 0.3
 
 
 def test_controller_errors_are_located():
@@ -256,3 +271,11 @@ def test_an_empty_scenario_name_is_named_as_empty_not_as_the_working_directory()
 
     with pytest.raises(ValueError, match="^scenario must name a scenario .toml file, got an empty name$"):
         scenario_path("")
+
+
+def test_the_readmes_scenario_file_example_loads_as_written():
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    (block,) = re.findall(r"```toml\n(.*?)```", readme, flags=re.S)
+    sc = parse_scenario(block, path="README.md")
+    assert sc.name == "imperative_close" and sc.duration == 24.0 and sc.expect.rejected == 1
+    assert [c.value for c in sc.world.cards][:2] == [77, value_of("start")]
