@@ -210,7 +210,7 @@ class DetectorOptions:
         Discs larger than this are decoded on a coarser pyramid level (every bit is readable well
         below it and the fit costs grow with the area).
     jpeg_guard : bool
-        Where the frame was JPEG-compressed at quality 60 or coarser (its blocks' DCT
+        Where the frame was JPEG-compressed at quality 84 or coarser (its blocks' DCT
         coefficients lie on the quantisation's lattice, :mod:`hri_sim.tags.jpeg`), stop a
         reading at the first bit whose harmonic keeps under a quarter of its energy in
         coefficients the quantisation leaves: such a harmonic can have been erased outright, and
@@ -529,8 +529,9 @@ class TagDetector:
         (:mod:`hri_sim.tags.jpeg`): reading stops at the first bit whose harmonic, as the fit
         images it (``e`` and ``sigma`` at full resolution), keeps less than
         :data:`_JPEG_MIN_SHARE` of its energy in DCT coefficients the quantisation leaves. All of
-        them where the frame shows no JPEG quantisation of quality 60 or coarser (the bench's
-        quality 85 and frames never compressed are read as they are)."""
+        them where the frame shows no JPEG quantisation of quality
+        :data:`~hri_sim.tags.jpeg.GUARDED_QUALITY` (84) or coarser (the bench's quality 85 and
+        frames never compressed are read as they are)."""
         frame = self._call.frame
         if not hasattr(self._call, "jpeg_steps"):  # once per frame, where a disc vouched bits
             self._call.jpeg_steps = jpeg.quantisation_steps(frame) if jpeg.coarse_compression(frame) else None

@@ -29,7 +29,7 @@ import struct
 
 import numpy as np
 
-__all__ = ["STANDARD_LUMINANCE", "block_dct", "coarse_compression", "file_steps", "quantisation_steps",
+__all__ = ["GUARDED_QUALITY", "STANDARD_LUMINANCE", "block_dct", "coarse_compression", "file_steps", "quantisation_steps",
            "surviving_share"]
 
 #: The standard luminance quantisation table (ITU-T T.81, Annex K, table K.1), quality 50.
@@ -66,6 +66,10 @@ _ROUNDING_SHARE = 0.06
 _MIN_COEFFICIENTS = 20
 _MIN_MULTIPLES = 4
 _SMALL_STEP = 6
+#: The finest JPEG quality whose frames the detector's guard looks at (:func:`coarse_compression`).
+#: Finer ones keep every harmonic a bit needs: no wrong bit at qualities 85-90, where dim or small
+#: cards through qualities 62-82 vouched some before the guard reached them.
+GUARDED_QUALITY = 84
 
 
 def _blocks(img: np.ndarray, most: int | None = None) -> np.ndarray:
@@ -131,17 +135,18 @@ def _step_of(c: np.ndarray) -> int | None:
     return best
 
 
-def coarse_compression(img8: np.ndarray, *, min_step: int = 9) -> bool:
+def coarse_compression(img8: np.ndarray, *, quality: int = GUARDED_QUALITY) -> bool:
     """A cheap look at the two lowest frequencies of a few hundred of the frame's blocks:
-    whether the frame was JPEG-compressed with a step of at least ``min_step`` there (9 at
-    (0, 1) is quality 60 or coarser in the standard table), the only case in which
+    whether the frame was JPEG-compressed at ``quality`` or coarser (a step at (0, 1) or (1, 0)
+    larger than the standard table's at ``quality + 1``), the only case in which
     :func:`quantisation_steps` is worth its cost to the detector."""
     if img8.ndim != 2 or min(img8.shape) < 16:
         return False
+    finer = _ijg_table(min(int(quality) + 1, 100))
     blocks = _blocks(img8, 150)
     d = _DCT[:2] @ (blocks - 128.0) @ _DCT[:2].T
     steps = [_step_of(d[:, 0, 1]), _step_of(d[:, 1, 0])]
-    return any(q is not None and q >= min_step for q in steps)
+    return any(q is not None and q > finer[uv] for q, uv in zip(steps, ((0, 1), (1, 0))))
 
 
 def quantisation_steps(img8: np.ndarray) -> np.ndarray | None:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hri_sim.tags import TagDetector, render_tag
-from hri_sim.tags.jpeg import _ijg_table, block_dct, file_steps, quantisation_steps, surviving_share
+from hri_sim.tags.jpeg import _ijg_table, block_dct, coarse_compression, file_steps, quantisation_steps, surviving_share
 
 
 def encoded(img, quality):
@@ -168,3 +168,33 @@ def test_a_bit_coarse_jpeg_can_have_erased_is_not_vouched():
                 assert format(value, "08b").startswith(d.bits), (value, d.bits)
                 read += len(d.bits)
     assert read >= 3 * 11   # the strong bits still read
+
+
+def dim_card_in_texture(value, footprint, quality, *, gain=0.5):
+    """A card at half contrast in a 320x240 frame of smooth texture, noise sigma 2, through JPEG;
+    the frame and the card's centre."""
+    rng = np.random.default_rng([value, footprint, quality])
+    frame = cv2.GaussianBlur(rng.uniform(40.0, 215.0, (240, 320)), (0, 0), 3.0)
+    card = render_tag(value, footprint, margin=footprint // 2).astype(float)
+    y0, x0 = (240 - card.shape[0]) // 2, (320 - card.shape[1]) // 2
+    frame[y0:y0 + card.shape[0], x0:x0 + card.shape[1]] = card * gain + 40 * (1 - gain)
+    frame = np.clip(np.round(frame + rng.normal(0.0, 2.0, frame.shape)), 0, 255).astype(np.uint8)
+    return jpeg(frame, quality), (160.0, 120.0)
+
+
+@pytest.mark.parametrize("quality", [78, 82])
+def test_the_guard_reaches_the_qualities_where_a_dim_card_loses_a_bit(quality):
+    # A 32 px card of value 37 at half contrast through quality 78 read 00100100 (its last bit
+    # erased) while the guard looked only at quality 60 or coarser.
+    assert coarse_compression(dim_card_in_texture(37, 32, quality)[0])
+    det = TagDetector()
+    read = 0
+    for value in (37, 105, 173, 210):
+        frame, (cx, cy) = dim_card_in_texture(value, 32, quality)
+        at_card = [d for d in det.detect(frame) if abs(d.center[0] - cx) < 8 and abs(d.center[1] - cy) < 8]
+        assert all(format(value, "08b").startswith(d.bits) for d in at_card), (value, at_card)
+        read += max((len(d.bits) for d in at_card), default=0)
+    assert read >= 3 * 4  # the strong bits still read
+    # Quality 85 (the tags bench's) and finer are read as they are.
+    assert not coarse_compression(dim_card_in_texture(37, 32, 85)[0])
+    assert not coarse_compression(dim_card_in_texture(37, 32, 90)[0])
