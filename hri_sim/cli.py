@@ -45,20 +45,23 @@ class CliError(Exception):
     """A user-facing error: printed as one line, exit status 2."""
 
 
-def int_at_least(lo: int):
-    """An argparse ``type``: an integer of at least ``lo``. A value out of range fails at parse
-    time, naming the option (``argument --seed: must be an integer >= 0, got -1``), exit status 2,
-    before any work and never from inside a library (numpy's "expected non-negative integer")."""
+def int_at_least(lo: int, *, most: int | None = None):
+    """An argparse ``type``: an integer of at least ``lo`` (and, with ``most``, at most that). A
+    value out of range fails at parse time, naming the option (``argument --seed: must be an
+    integer >= 0, got -1``), exit status 2, before any work and never from inside a library
+    (numpy's "expected non-negative integer", OpenCV's "integer won't fit into a C int")."""
+    allowed = f"an integer >= {lo}" if most is None else f"an integer in [{lo}, {most}]"
+
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {lo}, got {text!r}") from None
-        if value < lo:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {lo}, got {value}")
+            raise argparse.ArgumentTypeError(f"must be {allowed}, got {text!r}") from None
+        if value < lo or (most is not None and value > most):
+            raise argparse.ArgumentTypeError(f"must be {allowed}, got {value}")
         return value
 
-    parse.__name__ = f"integer >= {lo}"
+    parse.__name__ = allowed
     return parse
 
 

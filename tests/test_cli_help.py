@@ -90,14 +90,15 @@ def test_the_tag_examples_run(tmp_path, monkeypatch, capsys):
     (["train", "hri_sim/TagApproach-v0", "--eval-episodes", "-1"], "--eval-episodes", 0),
     (["bench", "env", "--seed", "-1"], "--seed", 0),
     (["tag", "decode", "x.png", "--max-frames", "0"], "--max-frames", 1),
-    (["tag", "decode", "--camera", "-1"], "--camera", 0),
+    (["tag", "decode", "--camera", "-1"], "--camera", "in [0, 2147483647]"),
 ])
 def test_integer_options_out_of_range_fail_at_parse_time_naming_the_option(argv, option, bound, capsys):
     with pytest.raises(SystemExit) as e:
         build_parser().parse_args(argv)
     assert e.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert f"argument {option}: must be an integer >= {bound}, got {argv[argv.index(option) + 1]}" in err
+    allowed = bound if isinstance(bound, str) else f">= {bound}"
+    assert f"argument {option}: must be an integer {allowed}, got {argv[argv.index(option) + 1]}" in err
 
 
 def test_a_non_integer_names_the_option_too(capsys):

@@ -18,7 +18,7 @@ import numpy as np
 
 from hri_sim._checks import is_finite_real
 
-__all__ = ["MAX_INTRINSIC_PX", "MIN_FOCAL_PX", "MIN_RADIUS_PX", "RangeBearing", "range_bearing", "intrinsics_from_fovy",
+__all__ = ["MAX_CARD_DIAMETER_M", "MAX_INTRINSIC_PX", "MIN_FOCAL_PX", "MIN_RADIUS_PX", "RangeBearing", "range_bearing", "intrinsics_from_fovy",
            "check_intrinsics"]
 
 
@@ -86,16 +86,23 @@ def check_intrinsics(intrinsics, *, label: str = "intrinsics",
     return values
 
 
+#: The largest card diameter taken, m: far beyond any printed card, and small enough that ranges
+#: and positions (diameter times up to MAX_INTRINSIC_PX over a radius) stay finite.
+MAX_CARD_DIAMETER_M = 1000.0
+
+
 def check_card_diameter(card_diameter) -> float:
-    """Validate the coded disc's physical diameter (metres, finite, > 0); return it as a float.
+    """Validate the coded disc's physical diameter (metres, in (0, :data:`MAX_CARD_DIAMETER_M`]);
+    return it as a float.
 
     Raises
     ------
     ValueError
         Naming ``card_diameter`` and what is allowed.
     """
-    if not is_finite_real(card_diameter) or card_diameter <= 0:
-        raise ValueError(f"card_diameter must be a finite length in metres > 0, got {card_diameter!r}")
+    if not is_finite_real(card_diameter) or not 0 < card_diameter <= MAX_CARD_DIAMETER_M:
+        raise ValueError(f"card_diameter must be a length in metres in (0, {MAX_CARD_DIAMETER_M:g}], "
+                         f"got {card_diameter!r}")
     return float(card_diameter)
 
 

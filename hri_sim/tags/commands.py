@@ -21,6 +21,8 @@ from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register"]
 
+#: The largest camera index taken (OpenCV's device index is a C int).
+MAX_CAMERA_INDEX = 2 ** 31 - 1
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".webp")
 
 
@@ -88,7 +90,8 @@ def register(sub) -> None:
                   "hri-sim tag decode --camera 0 --intrinsics 600,600,320,240 --diameter-m 0.2"))
     d.add_argument("sources", nargs="*", metavar="SOURCE",
                    help="image or video files, read in turn (frames are numbered within each)")
-    d.add_argument("--camera", type=int_at_least(0), default=None, metavar="N", help="read camera device N")
+    d.add_argument("--camera", type=int_at_least(0, most=MAX_CAMERA_INDEX), default=None, metavar="N",
+                   help="read camera device N")
     d.add_argument("--json", action="store_true", help="one JSON object per frame on stdout")
     d.add_argument("--plot", default=None, metavar="FILE.png",
                    help="write the decode figure of the last frame with a detection")
@@ -129,11 +132,24 @@ def _render(args) -> int:
     if out.suffix.lower() != ".png":
         raise ValueError(f"--output must end in .png, got {args.output!r}")
     _check_output_file(out, option="--output")
+    name = _opencv_name(out, what="--output")
     img = render_tag(args.value, args.size, margin=margin)
-    if not cv2.imwrite(str(out), img):
+    if not cv2.imwrite(name, img):
         raise ValueError(f"could not write {args.output!r}")
     print(f"wrote {out} ({img.shape[1]}x{img.shape[0]} px, disc {args.size} px, value {args.value})")
     return 0
+
+
+def _opencv_name(path, *, what: str) -> str:
+    """``path`` as the string OpenCV's file functions take: they need valid UTF-8, and a name that
+    is not (bytes a shell passed through as they were) crashed the process in ``imread``."""
+    name = str(path)
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ValueError(f"{what} {name.encode('utf-8', 'backslashreplace').decode()}: OpenCV cannot open a "
+                         "file whose name is not valid UTF-8; rename it") from None
+    return name
 
 
 def _check_output_file(path: Path, *, option: str) -> None:
@@ -243,6 +259,7 @@ def _open_sources(args):
             raise FileNotFoundError(f"no such file: {source}")
         if path.is_dir():
             raise IsADirectoryError(f"{source} is a directory, expected an image or video file")
+        _opencv_name(path, what="SOURCE")
     return [(str(source), _file_frames(source)) for source in args.sources]
 
 
@@ -327,7 +344,7 @@ def _pose_options(args):
     if args.intrinsics is None:
         return None
     from hri_sim.perception import estimate_pose
-    from hri_sim.perception.geometry import check_card_diameter, check_intrinsics
+    from hri_sim.perception.geometry import MAX_CARD_DIAMETER_M, check_card_diameter, check_intrinsics
 
     try:
         k = tuple(float(v) for v in args.intrinsics.split(","))
@@ -341,7 +358,8 @@ def _pose_options(args):
     try:
         check_card_diameter(args.diameter_m)
     except ValueError:  # the same test, its message naming the option
-        raise ValueError(f"--diameter-m must be a finite length in metres > 0, got {args.diameter_m}") from None
+        raise ValueError(f"--diameter-m must be a length in metres in (0, {MAX_CARD_DIAMETER_M:g}], "
+                         f"got {args.diameter_m}") from None
     return lambda d: estimate_pose(d, k, card_diameter=args.diameter_m)
 
 
@@ -418,7 +436,7 @@ class _Annotations:
 
         self.path = Path(out)
         self.video = self.path.suffix.lower() == ".mp4"
-        if self.path.suffix and not self.video:
+        if self.path.suffix and not self.video and not self.path.is_dir():  # an existing folder may hold a dot
             raise ValueError(f"--annotate must be a .mp4 file or a folder, got {out!r}")
         if self.video:  # a file: its folder must exist, as --plot's must
             _check_output_file(self.path, option="--annotate")

@@ -28,7 +28,7 @@ from hri_sim.tags import _kernels
 from hri_sim.tags.family import TagFamily
 
 __all__ = ["Ellipse", "FitResult", "fit_tag", "basis_table", "excursion_z", "check_full_fit_band",
-           "check_full_fit_radius", "pyramid_scale"]
+           "check_full_fit_radius", "check_vouching", "pyramid_scale"]
 
 # Normalised radius sampled by the model tables, and the outer radius of the fitted window.
 _RHO_MAX = 1.6
@@ -484,6 +484,18 @@ def _full_readings(family: TagFamily, xs, ys, y, fits, grams: dict, n_read: int,
                                     fits[int(where[code])][1], perspective) for code in range(1 << n_read)])
 
 
+#: The largest vouching thresholds taken (z_vouch, llr_vouch) and noise inflation: far beyond any
+#: use (nothing is vouched well before), and their squares stay within a float's range.
+MAX_VOUCHING = 1e6
+
+
+def check_vouching(z_vouch, llr_vouch, noise_inflation, *, owner: str = "") -> None:
+    """Raise ValueError unless each is a finite number in (0, :data:`MAX_VOUCHING`]."""
+    for name, v in (("z_vouch", z_vouch), ("llr_vouch", llr_vouch), ("noise_inflation", noise_inflation)):
+        if check_number(name, v, owner=owner) > MAX_VOUCHING:
+            raise ValueError(f"{owner}{name} must be at most {MAX_VOUCHING:g}, got {v!r}")
+
+
 def check_full_fit_radius(radius, *, owner: str = "") -> None:
     """Raise ValueError unless ``radius`` is a finite number >= 0 (px; see :func:`fit_tag`)."""
     check_number("full_fit_radius", radius, inclusive=True, owner=owner,
@@ -643,6 +655,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     n = family.payload_bits
     check_full_fit_band(full_fit_band, owner="fit_tag: ")
     check_full_fit_radius(full_fit_radius, owner="fit_tag: ")
+    check_vouching(z_vouch, llr_vouch, noise_inflation, owner="fit_tag: ")
     check_number("faint_noise_ratio", faint_noise_ratio, inclusive=True, owner="fit_tag: ")
     if frame_noise is not None:
         check_number("frame_noise", frame_noise, inclusive=True, owner="fit_tag: ", unit=" (or None)")

@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from hri_sim._checks import check_number
+from hri_sim._checks import check_number, is_finite_real
 from hri_sim.tags import _kernels, jpeg
 from hri_sim.tags.decode import (
     _SHARP_RIM_OFFSET,
@@ -31,6 +31,7 @@ from hri_sim.tags.decode import (
     _columns,
     check_full_fit_band,
     check_full_fit_radius,
+    check_vouching,
     excursion_z,
     fit_tag,
     pyramid_scale,
@@ -248,15 +249,16 @@ class DetectorOptions:
         def bad(name, value, allowed):
             raise ValueError(f"TagDetector: {name} must be {allowed}, got {value!r}")
 
-        if not (isinstance(self.min_radius, (int, float)) and 2.0 <= self.min_radius):
-            bad("min_radius", self.min_radius, "a number >= 2 (px)")
-        if self.max_radius is not None and not (isinstance(self.max_radius, (int, float)) and self.max_radius > self.min_radius):
-            bad("max_radius", self.max_radius, f"None or a number > min_radius={self.min_radius}")
+        if not (is_finite_real(self.min_radius) and 2.0 <= self.min_radius):
+            bad("min_radius", self.min_radius, "a finite number >= 2 (px)")
+        if self.max_radius is not None and not (is_finite_real(self.max_radius) and self.max_radius > self.min_radius):
+            bad("max_radius", self.max_radius, f"None or a finite number > min_radius={self.min_radius}")
         if not (isinstance(self.threshold_block, int) and self.threshold_block >= 3 and self.threshold_block % 2 == 1):
             bad("threshold_block", self.threshold_block, "an odd int >= 3")
-        for name in ("threshold_offset", "z_vouch", "llr_vouch", "noise_inflation",
-                     "min_contrast_snr", "decode_radius", "max_sigma", "faint_contrast_snr", "faint_min_radius"):
+        for name in ("threshold_offset", "min_contrast_snr", "decode_radius", "max_sigma", "faint_contrast_snr",
+                     "faint_min_radius"):
             check_number(name, getattr(self, name), owner="TagDetector: ")
+        check_vouching(self.z_vouch, self.llr_vouch, self.noise_inflation, owner="TagDetector: ")
         for name, what in (("max_excursion_z", "standard errors"), ("max_hole_surround", "times the pixel noise")):
             z = getattr(self, name)
             if isinstance(z, bool) or not isinstance(z, (int, float)) or not z > 0:
@@ -275,7 +277,7 @@ class DetectorOptions:
                      unit=" (0 turns faint discs off)")
         for name in ("min_r2", "max_surround_resid", "min_quick_r2"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0 <= v <= 1.5):
+            if not (is_finite_real(v) and 0 <= v <= 1.5):
                 bad(name, v, "a number in [0, 1.5]")
 
     def fit_options(self) -> dict:

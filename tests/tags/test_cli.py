@@ -1,5 +1,6 @@
 """``hri-sim tag`` end to end through the real console entry point."""
 import json
+import os
 import re
 import subprocess
 import sys
@@ -7,6 +8,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
 from hri_sim.cli import main
 
@@ -58,6 +60,9 @@ def test_decode_with_intrinsics_gives_each_detection_its_pose(tmp_path, capsys):
     for bad, message in [(["--intrinsics", "500,500,72"], "four numbers FX,FY,CX,CY"),
                          (["--intrinsics", "0,500,72,72", "--diameter-m", "0.2"], "focal lengths"),
                          (["--intrinsics", "500,500,72,72", "--diameter-m", "-1"], "--diameter-m must be"),
+                         # It gave NaN positions in the JSON (not JSON) and flipped normals.
+                         (["--intrinsics", "500,500,72,72", "--diameter-m", "1e308"],
+                          "--diameter-m must be a length in metres in (0, 1000], got 1e+308"),
                          (["--diameter-m", "0.2"], "give both --intrinsics")]:
         if "--diameter-m" not in bad:
             bad = [*bad, "--diameter-m", "0.2"]
@@ -399,3 +404,31 @@ def test_intrinsics_out_of_any_camera_s_range_are_refused_where_parsed(tmp_path)
         assert r.stderr.startswith("hri-sim tag decode: error: --intrinsics") and fragment in r.stderr, r.stderr
     r = run("tag", "decode", str(png), "--intrinsics", "1e6,1e6,-1e6,1e6", "--diameter-m", "0.2")
     assert r.returncode == 0 and r.stderr == "", r.stderr
+
+
+def test_file_names_opencv_cannot_take_are_refused_in_one_line(tmp_path, capsys):
+    # Names that are not valid UTF-8 (bytes a shell passes on as they are) crashed the process
+    # inside OpenCV's imread and imwrite.
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "37", "--size", "48", "-o", str(png)]) == 0
+    capsys.readouterr()
+    odd = os.path.join(str(tmp_path), os.fsdecode(b"bad\xff.png"))
+    os.link(png, odd)
+    r = run("tag", "decode", odd)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r
+    assert "SOURCE" in r.stderr and "OpenCV cannot open a file whose name is not valid UTF-8" in r.stderr
+    r = run("tag", "render", "3", "--size", "32", "-o", os.path.join(str(tmp_path), os.fsdecode(b"o\xff.png")))
+    assert r.returncode == 2 and "--output" in r.stderr and "not valid UTF-8" in r.stderr, r
+
+
+def test_a_camera_index_beyond_a_c_int_and_an_existing_folder_with_a_dot(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["tag", "decode", "--camera", "3000000000"])
+    assert e.value.code == 2
+    assert "argument --camera: must be an integer in [0, 2147483647], got 3000000000" in capsys.readouterr().err
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "37", "--size", "48", "-o", str(png)]) == 0
+    folder = tmp_path / "my.frames"
+    folder.mkdir()
+    assert main(["tag", "decode", str(png), "--annotate", str(folder)]) == 0
+    assert [p.suffix for p in folder.iterdir()] == [".png"]

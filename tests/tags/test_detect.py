@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from hri_sim.tags import DEFAULT_FAMILY, TagDetector, render_tag
+from hri_sim.tags.decode import Ellipse, fit_tag
 
 F = DEFAULT_FAMILY
 DET = TagDetector()
@@ -276,6 +277,20 @@ def test_grey_rgb_and_rgba_layouts_read_the_same_tag():
 def test_bad_options_are_named():
     with pytest.raises(ValueError, match="z_vouch"):
         TagDetector(z_vouch=-1)
+    # Accepted before, then an OverflowError in detect (z_vouch ** 2), an empty result (an
+    # infinite min_radius) or a boolean taken as a bound.
+    for name in ("z_vouch", "llr_vouch", "noise_inflation"):
+        with pytest.raises(ValueError, match=rf"^TagDetector: {name} must be at most 1e\+06, got 1e\+155$"):
+            TagDetector(**{name: 1e155})
+        with pytest.raises(ValueError, match=rf"^fit_tag: {name} must be at most 1e\+06"):
+            fit_tag(DEFAULT_FAMILY, np.zeros((40, 40)), Ellipse(20.0, 20.0, 8.0, 8.0, 0.0), **{name: 1e155})
+    with pytest.raises(ValueError, match=r"^TagDetector: min_radius must be a finite number >= 2 \(px\), got inf$"):
+        TagDetector(min_radius=float("inf"))
+    with pytest.raises(ValueError, match="max_radius"):
+        TagDetector(max_radius=float("inf"))
+    for name, value in (("min_r2", True), ("min_quick_r2", True), ("max_surround_resid", False)):
+        with pytest.raises(ValueError, match=rf"^TagDetector: {name} must be a number in \[0, 1.5\], got {value}$"):
+            TagDetector(**{name: value})
     with pytest.raises(ValueError, match="llr_vouch"):
         TagDetector(llr_vouch=float("nan"))
     with pytest.raises(TypeError, match="valid"):
