@@ -39,6 +39,13 @@ def _dot(u, v, n):
 @njit(cache=True, fastmath=False, nogil=True)
 def _pixel_geometry(x, y, cx, cy, a, b, c, s, k1, k2, projective):
     """``(rho, u, v, dx, dy, u0, v0, w)`` of one pixel centre (see ``decode.Ellipse``)."""
+    u, v, dx, dy, u0, v0, w = _plane_point(x, y, cx, cy, a, b, c, s, k1, k2, projective)
+    return math.hypot(u, v), u, v, dx, dy, u0, v0, w
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _plane_point(x, y, cx, cy, a, b, c, s, k1, k2, projective):
+    """``(u, v, dx, dy, u0, v0, w)`` of one pixel centre: :func:`_pixel_geometry` but the radius."""
     dx = x - cx
     dy = y - cy
     u0 = (dx * c + dy * s) / a
@@ -53,7 +60,7 @@ def _pixel_geometry(x, y, cx, cy, a, b, c, s, k1, k2, projective):
         w = 1.0
         u = u0
         v = v0
-    return math.hypot(u, v), u, v, dx, dy, u0, v0, w
+    return u, v, dx, dy, u0, v0, w
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -103,18 +110,16 @@ def _one_blur(sigma, tally, n, n_s, s_lo, s_hi, log_s0, s_scale, one_blur_spread
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _pixel_radial(x, y, cx, cy, a, b, c, s, k1, k2, projective, r_step, rho_cap):
-    """What the design matrix and its Jacobian both need of one pixel centre:
-    ``(rho, cu, sv, dx, dy, u0, v0, w, r_dir, j, q)``, with ``(cu, sv)`` its direction in the disc's
-    frame (the major axis at the centre itself), ``r_dir = sqrt((a cu)² + (b sv)²) / w`` its radial
-    pixel scale along that direction, and ``(j, q)`` its radius cell (:func:`_radius_cell`)."""
-    r, u, v, dx, dy, u0, v0, w = _pixel_geometry(x, y, cx, cy, a, b, c, s, k1, k2, projective)
+def _pixel_radial(r, u, v, a, b, w):
+    """What the design matrix and its Jacobian both need of a pixel centre besides its
+    :func:`_pixel_geometry` ``(r, u, v, ..., w)`` and its radius cell: ``(cu, sv, r_dir)``, with
+    ``(cu, sv)`` its direction in the disc's frame (the major axis at the centre itself) and
+    ``r_dir = sqrt((a cu)² + (b sv)²) / w`` its radial pixel scale along that direction."""
     if r <= _TINY:
         cu, sv = 1.0, 0.0
     else:
         cu, sv = u / r, v / r
-    j, q = _radius_cell(r, r_step, rho_cap)
-    return r, cu, sv, dx, dy, u0, v0, w, math.sqrt((a * cu) ** 2 + (b * sv) ** 2) / w, j, q
+    return cu, sv, math.sqrt((a * cu) ** 2 + (b * sv) ** 2) / w
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -131,34 +136,58 @@ _NO_PIXELS = (0, 1e300, 0.0, 0.0)  # j_hi, rd_lo, rd_hi, rd_sum
 @njit(cache=True, fastmath=False, nogil=True)
 def _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, n_r, rho_max, geo, r_dirs, jr, wr, rho):
     """What the design matrix and its Jacobian both need of every pixel of a window (see
-    :func:`_pixel_radial`): ``geo`` (n, 7) ``(cu, sv, dx, dy, u0, v0, w)``, the radial scale
-    ``r_dirs``, the radius cell ``jr`` and fraction ``wr``, and ``rho``; returns the window's tally
-    (:func:`_widen`)."""
+    :func:`_pixel_radial`): ``geo`` (7, n) rows ``(cu, sv, dx, dy, u0, v0, w)``, the radial scale
+    ``r_dirs``, the radius cell ``jr`` and fraction ``wr`` (:func:`_radius_cell`), and ``rho``;
+    returns the window's tally (:func:`_widen`).
+
+    Four loops over the pixels where one would do, each the same arithmetic in the same order: with
+    the radius (``hypot``, a library call) in a loop of its own, and the radius cells (an integer
+    conversion) with the tally, the pass took 19 ns a pixel instead of 27."""
     c, s, projective, _, r_step, rho_cap = _frame(angle, a, k1, k2, n_r, rho_max)
-    tally = _NO_PIXELS
-    for p in range(xs.shape[0]):
-        r, cu, sv, dx, dy, u0, v0, w, r_dir, j, q = _pixel_radial(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2,
-                                                                  projective, r_step, rho_cap)
-        tally = _widen(tally, r_dir, j)
-        geo[p, 0] = cu
-        geo[p, 1] = sv
-        geo[p, 2] = dx
-        geo[p, 3] = dy
-        geo[p, 4] = u0
-        geo[p, 5] = v0
-        geo[p, 6] = w
+    n = xs.shape[0]
+    for p in range(n):
+        u, v, dx, dy, u0, v0, w = _plane_point(xs[p], ys[p], cx, cy, a, b, c, s, k1, k2, projective)
+        geo[0, p] = u  # the plane point, until its direction replaces it
+        geo[1, p] = v
+        geo[2, p] = dx
+        geo[3, p] = dy
+        geo[4, p] = u0
+        geo[5, p] = v0
+        geo[6, p] = w
+    for p in range(n):
+        rho[p] = math.hypot(geo[0, p], geo[1, p])
+    for p in range(n):
+        cu, sv, r_dir = _pixel_radial(rho[p], geo[0, p], geo[1, p], a, b, geo[6, p])
+        geo[0, p] = cu
+        geo[1, p] = sv
         r_dirs[p] = r_dir
+    tally = _NO_PIXELS
+    for p in range(n):
+        j, q = _radius_cell(rho[p], r_step, rho_cap)
         jr[p] = j
         wr[p] = q
-        rho[p] = r
+        tally = _widen(tally, r_dirs[p], j)
     return tally
 
 
 @njit(cache=True, fastmath=False, nogil=True)
 def _new_pass(n):
-    """``(geo, r_dirs, jr, wr)`` arrays for a :func:`_radial_pass` over ``n`` pixels (``rho`` is
-    the caller's: only the design matrix reports it)."""
-    return np.empty((n, 7)), np.empty(n), np.empty(n, np.int64), np.empty(n)
+    """``(geo, r_dirs, jr, wr, bi, bt)`` arrays for a :func:`_radial_pass` over ``n`` pixels (``rho``
+    is the caller's: only the design matrix reports it), and for the pixels' blur cells
+    (:func:`_blur_cells`)."""
+    return np.empty((7, n)), np.empty(n), np.empty(n, np.int64), np.empty(n), np.empty(n, np.int64), np.empty(n)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _blur_cells(sigma, r_dirs, n_s, s_lo, s_hi, log_s0, s_scale, bi, bt):
+    """Each pixel's cell ``bi`` and fraction ``bt`` in a blur table of ``n_s`` rows, from its radial
+    scale (a window one blur does not serve). The design matrix finds them and the Jacobian at
+    the same geometry and blur reads them: a logarithm per pixel, made once."""
+    for p in range(r_dirs.shape[0]):
+        f = _blur_index(sigma, r_dirs[p], s_lo, s_hi, log_s0, s_scale)
+        i = min(int(f), n_s - 2)
+        bi[p] = i
+        bt[p] = f - i
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -171,21 +200,24 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
     spreads less than ``one_blur_spread`` grid steps over the window, one blur (at the window's
     mean radial scale) serves every pixel, as for a nearly round disc.
     """
-    geo, r_dirs, jr, wr = _new_pass(xs.shape[0])
+    geo, r_dirs, jr, wr, bi, bt = _new_pass(xs.shape[0])
     tally = _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, table.shape[1], rho_max, geo, r_dirs, jr, wr, rho)
-    _fill_design(table, a, sigma, geo, r_dirs, jr, wr, tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread, X)
+    _fill_design(table, a, sigma, geo, r_dirs, jr, wr, bi, bt, tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread,
+                 X)
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _fill_design(table, a, sigma, geo, r_dirs, jr, wr, tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread, X):
-    """:func:`design_matrix` from a window's :func:`_radial_pass`."""
+def _fill_design(table, a, sigma, geo, r_dirs, jr, wr, bi, bt, tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread,
+                 X):
+    """:func:`design_matrix` from a window's :func:`_radial_pass`; where one blur does not serve
+    the window, the pixels' blur cells are left in ``bi``, ``bt`` (:func:`_blur_cells`)."""
     n = r_dirs.shape[0]
     n_s, n_r, n_c = table.shape
     scale = a if a > 1.0 else 1.0
     for p in range(n):
         X[p, 0] = 1.0
-        X[p, 1] = geo[p, 2] / scale
-        X[p, 2] = geo[p, 3] / scale
+        X[p, 1] = geo[2, p] / scale
+        X[p, 2] = geo[3, p] / scale
     j_hi = tally[0]
     one_blur, i, t = _one_blur(sigma, tally, n, n_s, s_lo, s_hi, log_s0, s_scale, one_blur_spread)
     if one_blur:
@@ -202,10 +234,10 @@ def _fill_design(table, a, sigma, geo, r_dirs, jr, wr, tally, s_lo, s_hi, log_s0
                 lo = line[j, k]
                 X[p, 3 + k] = lo + (line[j + 1, k] - lo) * q
     else:
+        _blur_cells(sigma, r_dirs, n_s, s_lo, s_hi, log_s0, s_scale, bi, bt)
         for p in range(n):
-            f = _blur_index(sigma, r_dirs[p], s_lo, s_hi, log_s0, s_scale)
-            i = min(int(f), n_s - 2)
-            t = f - i
+            i = bi[p]
+            t = bt[p]
             j = jr[p]
             q = wr[p]
             for k in range(n_c):
@@ -225,18 +257,24 @@ def model_jacobian(d_rho, d_logs, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, be
     design matrix); ``d_rho`` and ``d_logs`` are the tables' derivatives in normalised radius and
     in log blur.
     """
-    geo, r_dirs, jr, wr = _new_pass(xs.shape[0])
+    geo, r_dirs, jr, wr, bi, bt = _new_pass(xs.shape[0])
     tally = _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, d_rho.shape[1], rho_max, geo, r_dirs, jr, wr,
                          np.empty(xs.shape[0]))
-    _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs, jr, wr, tally, s_lo, s_hi,
+    if not _one_blur(sigma, tally, xs.shape[0], d_rho.shape[0], s_lo, s_hi, log_s0, s_scale, one_blur_spread)[0]:
+        _blur_cells(sigma, r_dirs, d_rho.shape[0], s_lo, s_hi, log_s0, s_scale, bi, bt)
+    _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs, jr, wr, bi, bt, tally, s_lo, s_hi,
                    log_s0, s_scale, one_blur_spread, J)
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs, jr, wr, tally, s_lo, s_hi,
+def _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs, jr, wr, bi, bt, tally, s_lo, s_hi,
                    log_s0, s_scale, one_blur_spread, J):
-    """:func:`model_jacobian` from a window's :func:`_radial_pass`."""
+    """:func:`model_jacobian` from a window's :func:`_radial_pass`, into the first ``J.shape[1]``
+    columns (6 leaves the perspective terms out, which an affine refinement does not step). Where
+    one blur does not serve the window, ``bi``, ``bt`` hold the pixels' blur cells
+    (:func:`_blur_cells`, as the design matrix at this geometry and blur leaves them)."""
     n = r_dirs.shape[0]
+    n_par = J.shape[1]
     n_s, n_r, _ = d_rho.shape
     c = math.cos(angle)
     s = math.sin(angle)
@@ -263,19 +301,12 @@ def _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs,
     # Otherwise each pixel has a blur cell of its own; where those cells span few table rows,
     # the tables weighted by beta are made once for those rows (a plane in blur and radius),
     # and each pixel interpolates the plane instead of every column.
-    n_cells = 0 if one_blur else n
-    bi = np.empty(n_cells, np.int64)
-    bt = np.empty(n_cells)
     i_lo = n_s
     i_hi = -1
     if not one_blur:
         for p in range(n):
-            f = _blur_index(sigma, r_dirs[p], s_lo, s_hi, log_s0, s_scale)
-            ip = min(int(f), n_s - 2)
-            bi[p] = ip
-            bt[p] = f - ip
-            i_lo = min(i_lo, ip)
-            i_hi = max(i_hi, ip)
+            i_lo = min(i_lo, bi[p])
+            i_hi = max(i_hi, bi[p])
     n_rows = i_hi - i_lo + 2
     planar = not one_blur and n > 0 and n_rows * (j_hi + 1) <= 4 * n
     plane_rho = np.empty((n_rows if planar else 0, j_hi + 1))
@@ -292,7 +323,7 @@ def _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs,
                 plane_rho[r, j] = acc_rho
                 plane_logs[r, j] = acc_logs
     for p in range(n):
-        cu, sv, dx, dy, u0, v0, w = geo[p, 0], geo[p, 1], geo[p, 2], geo[p, 3], geo[p, 4], geo[p, 5], geo[p, 6]
+        cu, sv, dx, dy, u0, v0, w = geo[0, p], geo[1, p], geo[2, p], geo[3, p], geo[4, p], geo[5, p], geo[6, p]
         j = jr[p]
         q = wr[p]
         if one_blur:
@@ -344,9 +375,10 @@ def _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs,
         J[p, 3] = g_rho * (ru * du0_3 + rv * dv0_3) - g_logs * (b * sv * sv) / r_dir2
         J[p, 4] = g_rho * (ru * du0_4 + rv * dv0_4)
         J[p, 5] = g_logs
-        radial = cu * u0 + sv * v0
-        J[p, 6] = -g_rho * radial * u0 / w2
-        J[p, 7] = -g_rho * radial * v0 / w2
+        if n_par > 6:
+            radial = cu * u0 + sv * v0
+            J[p, 6] = -g_rho * radial * u0 / w2
+            J[p, 7] = -g_rho * radial * v0 / w2
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -474,6 +506,14 @@ def least_squares(X, y, p, beta, resid):
     for i in range(n):
         for j in range(p):
             Xt[j, i] = X[i, j]
+    return _least_squares_t(Xt, y, p, beta, resid)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _least_squares_t(Xt, y, p, beta, resid):
+    """:func:`least_squares` on the design's first ``p`` columns as the rows of ``Xt`` (the
+    design transposed, as the refinement fills it)."""
+    n = Xt.shape[1]
     G = np.empty((p, p))
     c = np.empty(p)
     _gram(Xt, p, n, G)
@@ -635,14 +675,11 @@ def _damped_step(H, g, lam, step):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _project_out(X, Xt, p, Jt, m, n, G, c, w):
+def _project_out(Xt, p, Jt, m, n, G, c, w):
     """Replace each of the first ``m`` rows of ``Jt`` (Jacobian columns, transposed) by its
-    residual after least squares on the ``p`` columns of ``X``: ``J - X (X^T X)^-1 X^T J``.
-    ``Xt``, ``G``, ``c``, ``w`` are work arrays. False when ``X^T X`` is not numerically positive
-    definite."""
-    for i in range(n):
-        for j in range(p):
-            Xt[j, i] = X[i, j]
+    residual after least squares on the ``p`` design columns that are the rows of ``Xt``:
+    ``J - X (X^T X)^-1 X^T J``. ``G``, ``c``, ``w`` are work arrays. False when ``X^T X`` is not
+    numerically positive definite."""
     _gram(Xt, p, n, G)
     if not _cholesky(G, 1e-13):
         return False
@@ -681,12 +718,15 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
     """
     n = xs.shape[0]
     n_cols = 3 + table.shape[2]
-    X = np.empty((n, n_cols))
+    # The design and the Jacobian are filled transposed (``X`` and ``J`` are views of ``Xt`` and
+    # ``Jt``), so that every entry of their normal matrices is one contiguous dot product with no
+    # copy between.
+    Xt = np.empty((n_cols, n))
+    X = Xt.T
     beta = np.empty(n_cols)
     r = np.empty(n)
-    J = np.empty((n, 8))
-    Jt = np.empty((8, n))
-    Xt = np.empty((n_cols, n))
+    Jt = np.empty((n_free, n))
+    J = Jt.T
     G_x = np.empty((n_cols, n_cols))
     c_x = np.empty(n_cols)
     w_x = np.empty(n_cols)
@@ -700,9 +740,9 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
     rho = np.empty(n)  # the passes report it; the refinement does not read it
     cx, cy, a, b, ang, k1, k2, sg = ellipse_of(p)
     tally = _radial_pass(xs, ys, cx, cy, a, b, ang, k1, k2, n_r, rho_max, cur[0], cur[1], cur[2], cur[3], rho)
-    _fill_design(table, a, sg, cur[0], cur[1], cur[2], cur[3], tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread,
-                 X)
-    cost = least_squares(X, y, n_cols, beta, r)
+    _fill_design(table, a, sg, cur[0], cur[1], cur[2], cur[3], cur[4], cur[5], tally, s_lo, s_hi, log_s0, s_scale,
+                 one_blur_spread, X)
+    cost = _least_squares_t(Xt, y, n_cols, beta, r)
     if cost < 0:
         return -1.0, 0.0
     lam = 1e-3
@@ -720,16 +760,12 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
         p[4] = ang
         p[6] = k1
         p[7] = k2
-        _fill_jacobian(d_rho, d_logs, a, b, ang, k1, k2, sg, beta, cur[0], cur[1], cur[2], cur[3], tally, s_lo,
-                       s_hi, log_s0, s_scale, one_blur_spread, J)
-        # Gauss-Newton normal equations, each entry one contiguous dot product.
-        for q in range(n):
-            for i in range(n_free):
-                Jt[i, q] = J[q, i]
+        _fill_jacobian(d_rho, d_logs, a, b, ang, k1, k2, sg, beta, cur[0], cur[1], cur[2], cur[3], cur[4], cur[5],
+                       tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread, J)
         # With ``project``, variable projection (Kaufman's form): the linear coefficients are
         # solved again at every trial, so only the part of each Jacobian column that the design
         # cannot absorb moves the residual.
-        if project and not _project_out(X, Xt, n_cols, Jt, n_free, n, G_x, c_x, w_x):
+        if project and not _project_out(Xt, n_cols, Jt, n_free, n, G_x, c_x, w_x):
             break
         _gram(Jt, n_free, n, H)
         for i in range(n_free):
@@ -751,9 +787,9 @@ def refine_geometry(table, d_rho, d_logs, xs, ys, y, p, n_free, iterations, rho_
                 continue
             t_tally = _radial_pass(xs, ys, cx, cy, a, b, ang, k1, k2, n_r, rho_max, trial[0], trial[1], trial[2],
                                    trial[3], rho)
-            _fill_design(table, a, sg, trial[0], trial[1], trial[2], trial[3], t_tally, s_lo, s_hi, log_s0, s_scale,
-                         one_blur_spread, X)
-            c1 = least_squares(X, y, n_cols, b1, r1)
+            _fill_design(table, a, sg, trial[0], trial[1], trial[2], trial[3], trial[4], trial[5], t_tally, s_lo,
+                         s_hi, log_s0, s_scale, one_blur_spread, X)
+            c1 = _least_squares_t(Xt, y, n_cols, b1, r1)
             if 0 <= c1 < cost:
                 cur, trial = trial, cur
                 tally = t_tally
