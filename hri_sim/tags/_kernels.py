@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["blur_table", "design_matrix", "model_jacobian", "least_squares", "joint_gram", "reading_rss", "spd_inverse", "refine_geometry",
+__all__ = ["blur_table", "design_matrix", "model_jacobian", "least_squares", "linear_fits", "joint_gram", "reading_rss", "spd_inverse", "refine_geometry",
            "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "component_stats", "component_boxes", "lenient_boxes",
            "component_holes", "ring_spread", "outline_ellipses"]
 
@@ -209,10 +209,12 @@ def design_matrix(table, xs, ys, cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_
 @njit(cache=True, fastmath=False, nogil=True)
 def _fill_design(table, a, sigma, geo, r_dirs, jr, wr, bi, bt, tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread,
                  X):
-    """:func:`design_matrix` from a window's :func:`_radial_pass`; where one blur does not serve
+    """:func:`design_matrix` from a window's :func:`_radial_pass`, into the first ``X.shape[1]``
+    columns (a fit of fewer columns than the table's needs no more); where one blur does not serve
     the window, the pixels' blur cells are left in ``bi``, ``bt`` (:func:`_blur_cells`)."""
     n = r_dirs.shape[0]
-    n_s, n_r, n_c = table.shape
+    n_s = table.shape[0]
+    n_c = X.shape[1] - 3
     scale = a if a > 1.0 else 1.0
     for p in range(n):
         X[p, 0] = 1.0
@@ -282,6 +284,11 @@ def _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs,
     n_coef = beta.shape[0] - 3
     # The plane terms are offsets over max(a, 1), so they move with a too.
     plane_a = 1.0 / (a * a) if a > 1.0 else 0.0
+    # Read before the loop over the pixels: the compiler cannot tell that J's stores leave beta be.
+    beta_x = beta[1]
+    beta_y = beta[2]
+    slope_x = beta_x / scale
+    slope_y = beta_y / scale
     j_hi = tally[0]
     one_blur, i, t = _one_blur(sigma, tally, n, n_s, s_lo, s_hi, log_s0, s_scale, one_blur_spread)
     # With one blur for the whole window, the tables' derivatives weighted by beta are one line in
@@ -366,12 +373,12 @@ def _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs,
         vv = 1.0 / w - v0 * k2 / w2
         ru = cu * uu + sv * vu
         rv = cu * uv + sv * vv
-        J[p, 0] = g_rho * (ru * du0_0 + rv * dv0_0) - beta[1] / scale
-        J[p, 1] = g_rho * (ru * du0_1 + rv * dv0_1) - beta[2] / scale
+        J[p, 0] = g_rho * (ru * du0_0 + rv * dv0_0) - slope_x
+        J[p, 1] = g_rho * (ru * du0_1 + rv * dv0_1) - slope_y
         r_dir2 = (a * cu) ** 2 + (b * sv) ** 2
         # The blur in radius units, sigma / r_dir, also moves with the axes.
         J[p, 2] = g_rho * (ru * du0_2 + rv * dv0_2) - g_logs * (a * cu * cu) / r_dir2 - plane_a * (
-            beta[1] * dx + beta[2] * dy)
+            beta_x * dx + beta_y * dy)
         J[p, 3] = g_rho * (ru * du0_3 + rv * dv0_3) - g_logs * (b * sv * sv) / r_dir2
         J[p, 4] = g_rho * (ru * du0_4 + rv * dv0_4)
         J[p, 5] = g_logs
@@ -529,6 +536,22 @@ def _least_squares_t(Xt, y, p, beta, resid):
         for i in range(n):
             resid[i] -= row[i] * bj
     return _dot(resid, resid, n)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def linear_fits(table, xs, ys, y, cx, cy, a, b, angle, k1, k2, sigmas, ps, rho_max, s_lo, s_hi, log_s0, s_scale,
+                one_blur_spread, Xt, rho, betas, resids, rss):
+    """For each blur ``sigmas[i]`` at one geometry: the first ``ps[i]`` columns of the design matrix
+    (:func:`design_matrix`, transposed into ``Xt[i, :ps[i]]``) and the least squares of ``y`` on
+    them (:func:`least_squares`: ``betas[i, :ps[i]]``, ``resids[i]``, and ``rss[i]``, -1.0 where
+    the normal matrix is not numerically positive definite). The geometry's radial pass (and
+    ``rho``) serves every blur."""
+    geo, r_dirs, jr, wr, bi, bt = _new_pass(xs.shape[0])
+    tally = _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, table.shape[1], rho_max, geo, r_dirs, jr, wr, rho)
+    for i in range(sigmas.shape[0]):
+        _fill_design(table, a, sigmas[i], geo, r_dirs, jr, wr, bi, bt, tally, s_lo, s_hi, log_s0, s_scale,
+                     one_blur_spread, Xt[i, :ps[i]].T)
+        rss[i] = _least_squares_t(Xt[i], y, ps[i], betas[i], resids[i])
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -1270,13 +1293,16 @@ def quick_fit(table, gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, sigma, w
     m = window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, scale, stride, xs, ys, vals)
     if m < 12:
         return False
-    X = np.empty((m, 3 + table.shape[2]))
-    rho = np.empty(m)
-    design_matrix(table, xs[:m], ys[:m], cx, cy, a, b, angle, k1, k2, sigma, rho_max, s_lo, s_hi, log_s0,
-                  s_scale, one_blur_spread, X, rho)
+    # Only the design's first p columns, and transposed, as the least squares reads them.
+    Xt = np.empty((p, m))
+    geo, r_dirs, jr, wr, bi, bt = _new_pass(m)
+    tally = _radial_pass(xs[:m], ys[:m], cx, cy, a, b, angle, k1, k2, table.shape[1], rho_max, geo, r_dirs, jr, wr,
+                         np.empty(m))
+    _fill_design(table, a, sigma, geo, r_dirs, jr, wr, bi, bt, tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread,
+                 Xt.T)
     beta = np.empty(p)
     resid = np.empty(m)
-    rss = least_squares(X, vals[:m], p, beta, resid)
+    rss = _least_squares_t(Xt, vals[:m], p, beta, resid)
     if rss < 0:
         return False
     mean = 0.0

@@ -321,16 +321,41 @@ def _solve(X: np.ndarray, y: np.ndarray, p: int | None = None):
     beta = np.empty(p)
     resid = np.empty(len(y))
     rss = _kernels.least_squares(X, np.ascontiguousarray(y, float), p, beta, resid)
-    if rss < 0:  # numerically rank deficient: the minimum-norm solution
+    return _solved(X, y, p, beta, resid, rss)
+
+
+def _solved(X: np.ndarray, y: np.ndarray, p: int, beta: np.ndarray, resid: np.ndarray, rss: float):
+    """:func:`_solve`'s ``(beta, resid, s2)`` from the compiled least squares' own; where that
+    found the normal matrix numerically rank deficient (``rss < 0``), the minimum-norm solution."""
+    if rss < 0:
         beta = np.linalg.pinv(X[:, :p]) @ y
         resid = y - X[:, :p] @ beta
         rss = float(resid @ resid)
     return beta, resid, rss / max(len(y) - p, 1)
 
 
-def _rss(X: np.ndarray, y: np.ndarray, p: int | None = None) -> float:
-    _, resid, _ = _solve(X, y, p)
-    return float(resid @ resid)
+def _linear_fits(family: TagFamily, xs, ys, y, ell: Ellipse, sigmas, ps) -> list[tuple]:
+    """:func:`_solve` of ``y`` on the first ``ps[i]`` columns of :func:`_columns` at ``ell`` and
+    each blur ``sigmas[i]``, in one compiled call that finds the pixels' radii once for every
+    blur: ``(beta, resid, s2, rho)`` for each blur."""
+    table = basis_table(family)
+    n = len(xs)
+    k = len(sigmas)
+    Xt = np.empty((k, max(ps), n))  # each blur's design, transposed: its first ps[i] rows
+    rho = np.empty(n)
+    betas = np.empty((k, max(ps)))
+    resids = np.empty((k, n))
+    rss = np.empty(k)
+    y = np.ascontiguousarray(y, float)
+    _kernels.linear_fits(table, np.ascontiguousarray(xs, float), np.ascontiguousarray(ys, float), y,
+                         *_geometry_args(ell), np.array(sigmas, float), np.array(ps, np.int64), *_TABLE_AXES, Xt, rho,
+                         betas, resids, rss)
+    out = []
+    for i, p in enumerate(ps):
+        # Only a rank-deficient fit (rare) needs the design itself, for its minimum-norm solution.
+        X = _columns(family, xs, ys, ell, sigmas[i])[0] if rss[i] < 0 else None
+        out.append((*_solved(X, y, p, betas[i, :p], resids[i], float(rss[i])), rho))
+    return out
 
 
 def _params(ell: Ellipse, sigma: float) -> np.ndarray:
@@ -675,10 +700,10 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         s_mid = sg / max(math.sqrt(e.a * e.b), 1e-6)
         return 4 + _n_resolvable(family, s_mid, min_response)
 
-    def linear(e: Ellipse, sg: float):
-        X, rho = _columns(family, xs, ys, e, sg)
-        beta, resid, s2 = _solve(X, y, resolvable(e, sg))
-        return float(resid @ resid), sg, beta, resid, s2, rho, e
+    def linear(e: Ellipse, sgs: tuple[float, ...]) -> list[tuple]:
+        # The free fit at each blur of sgs: (rss, sigma, beta, resid, s2, rho, ellipse).
+        fits = _linear_fits(family, xs, ys, y, e, sgs, [resolvable(e, sg) for sg in sgs])
+        return [(float(resid @ resid), sg, beta, resid, s2, rho, e) for sg, (beta, resid, s2, rho) in zip(sgs, fits)]
 
     # A pixel at the end of the image's range whose model lies beyond it was clipped (an
     # overexposed card, a black level below the sensor's zero): it says only that the truth is
@@ -702,15 +727,15 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # Geometry needs far fewer pixels than the bits: refine on a regular subsample of large discs.
     step = max(1, len(y) // _REFINE_PIXELS)
     sx, sy, sv = xs[::step], ys[::step], y[::step]
-    starts = [(k, sg) for k in (0.96, 1.0, 1.04) for sg in (sigmas if k == 1.0 else sigmas[1:2])]
+    starts = [(k, sigmas if k == 1.0 else sigmas[1:2]) for k in (0.96, 1.0, 1.04)]  # radius factor, blurs
     k_sharp = 1.0 + _SHARP_RIM_OFFSET / max(ell.a, 1e-6)
     if k_sharp > 1.04:  # beyond the grid's own step: a sharp disc, its rim just outside the contour
-        starts.append((k_sharp, sigmas[0]))
+        starts.append((k_sharp, sigmas[:1]))
     coarse = []
-    for k, sg in starts:
+    for k, sgs in starts:
         e = ell.resized(k)
-        X, _ = _columns(family, sx, sy, e, sg)
-        coarse.append((_rss(X, sv, resolvable(e, sg)), sg, k))
+        fits = _linear_fits(family, sx, sy, sv, e, sgs, [resolvable(e, sg) for sg in sgs])
+        coarse += [(float(resid @ resid), sg, k) for sg, (_, resid, _, _) in zip(sgs, fits)]
     _, sigma, k_best = min(coarse)
     contour = ell
     # Where the sharp start won, the best of the others (a small disc refines it too, below).
@@ -739,7 +764,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             sx, sy, sv = xs[::step], ys[::step], y[::step]
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS)
     if prescreen is not None:
-        b0 = _solve(_columns(family, sx, sy, ell, sigma)[0], sv, resolvable(ell, sigma))[0]
+        b0 = _linear_fits(family, sx, sy, sv, ell, (sigma,), [resolvable(ell, sigma)])[0][0]
         if not prescreen(float(b0[0]), float(b0[3]), float(sigma), (clipped[0], clipped[1])):
             return None
     if refine_geometry:
@@ -758,7 +783,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
                                        for kr, ks in _SMALL_DISC_STARTS)]
     # Blurs around each fitted geometry; those the pixels cannot rule out must all agree on a bit.
     # One is ruled out when it raises the residual by more than a chi-square(1) margin of the noise.
-    fits = [linear(e, sg * k) for e, sg in [(ell, sigma), *modes] for k in (0.85, 1.0, 1.18)]
+    fits = [f for e, sg in [(ell, sigma), *modes] for f in linear(e, tuple(sg * k for k in (0.85, 1.0, 1.18)))]
     best = min(fits, key=lambda f: f[0])
     rss_min = best[0]
     tol = rss_min + _BLUR_MARGIN * best[4] * noise_inflation ** 2

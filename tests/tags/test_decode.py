@@ -349,7 +349,7 @@ def test_a_reading_fitted_in_full_converges_and_ranks_the_truth_first():
         _design,
         _reading_refit,
         _reading_tables,
-        _rss,
+        _solve,
         _window_pixels,
     )
 
@@ -363,7 +363,8 @@ def test_a_reading_fitted_in_full_converges_and_ranks_the_truth_first():
     assert math.isclose(got[0], got[1], rel_tol=1e-3, abs_tol=1e-9)
     for (e, s), v in zip(starts, got):
         X, _ = _design(_reading_tables(DEFAULT_FAMILY, code, n_read)[0], xs, ys, e, s)
-        assert v <= _rss(X, y) + 1e-12
+        resid = _solve(X, y)[1]
+        assert v <= float(resid @ resid) + 1e-12
     others = [_reading_refit(DEFAULT_FAMILY, xs, ys, y, c, n_read, truth, 0.85, False)
               for c in range(1 << n_read) if c != code]
     assert min(others) > 10 * max(got[0], 1e-8)
