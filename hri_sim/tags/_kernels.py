@@ -14,8 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["blur_table", "design_matrix", "model_jacobian", "least_squares", "linear_fits", "joint_gram", "reading_rss", "spd_inverse", "refine_geometry",
-           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "component_stats", "component_boxes", "lenient_boxes",
+__all__ = ["blur_table", "design_matrix", "model_jacobian", "least_squares", "linear_fits", "reading_gram", "reading_rss", "spd_inverse", "refine_geometry",
+           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "unclipped_blocks", "component_stats", "component_boxes", "lenient_boxes",
            "component_holes", "ring_spread", "outline_ellipses"]
 
 _TINY = 1e-9
@@ -555,23 +555,33 @@ def linear_fits(table, xs, ys, y, cx, cy, a, b, angle, k1, k2, sigmas, ps, rho_m
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def joint_gram(X, p, J, m, G):
-    """Fill ``G`` (p + m, p + m) with ``A^T A`` for ``A = [X[:, :p], J[:, :m]]``, without forming A."""
-    n = X.shape[0]
-    At = np.empty((p + m, n))
+def reading_gram(table, d_rho, d_logs, xs, ys, y, cx, cy, a, b, angle, k1, k2, sigma, beta, m, rho_max, s_lo, s_hi,
+                 log_s0, s_scale, one_blur_spread, G):
+    """Fill ``G`` (p + m + 1 square, ``p = len(beta)``) with ``A^T A`` for ``A = [X[:, :p],
+    J[:, :m], y]``: the design matrix's first ``p`` columns (:func:`design_matrix`), the model's
+    Jacobian in its first ``m`` parameters at ``beta`` (:func:`model_jacobian`) and the pixels.
+    One radial pass serves the design and the Jacobian, and ``A`` is filled transposed, so that
+    every entry of ``G`` is one contiguous dot product."""
+    n = xs.shape[0]
+    p = beta.shape[0]
+    At = np.empty((p + m + 1, n))
+    geo, r_dirs, jr, wr, bi, bt = _new_pass(n)
+    tally = _radial_pass(xs, ys, cx, cy, a, b, angle, k1, k2, table.shape[1], rho_max, geo, r_dirs, jr, wr,
+                         np.empty(n))
+    _fill_design(table, a, sigma, geo, r_dirs, jr, wr, bi, bt, tally, s_lo, s_hi, log_s0, s_scale, one_blur_spread,
+                 At[:p].T)
+    _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs, jr, wr, bi, bt, tally, s_lo, s_hi,
+                   log_s0, s_scale, one_blur_spread, At[p:p + m].T)
     for i in range(n):
-        for j in range(p):
-            At[j, i] = X[i, j]
-        for j in range(m):
-            At[p + j, i] = J[i, j]
-    _gram(At, p + m, n, G)
+        At[p + m, i] = y[i]
+    _gram(At, p + m + 1, n, G)
 
 
 @njit(cache=True, fastmath=False, nogil=True)
 def reading_rss(G, p, nres, m, inv_scale, out):
     """Least residual sum of squares of every reading of the first ``nres`` harmonics.
 
-    ``G`` is the Gram matrix of ``[X[:, :p], J[:, :m], y]`` (see :func:`joint_gram`): the design
+    ``G`` is the Gram matrix of ``[X[:, :p], J[:, :m], y]`` (see :func:`reading_gram`): the design
     columns ``[1, x, y, grey, harmonics...]``, the model's Jacobian in its geometry, and the
     pixels. A reading ties each harmonic's coefficient to the contrast: the model is
     ``plane + C (grey + sum_k h_k harmonic_k * inv_scale) + J dgeom`` with ``C >= 0`` and the
@@ -857,6 +867,23 @@ def window_pixels(gray, x0, x1, y0, y1, cx, cy, a, b, angle, k1, k2, window, sca
                 vals[m] = gray[yi, xi] * scale
                 m += 1
     return m
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def unclipped_blocks(img, take, nbx, keep):
+    """``keep[t]``: whether the 8x8 block ``take[t]`` of ``img`` (the whole blocks from its origin,
+    ``nbx`` to a row, row by row) holds no pixel at or below 0 nor at or above 255: a decoded JPEG
+    block not clipped (``hri_sim.tags.jpeg``), tested where it lies rather than on a copy."""
+    for t in range(take.shape[0]):
+        y0 = take[t] // nbx * 8
+        x0 = take[t] % nbx * 8
+        ok = True
+        for r in range(8):
+            for c in range(8):
+                v = img[y0 + r, x0 + c]
+                if not (v > 0 and v < 255):  # NaN too, as the least and largest value would be
+                    ok = False
+        keep[t] = ok
 
 
 @njit(cache=True, fastmath=False, nogil=True)

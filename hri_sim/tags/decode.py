@@ -400,14 +400,12 @@ def _reading_gram(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, beta
     standard error (:func:`_covariance`) and of every reading's residual
     (:func:`hri_sim.tags._kernels.reading_rss`); conditioning on the fitted geometry would not.
     """
-    X, _ = _columns(family, xs, ys, ell, sigma)
-    J = _model_jacobian(family, xs, ys, ell, sigma, beta)
+    d_rho, d_logs = _derivative_tables(family)
     p = len(beta)
-    Jy = np.empty((len(xs), m + 1))
-    Jy[:, :m] = J[:, :m]
-    Jy[:, m] = y
     G = np.empty((p + m + 1, p + m + 1))
-    _kernels.joint_gram(X, p, Jy, m + 1, G)
+    _kernels.reading_gram(basis_table(family), d_rho, d_logs, np.ascontiguousarray(xs, float),
+                          np.ascontiguousarray(ys, float), np.ascontiguousarray(y, float), *_geometry_args(ell),
+                          float(sigma), np.ascontiguousarray(beta, dtype=float), int(m), *_TABLE_AXES, G)
     return G
 
 

@@ -29,6 +29,8 @@ import struct
 
 import numpy as np
 
+from hri_sim.tags import _kernels
+
 __all__ = ["GUARDED_QUALITY", "STANDARD_LUMINANCE", "block_dct", "coarse_compression", "file_steps", "quantisation_steps",
            "surviving_share"]
 
@@ -82,12 +84,13 @@ def _blocks(img: np.ndarray, most: int | None = None) -> np.ndarray:
     grid = np.lib.stride_tricks.as_strided(img, (nby, nbx, 8, 8), (8 * rs, 8 * cs, rs, cs), writeable=False)
     n = nby * nbx
     take = np.arange(n) if most is None or n <= 4 * most else np.linspace(0, n - 1, 4 * most).astype(int)
-    blocks = grid[take // nbx, take % nbx]
     if most is not None:  # a spread sample before the clipping test, which costs per block
-        blocks = blocks[(blocks.min(axis=(1, 2)) > 0) & (blocks.max(axis=(1, 2)) < 255)]
-        if len(blocks) > most:
-            blocks = blocks[np.linspace(0, len(blocks) - 1, most).astype(int)]
-    return blocks.astype(np.float64)
+        keep = np.empty(len(take), bool)
+        _kernels.unclipped_blocks(img, take, nbx, keep)
+        take = take[keep]
+        if len(take) > most:
+            take = take[np.linspace(0, len(take) - 1, most).astype(int)]
+    return grid[take // nbx, take % nbx].astype(np.float64)
 
 
 def block_dct(img: np.ndarray, *, max_blocks: int | None = None) -> np.ndarray:

@@ -107,18 +107,40 @@ def test_compiled_least_squares_gram_and_inverse_match_numpy():
         assert np.allclose(resid, y - X[:, :p] @ ref, atol=1e-10)
         assert math.isclose(rss, float(resid @ resid), rel_tol=1e-12)
     J = rng.normal(size=(377, 8)) * np.array([1e3, 1e3, 1, 1, 1e-2, 1, 1, 1])  # badly scaled columns
-    G = np.empty((18, 18))
-    _kernels.joint_gram(X, 10, J, 8, G)
     A = np.concatenate([X[:, :10], J], axis=1)
-    assert np.allclose(G, A.T @ A, rtol=1e-12)
+    G = A.T @ A
     inv = np.empty_like(G)
     assert _kernels.spd_inverse(G, inv)
     assert np.allclose(inv @ G, np.eye(18), atol=1e-8)
     # Not positive definite (two equal columns): refused, so that the caller falls back.
-    X2 = X.copy()
-    X2[:, 1] = X2[:, 0]
-    _kernels.joint_gram(X2, 10, J, 8, G)
-    assert not _kernels.spd_inverse(G, inv)
+    A[:, 1] = A[:, 0]
+    assert not _kernels.spd_inverse(A.T @ A, inv)
+
+
+@pytest.mark.parametrize("ell, sigma, m", [
+    (Ellipse(40.3, 31.7, 14.0, 13.2, 0.3), 0.9, 8),                 # nearly round: one blur for all
+    (Ellipse(40.3, 31.7, 14.0, 7.5, -0.8, 0.12, -0.07), 1.4, 8),    # tilted, with perspective
+    (Ellipse(40.3, 31.7, 5.0, 3.0, 1.1), 0.6, 6),                   # small and oblique, affine
+])
+def test_reading_gram_is_that_of_the_design_the_jacobian_and_the_pixels(ell, sigma, m):
+    """The compiled reading Gram matrix (one radial pass for the design and the Jacobian) is
+    ``A^T A`` of the design's first p columns, the Jacobian's first m and the pixels, each as its
+    own kernel makes it."""
+    from hri_sim.tags.decode import _reading_gram
+
+    rng = np.random.default_rng(7)
+    n = 400
+    reach = 1.25 * ell.a
+    xs = ell.cx + rng.uniform(-reach, reach, n)
+    ys = ell.cy + rng.uniform(-reach, reach, n)
+    y = rng.uniform(size=n)
+    beta = rng.normal(size=9)
+    X, _ = _columns(DEFAULT_FAMILY, xs, ys, ell, sigma)
+    J = _model_jacobian(DEFAULT_FAMILY, xs, ys, ell, sigma, beta)
+    A = np.concatenate([X[:, :9], J[:, :m], y[:, None]], axis=1)
+    ref = A.T @ A
+    G = _reading_gram(DEFAULT_FAMILY, xs, ys, y, ell, sigma, beta, m)
+    assert np.allclose(G, ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
 
 
 def test_one_blur_columns_match_the_per_pixel_blur():
@@ -166,9 +188,8 @@ def test_reading_rss_matches_each_reading_fitted_on_its_own():
     h = np.array([(truth >> (nres - 1 - k)) & 1 for k in range(nres)], float)
     y = (X[:, :3] @ [0.2, 0.01, -0.02] + 0.3 * (X[:, 3] + X[:, 4:4 + nres] @ h / scale)
          + J @ rng.normal(scale=1e-3, size=m) + 0.05 * rng.normal(size=n))
-    Jy = np.concatenate([J, y[:, None]], axis=1)
-    G = np.empty((p + m + 1, p + m + 1))
-    _kernels.joint_gram(X, p, Jy, m + 1, G)
+    A = np.concatenate([X, J, y[:, None]], axis=1)  # the Gram matrix's columns, as reading_gram's
+    G = A.T @ A
     out = np.empty(1 << nres)
     assert _kernels.reading_rss(G, p, nres, m, 1.0 / scale, out)
     for c in range(1 << nres):
@@ -185,10 +206,8 @@ def test_reading_rss_matches_each_reading_fitted_on_its_own():
         assert math.isclose(out[c], ref, rel_tol=1e-8), (c, out[c], ref)
     assert int(np.argmin(out)) == truth
     # A nuisance block that is not positive definite (two equal columns) is refused.
-    X2 = X.copy()
-    X2[:, 1] = X2[:, 0]
-    _kernels.joint_gram(X2, p, Jy, m + 1, G)
-    assert not _kernels.reading_rss(G, p, nres, m, 1.0 / scale, out)
+    A[:, 1] = A[:, 0]
+    assert not _kernels.reading_rss(A.T @ A, p, nres, m, 1.0 / scale, out)
 
 
 def test_small_discs_started_at_the_truth_vouch_no_wrong_bit():
