@@ -119,7 +119,8 @@ def _pixel_radial(r, u, v, a, b, w):
         cu, sv = 1.0, 0.0
     else:
         cu, sv = u / r, v / r
-    return cu, sv, math.sqrt((a * cu) ** 2 + (b * sv) ** 2) / w
+    r_dir = math.sqrt((a * cu) ** 2 + (b * sv) ** 2)
+    return cu, sv, (r_dir if w == 1.0 else r_dir / w)  # dividing by 1 changes no bit
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -367,10 +368,16 @@ def _fill_jacobian(d_rho, d_logs, a, b, angle, k1, k2, sigma, beta, geo, r_dirs,
         # d(u0, v0) / d(cx, cy, a, b, angle), then through the projective division.
         du0_0, du0_1, du0_2, du0_3, du0_4 = -c / a, -s / a, -u0 / a, 0.0, v0 * b / a
         dv0_0, dv0_1, dv0_2, dv0_3, dv0_4 = s / b, -c / b, 0.0, -v0 / b, -u0 * a / b
-        uu = 1.0 / w - u0 * k1 / w2
-        uv = -u0 * k2 / w2
-        vu = -v0 * k1 / w2
-        vv = 1.0 / w - v0 * k2 / w2
+        if w == 1.0:  # an affine window: dividing by w changes no bit, so the divisions are left out
+            uu = 1.0 - u0 * k1
+            uv = -u0 * k2
+            vu = -v0 * k1
+            vv = 1.0 - v0 * k2
+        else:
+            uu = 1.0 / w - u0 * k1 / w2
+            uv = -u0 * k2 / w2
+            vu = -v0 * k1 / w2
+            vv = 1.0 / w - v0 * k2 / w2
         ru = cu * uu + sv * vu
         rv = cu * uv + sv * vv
         J[p, 0] = g_rho * (ru * du0_0 + rv * dv0_0) - slope_x
