@@ -42,7 +42,8 @@ class TagApproachEnv(UnderwaterEnv):
     significant bits only: held at rest for the first second, the default camera fused 4-5 of
     the 8 bits from cards 2.5-3.5 m away and 7 from 2.4-2.5 m, and read all 8 from under about
     2.4 m (7 of 40 seeds, which then succeed at once). The episode succeeds when the tracker's
-    fused value is the card's full value. Coming closer than a safe distance to the diver or the card ends it with a penalty.
+    fused value is the card's full value. Coming closer than a safe distance to the diver or the
+    card ends it with a penalty.
 
     ## Action Space
     ``Box(-1, 1, (4,), float32)``: normalised body-frame efforts, held for ``control_period``
