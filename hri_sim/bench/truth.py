@@ -24,7 +24,7 @@ import numpy as np
 from hri_sim._checks import check_count
 from hri_sim.bench import run_main
 from hri_sim.bench.tags import _check_footprints, iter_bench_frames, score_fourier
-from hri_sim.tags import DEFAULT_FAMILY, TagDetector
+from hri_sim.tags import TagDetector
 from hri_sim.tags.decode import Ellipse, fit_tag
 from hri_sim.tags.detect import _noise_sigma
 
