@@ -31,7 +31,7 @@ import numpy as np
 
 from hri_sim.tags import _kernels
 
-__all__ = ["GUARDED_QUALITY", "STANDARD_LUMINANCE", "block_dct", "coarse_compression", "file_steps", "quantisation_steps",
+__all__ = ["GUARDED_QUALITY", "STANDARD_LUMINANCE", "block_dct", "coarse_compression", "coarsest_table", "file_steps", "quantisation_steps",
            "surviving_share"]
 
 #: The standard luminance quantisation table (ITU-T T.81, Annex K, table K.1), quality 50.
@@ -138,18 +138,40 @@ def _step_of(c: np.ndarray) -> int | None:
     return best
 
 
+def _lowest_steps(img8: np.ndarray) -> list[tuple[tuple[int, int], int]]:
+    """The steps the cheap look finds at (0, 1) and (1, 0), in a few hundred of the frame's
+    blocks: ``[((u, v), step), ...]`` for those it finds."""
+    if img8.ndim != 2 or min(img8.shape) < 16:
+        return []
+    blocks = _blocks(img8, 150)
+    d = _DCT[:2] @ (blocks - 128.0) @ _DCT[:2].T
+    found = [((0, 1), _step_of(d[:, 0, 1])), ((1, 0), _step_of(d[:, 1, 0]))]
+    return [(uv, q) for uv, q in found if q is not None]
+
+
 def coarse_compression(img8: np.ndarray, *, quality: int = GUARDED_QUALITY) -> bool:
     """A cheap look at the two lowest frequencies of a few hundred of the frame's blocks:
     whether the frame was JPEG-compressed at ``quality`` or coarser (a step at (0, 1) or (1, 0)
     larger than the standard table's at ``quality + 1``), the only case in which
     :func:`quantisation_steps` is worth its cost to the detector."""
-    if img8.ndim != 2 or min(img8.shape) < 16:
-        return False
     finer = _ijg_table(min(int(quality) + 1, 100))
-    blocks = _blocks(img8, 150)
-    d = _DCT[:2] @ (blocks - 128.0) @ _DCT[:2].T
-    steps = [_step_of(d[:, 0, 1]), _step_of(d[:, 1, 0])]
-    return any(q is not None and q > finer[uv] for q, uv in zip(steps, ((0, 1), (1, 0))))
+    return any(q > finer[uv] for uv, q in _lowest_steps(img8))
+
+
+def coarsest_table(img8: np.ndarray) -> np.ndarray | None:
+    """The standard table of the coarsest quality whose steps at (0, 1) and (1, 0) are those the
+    cheap look finds, or None where it finds none: what the detector's guard assumes where the
+    frame shows quantisation but too few coefficients for :func:`quantisation_steps` (a small
+    frame, mostly flat). The coarsest such table erases the most, so the guard stops readings
+    at least where the true one would (a step found at (1, 0) alone, 7, is qualities 69-72)."""
+    found = _lowest_steps(img8)
+    if not found:
+        return None
+    for quality in range(1, 101):  # coarsest first
+        table = _ijg_table(quality)
+        if all(table[uv] == q for uv, q in found):
+            return None if table.max() <= 2 else table
+    return None
 
 
 def quantisation_steps(img8: np.ndarray) -> np.ndarray | None:

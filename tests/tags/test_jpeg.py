@@ -7,7 +7,15 @@ import numpy as np
 import pytest
 
 from hri_sim.tags import TagDetector, render_tag
-from hri_sim.tags.jpeg import _ijg_table, block_dct, coarse_compression, file_steps, quantisation_steps, surviving_share
+from hri_sim.tags.jpeg import (
+    _ijg_table,
+    block_dct,
+    coarse_compression,
+    coarsest_table,
+    file_steps,
+    quantisation_steps,
+    surviving_share,
+)
 
 
 def encoded(img, quality):
@@ -198,3 +206,23 @@ def test_the_guard_reaches_the_qualities_where_a_dim_card_loses_a_bit(quality):
     # Quality 85 (the tags bench's) and finer are read as they are.
     assert not coarse_compression(dim_card_in_texture(37, 32, 85)[0])
     assert not coarse_compression(dim_card_in_texture(37, 32, 90)[0])
+
+
+def dim_card_on_flat_ground(value, footprint, quality):
+    """A card at half contrast on a flat dark ground, 20 px of it all round (a small frame), noise
+    sigma 2, through JPEG."""
+    rng = np.random.default_rng(0)
+    img = np.pad(render_tag(value, footprint, margin=footprint // 2).astype(float), 20, constant_values=40)
+    return jpeg(np.clip(np.round(img * 0.5 + rng.normal(0, 2.0, img.shape)), 0, 255).astype(np.uint8), quality)
+
+
+@pytest.mark.parametrize("value", [37, 173])
+def test_a_small_frame_whose_table_cannot_be_estimated_is_guarded_by_the_coarsest_table(value):
+    # 88x88 px: the cheap look finds the step at (1, 0), 7, but too few coefficients show for
+    # the whole table. Unguarded, 37 read 0010011 and 173 read 1010111, their last bit erased.
+    frame = dim_card_on_flat_ground(value, 24, 70)
+    assert coarse_compression(frame) and quantisation_steps(frame) is None
+    table = coarsest_table(frame)
+    assert table is not None and table[1, 0] == 7 and (table >= _ijg_table(70)).all()
+    (d,) = TagDetector().detect(frame)
+    assert format(value, "08b").startswith(d.bits) and len(d.bits) >= 3, d.bits
