@@ -15,7 +15,11 @@ tag), the total of wrong vouched bits and the wrong full values. The truth is th
   whose blocks show the compression's steps as a small clean render's cannot (the detector's
   guard against bits the quantisation erased estimates them there, :mod:`hri_sim.tags.jpeg`),
   and with the clean render's steps read from the encoded file's header
-  (:func:`hri_sim.tags.jpeg.file_steps`, as ``hri-sim tag decode`` reads a JPEG file).
+  (:func:`hri_sim.tags.jpeg.file_steps`, as ``hri-sim tag decode`` reads a JPEG file);
+* a dim card: the render at half its contrast over a dark ground with sensor noise (sigma 2),
+  through each quality of :data:`DIM_QUALITIES`, in the textured frame and in a small frame of
+  flat ground (20 px of it round the card), where a weak harmonic can lie under the
+  quantisation's half step at qualities far finer than a clean card's.
 
 Run ``python -m hri_sim.bench.degrade`` (``--step 4`` reads every 4th value, the default).
 """
@@ -33,13 +37,15 @@ from hri_sim.bench import run_main
 from hri_sim.tags import DEFAULT_FAMILY, TagDetector, render_tag
 from hri_sim.tags.jpeg import file_steps
 
-__all__ = ["CLIPS", "QUALITIES", "DegradeRow", "format_degrade_table", "measure_degrade"]
+__all__ = ["CLIPS", "DIM_QUALITIES", "QUALITIES", "DegradeRow", "format_degrade_table", "measure_degrade"]
 
 #: (gain, offset) of the clipping rows: half the whites clipped; black and whites clipped; black
 #: and the darker code levels clipped.
 CLIPS = ((1.6, -40.0), (2.0, -100.0), (1.0, -60.0))
 #: JPEG qualities of the compression rows.
 QUALITIES = (15, 25, 35, 50, 70, 90)
+#: JPEG qualities of the dim card's rows.
+DIM_QUALITIES = (70, 78)
 #: Footprints (disc diameters, px) read by default.
 DEGRADE_FOOTPRINTS = (32, 40, 48, 56, 64)
 
@@ -75,6 +81,14 @@ def _jpeg(image: np.ndarray, quality: int) -> np.ndarray:
     return _decoded(_jpeg_file(image, quality))
 
 
+def _dim(card: np.ndarray, seed: int, *, ground: int = 0) -> np.ndarray:
+    """``card`` (with ``ground`` px of flat grey 40 round it) at half its contrast over a ground
+    of 20, with sensor noise of sigma 2."""
+    rng = np.random.default_rng([seed, 0xD1A])
+    img = np.pad(card.astype(float), ground, constant_values=40.0) * 0.5
+    return np.clip(np.round(img + rng.normal(0.0, 2.0, img.shape)), 0, 255).astype(np.uint8)
+
+
 def _in_texture(card: np.ndarray, seed: int, quality: int):
     """``card`` pasted into a 320x240 frame of smooth random texture with the sensor noise of
     the tags bench (sigma 3), then JPEG at ``quality``; the frame and the card's centre."""
@@ -105,6 +119,10 @@ def measure_degrade(*, footprints: Sequence[int] = DEGRADE_FOOTPRINTS, step: int
     faults += [(f"JPEG quality {q}, in a textured frame", lambda im, v, q=q: (*_in_texture(im, v, q), None))
                for q in QUALITIES[:3]]
     faults += [(f"JPEG quality {q}, the file's steps", lambda im, v, q=q: with_header(im, q)) for q in QUALITIES[:3]]
+    faults += [(f"JPEG quality {q}, dim card in a textured frame", lambda im, v, q=q: (*_in_texture(_dim(im, v), v, q), None))
+               for q in DIM_QUALITIES]
+    faults += [(f"JPEG quality {q}, dim card in a small flat frame", lambda im, v, q=q: alone(_jpeg(_dim(im, v, ground=20), q)))
+               for q in DIM_QUALITIES]
     rows = []
     for name, fault in faults:
         for fp in fps:
