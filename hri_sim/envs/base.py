@@ -188,13 +188,15 @@ class UnderwaterEnv(gym.Env):
             # Gymnasium leaves a step after the end undefined; here it would go on paying the
             # final reward terms, so it is refused instead.
             raise RuntimeError("the episode has terminated; call reset() before step()")
-        try:
-            a = np.asarray(action)
-            # Real numbers only: NumPy would parse strings, drop an imaginary part and take
-            # booleans as 0 and 1.
-            a = a.astype(np.float64) if a.dtype.kind in "iuf" else None
-        except (TypeError, ValueError):  # a ragged list
-            a = None
+        # Real numbers only, each checked as itself: NumPy would parse strings, drop an imaginary
+        # part and take booleans as 0 and 1 (beside floats too).
+        a = None
+        if isinstance(action, np.ndarray) and action.dtype.kind in "iuf":
+            a = action.astype(np.float64)
+        elif isinstance(action, (list, tuple)) or (isinstance(action, np.ndarray) and action.dtype == object):
+            items = list(action)  # a nested list or a 2-D array gives rows, which are not numbers
+            if all(is_finite_real(v) for v in items):
+                a = np.array([float(v) for v in items], np.float64)
         if a is None or a.shape != (4,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be 4 finite numbers [surge, sway, heave, yaw], got {action!r}")
         # Out-of-range efforts are saturated, as a thruster would (learners' samples overshoot).

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from hri_sim._checks import is_finite_real
 from hri_sim.envs.base import Score, UnderwaterEnv, _check_between, _check_positive
 from hri_sim.envs.sensing import TAG_FEATURES, SensedFrame
 from hri_sim.world.config import CARD_DIAMETER_RANGE_M, WorldConfig
@@ -153,10 +154,10 @@ class TagApproachEnv(UnderwaterEnv):
             raise ValueError(f"water: {exc}") from None
         self.water = water
         self.card_diameter = _check_between("card_diameter", card_diameter, *CARD_DIAMETER_RANGE_M, "m")
-        try:
+        lo = hi = float("nan")
+        if isinstance(distance_range, (tuple, list, np.ndarray)) and len(distance_range) == 2 \
+                and all(is_finite_real(v) for v in distance_range):  # not a dict or a set, whose keys would be taken
             lo, hi = (float(v) for v in distance_range)
-        except (TypeError, ValueError):
-            lo = hi = float("nan")
         if not (math.isfinite(lo) and math.isfinite(hi) and 1.5 <= lo <= hi <= 9.0):
             raise ValueError(f"distance_range must be (min, max) metres with 1.5 <= min <= max <= 9, "
                              f"got {distance_range!r}")

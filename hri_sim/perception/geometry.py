@@ -71,7 +71,7 @@ def check_intrinsics(intrinsics, *, label: str = "intrinsics",
         if isinstance(intrinsics, (str, bytes)) or any(isinstance(v, (bool, np.bool_)) for v in intrinsics):
             raise TypeError
         values = tuple(float(v) for v in intrinsics)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # OverflowError: an integer beyond a float's range
         raise ValueError(f"intrinsics must be four numbers (fx, fy, cx, cy) in pixels, got {intrinsics!r}") from None
     if len(values) != 4 or not all(math.isfinite(v) for v in values):
         raise ValueError(f"intrinsics must be four finite numbers (fx, fy, cx, cy) in pixels, got {intrinsics!r}")
@@ -148,7 +148,7 @@ def range_bearing(center, radius: float, intrinsics, *, card_diameter: float = 0
     intrinsics : (fx, fy, cx, cy)
         Pinhole intrinsics, pixels.
     card_diameter : float, keyword-only
-        Physical diameter of the coded disc, metres, > 0.
+        Physical diameter of the coded disc, metres, in (0, :data:`MAX_CARD_DIAMETER_M`].
     axes : (float, float) or None, keyword-only
         Semi-major and semi-minor axes as the detector measured them (``TagDetection.axes``); only
         their ratio is used, to shape the ellipse of semi-major ``radius``. ``None`` or a zero

@@ -177,7 +177,7 @@ def estimate_pose(detection, intrinsics, *, card_diameter: float = 0.20,
         Pinhole intrinsics of the camera, pixels, for the frame the detection came from (see
         :func:`hri_sim.perception.intrinsics_from_fovy`); the image undistorted.
     card_diameter : float, keyword-only
-        Physical diameter of the coded disc (the rim's outer edge), metres, > 0.
+        Physical diameter of the coded disc (the rim's outer edge), metres, in (0, 1000].
     margin_px : float, keyword-only
         The poses are told apart only if the imaged centre lies closer to where one of them
         images it than to the other's by more than this, pixels, >= 0.

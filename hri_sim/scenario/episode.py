@@ -69,6 +69,8 @@ def check_outputs(out: Path) -> None:
     is a file (found only after the whole episode, the run would be lost half written)."""
     folders = [out / "plots", out / "pictures"]
     files = [out / "report.json", out / "episode.mp4", *(out / "plots" / f"{n}.png" for n in ("bits", "range", "reading"))]
+    if (out / "pictures").is_dir():  # the pictures are written during the episode
+        files += [p for p in (out / "pictures").glob("picture_*") if re.fullmatch(r"picture_\d{3,}\.png", p.name)]
     for f in folders:
         if f.exists() and not f.is_dir():
             raise ValueError(f"{f} is a file where the run writes a folder; move it or choose another output folder")

@@ -354,6 +354,9 @@ def _expectation(src: _Source, d, *, seabed_depth: float) -> Expectation:
     if "min_range" in kw and "approach_within" in kw and kw["approach_within"] < kw["min_range"]:
         raise src.error("expect", "approach_within", f"{kw['approach_within']:g} m is less than min_range = "
                         f"{kw['min_range']:g} m: the robot cannot come within it without coming closer than that")
+    if "min_range" in kw and "range" in kw and kw["range"][1] < kw["min_range"]:
+        raise src.error("expect", "range", f"{list(kw['range'])} ends below min_range = {kw['min_range']:g} m: "
+                        "the final range is one of the ranges min_range bounds")
     if "depth" in kw and kw["depth"][0] > seabed_depth:
         raise src.error("expect", "depth", f"{list(kw['depth'])} lies below the seabed, [world] seabed_depth = "
                         f"{seabed_depth:g} m")
@@ -538,7 +541,7 @@ def parse_scenario(text: str, *, path: str = "<scenario>") -> Scenario:
         raise src.error("scenario", "frame_rate", f"its period 1/{rate:g} s must be a whole number of physics "
                         f"steps ([world] timestep = {world.timestep:g} s)")
     frames = duration * rate
-    if abs(frames - round(frames)) > 1e-6 * max(1.0, frames):  # the episode's frames would end before or after it
+    if abs(frames - round(frames)) > 1e-6:  # the episode's frames would end before or after it
         raise src.error("scenario", "duration", f"must be a whole number of frame periods (1/frame_rate = "
                         f"{1.0 / rate:g} s), got {duration:g}")
     try:

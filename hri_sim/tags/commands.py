@@ -97,14 +97,15 @@ def register(sub) -> None:
                    help="write the decode figure of the last frame with a detection")
     d.add_argument("--annotate", default=None, metavar="OUT",
                    help="write every frame with its detections drawn on it: OUT.mp4 (a video at the "
-                        "source's frame rate, frames of one size), or a folder of PNGs, one per frame")
+                        "source's frame rate, frames of one size), or a folder of PNGs, one per frame "
+                        "(made if need be; a name with a suffix only if the folder exists)")
     d.add_argument("--max-frames", type=int_at_least(1), default=None, metavar="N",
                    help="stop after this many frames (of all the sources)")
     d.add_argument("--intrinsics", default=None, metavar="FX,FY,CX,CY",
                    help="camera intrinsics, px (undistorted frames); with --diameter-m each detection "
                         "also gets its 3-D pose")
     d.add_argument("--diameter-m", type=float, default=None, metavar="M",
-                   help="diameter of the coded disc, metres (for the pose)")
+                   help="diameter of the coded disc, metres, at most 1000 (for the pose)")
     d.set_defaults(func=_decode)
 
 

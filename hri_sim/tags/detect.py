@@ -132,6 +132,8 @@ class DetectorOptions:
     noise_inflation : float
         Factor on the least-squares standard errors that accounts for correlated errors (JPEG
         blocks, a slightly wrong blur or centre) which the per-pixel residual underestimates.
+        It, ``z_vouch`` and ``llr_vouch`` are at most :data:`~hri_sim.tags.decode.MAX_VOUCHING`
+        (1e6).
     full_fit_band : (float, float) or None
         Where a bit's likelihood ratio, computed with each reading's geometry linearised, lies
         within ``(low, high)`` times what the bit needs, the most likely reading and its best
@@ -261,7 +263,7 @@ class DetectorOptions:
         check_vouching(self.z_vouch, self.llr_vouch, self.noise_inflation, owner="TagDetector: ")
         for name, what in (("max_excursion_z", "standard errors"), ("max_hole_surround", "times the pixel noise")):
             z = getattr(self, name)
-            if isinstance(z, bool) or not isinstance(z, (int, float)) or not z > 0:
+            if not (is_finite_real(z) or z == math.inf) or not z > 0:
                 bad(name, z, f"a number > 0 ({what}; math.inf reports every disc)")
         radii = self.quick_retry_radii
         if not (isinstance(radii, tuple) and all(

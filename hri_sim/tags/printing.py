@@ -223,8 +223,7 @@ def _check_inputs(values, diameter_mm, family, labels, page, margin_mm):
                 raise ValueError(f"labels[{i}] must be a string, got {lab!r}")
     key = _page_key(page)
     w, h = PAGE_SIZES_MM[key]
-    if isinstance(margin_mm, bool) or not isinstance(margin_mm, (int, float, np.integer, np.floating)) \
-            or not math.isfinite(margin_mm) or not 0 <= margin_mm < min(w, h) / 4:
+    if not is_finite_real(margin_mm) or not 0 <= margin_mm < min(w, h) / 4:
         raise ValueError(f"margin_mm must be in [0, {min(w, h) / 4:g}) millimetres for page {key}, got {margin_mm!r}")
     return checked, float(diameter_mm), key, float(margin_mm)
 

@@ -99,6 +99,9 @@ def test_a_collision_terminates_with_its_penalty():
     ({"camera_size": {160: 1, 120: 2}}, r"camera_size must be \(width, height\) in pixels"),
     ({"camera_size": {160, 120}}, r"camera_size must be \(width, height\) in pixels"),
     ({"camera_size": (10 ** 400, 120)}, r"camera_size must be \(width, height\) in pixels"),
+    ({"distance_range": {2.5: 0, 4.0: 1}}, "distance_range must be"),
+    ({"distance_range": {2.5, 4.0}}, "distance_range must be"),
+    ({"distance_range": (10 ** 400, 4.0)}, "distance_range must be"),
     ({"time_cost": -1.0}, "time_cost"),
     # The world's ranges, refused when the env is made rather than at its first reset.
     ({"camera_fovy_deg": 200.0}, r"camera_fovy_deg must be a finite number in \[20, 120\] degrees, got 200.0"),
@@ -125,9 +128,15 @@ def test_bad_actions_are_refused_and_step_before_reset_says_so():
         env.step(np.zeros(3))
     # Not real numbers, though NumPy would take them (parsing strings, dropping an imaginary part).
     for junk in ("go", None, [0, [1, 2], 0, 0], ["1", "0", "0", "0"], np.array([1 + 1j, 0, 0, 0]),
-                 [True, False, True, False]):
+                 [True, False, True, False], [True, 0.5, 0.0, 0.0], [np.True_, 0.0, 0.0, 0.0]):
         with pytest.raises(ValueError, match=r"action must be 4 finite numbers .*got " + re.escape(repr(junk))):
             env.step(junk)
+    # Real numbers of any kind are actions: fractions, NumPy scalars, an object array of numbers.
+    from fractions import Fraction
+
+    for fine in ([Fraction(1, 2), 0, 0, 0], [np.float32(0.5), np.int64(0), 0.0, 0.0],
+                 np.array([1, 0, 0, 0], dtype=object)):
+        env.step(fine)
     # The episodes come from the seed and the env's arguments: an option would be ignored, so it is refused.
     with pytest.raises(ValueError, match=r"options: this environment takes no reset options .*got 'distance'"):
         env.reset(seed=0, options={"distance": 9})
@@ -136,10 +145,12 @@ def test_bad_actions_are_refused_and_step_before_reset_says_so():
 
 
 def test_a_collision_decides_the_outcome_as_it_decides_is_success():
-    # A clearance larger than the start distance: the first step collides, whatever is read.
-    env = TagApproachEnv(diver_clearance=5.0, **SMALL)
-    env.reset(seed=0)
+    # A clearance larger than the start distance: the first step collides; from 1.5 m the card
+    # is also read in full at once, and the outcome was "success" beside is_success False.
+    env = TagApproachEnv(diver_clearance=5.0, distance_range=(1.5, 1.6))
+    env.reset(seed=1)
     _, _, term, _, info = env.step(np.zeros(4, np.float32))
+    assert info["reward_success"] > 0 and info["reward_collision"] < 0  # both on this step
     assert term and info["outcome"] == "collision" and not info["is_success"]
     env.close()
 

@@ -137,3 +137,10 @@ def test_bad_input_names_the_parameter(kwargs, match):
 def test_intrinsics_from_fovy_rejects_degrees():
     with pytest.raises(ValueError, match="fovy must be .* radians"):
         intrinsics_from_fovy(60.0, 640, 480)
+
+
+def test_intrinsics_beyond_a_floats_range_are_refused_by_name():
+    from hri_sim.perception.geometry import check_intrinsics
+
+    with pytest.raises(ValueError, match=r"^intrinsics must be four numbers \(fx, fy, cx, cy\) in pixels"):
+        check_intrinsics((10 ** 400, 500, 1, 1))

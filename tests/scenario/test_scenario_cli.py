@@ -156,7 +156,7 @@ def test_an_output_folder_that_cannot_be_made_fails_before_the_episode(tmp_path,
 
 
 @pytest.mark.parametrize("clash, kind", [("plots", "file"), ("report.json", "folder"), ("episode.mp4", "folder"),
-                                         ("pictures", "file")])
+                                         ("pictures", "file"), ("pictures/picture_001.png", "folder")])
 def test_a_used_folder_whose_files_cannot_be_written_fails_before_the_episode(tmp_path, capsys, clash, kind):
     # Found only after the episode, these lost the run half written (a video and no report).
     out = tmp_path / "out"
@@ -164,13 +164,13 @@ def test_a_used_folder_whose_files_cannot_be_written_fails_before_the_episode(tm
     if kind == "file":
         (out / clash).write_text("x")
     else:
-        (out / clash).mkdir()
+        (out / clash).mkdir(parents=True)
     assert main(["run", str(write(tmp_path)), "--out", str(out)]) == 2
     err = capsys.readouterr()
     other = "folder" if kind == "file" else "file"
     assert err.err.strip() == (f"hri-sim run: error: {out / clash} is a {kind} where the run writes a {other}; "
                                "move it or choose another output folder")
-    assert err.out == "" and sorted(p.name for p in out.iterdir()) == [clash]
+    assert err.out == "" and sorted(p.name for p in out.iterdir()) == [clash.split("/")[0]]
 
 
 def test_a_command_running_when_the_episode_ends_is_reported(tmp_path, capsys):

@@ -145,6 +145,7 @@ def test_marker_errors_are_located_in_their_entry(old, new, needle, message):
     ("min_range = 1.0\napproach_within = 0.5", "approach_within",
      "[expect] approach_within: 0.5 m is less than min_range = 1 m"),
     ("depth = [50, 60]", "depth", "[expect] depth: [50.0, 60.0] lies below the seabed, [world] seabed_depth = 10 m"),
+    ("min_range = 1.0\nrange = [0.2, 0.5]", "range = [", "[expect] range: [0.2, 0.5] ends below min_range = 1 m"),
     ("depth = [-5, -4]", "depth", "[expect] depth: must be [low, high] with 0 <= low <= high"),
 ])
 def test_expect_errors(expect, needle, message):
@@ -175,6 +176,9 @@ def test_the_duration_must_be_whole_frame_periods():
         msg = error(text)
         assert msg.startswith("envs/x.toml:2: [scenario] duration: must be a whole number of frame periods"), msg
     assert parse_scenario("[scenario]\nduration = 0.3\nframe_rate = 10.0\n").duration == 0.3
+    # However long: a tolerance relative to the frames let 3599.997 s at 40 Hz through.
+    assert "whole number of frame periods" in error("[scenario]\nduration = 3599.997\nframe_rate = 40.0\n")
+    assert parse_scenario("[scenario]\nduration = 3599.975\nframe_rate = 40.0\n").duration == 3599.975
 
 
 def test_controller_errors_are_located():

@@ -93,7 +93,7 @@ def test_fit_tag_rejects_non_finite_input_by_name():
             fit_tag(DEFAULT_FAMILY, img, ell, **{name: value})
 
 
-def test_compiled_least_squares_gram_and_inverse_match_numpy():
+def test_compiled_least_squares_and_inverse_match_numpy():
     from hri_sim.tags import _kernels
 
     rng = np.random.default_rng(5)

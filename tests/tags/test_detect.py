@@ -288,6 +288,9 @@ def test_bad_options_are_named():
         TagDetector(min_radius=float("inf"))
     with pytest.raises(ValueError, match="max_radius"):
         TagDetector(max_radius=float("inf"))
+    # NumPy scalars are numbers here as everywhere, and inf keeps its meaning (report every disc).
+    assert TagDetector(max_excursion_z=np.float32(3.0), max_hole_surround=np.int64(3)).options.max_excursion_z == 3.0
+    assert TagDetector(max_excursion_z=math.inf).options.max_excursion_z == math.inf
     for name, value in (("min_r2", True), ("min_quick_r2", True), ("max_surround_resid", False)):
         with pytest.raises(ValueError, match=rf"^TagDetector: {name} must be a number in \[0, 1.5\], got {value}$"):
             TagDetector(**{name: value})

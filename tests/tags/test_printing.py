@@ -234,6 +234,8 @@ def test_same_inputs_same_bytes(tmp_path):
     (dict(diameter_mm=200), "larger than the printable area of A4"),
     (dict(diameter_mm=20, page="B7"), "page must be one of"),
     (dict(diameter_mm=20, margin_mm=-1), "margin_mm must be"),
+    (dict(diameter_mm=20, margin_mm=10 ** 400), "margin_mm must be"),  # an OverflowError before
+    (dict(diameter_mm=10 ** 400), "diameter_mm must be"),
     (dict(diameter_mm=20, labels=["a", "b"]), "labels must be"),
 ])
 def test_bad_sheet_parameters(tmp_path, kwargs, match):
