@@ -176,10 +176,16 @@ class UnderwaterEnv(gym.Env):
         self._terminated = False
         note_render()
         self._after_reset(self._frame)
-        return self._observation(self._frame), self._info(self._frame)
+        # The same keys as a step's info (a vector env's info then needs no masks for them).
+        return self._observation(self._frame), {**self._info(self._frame), **self._start_info(self._frame)}
 
     def _after_reset(self, frame: SensedFrame) -> None:
         """Initialise the task's state from the first frame."""
+
+    def _start_info(self, frame: SensedFrame) -> dict:
+        """The task's entries of ``info`` at a reset: what a step reports, before any step (every
+        reward term 0, no outcome)."""
+        return {}
 
     def step(self, action):
         if self.world is None:

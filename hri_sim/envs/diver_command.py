@@ -39,6 +39,8 @@ COMMAND_FEATURES = (
 _MOVE_MIN = 0.3
 _STILL_MAX = 0.3
 _STILL = ("hover", "take_picture", "stop")
+# The reward's named terms, as a step's info reports them.
+_REWARD_TERMS = ("reward_command", "reward_tracking", "reward_control", "reward_collision")
 
 
 def _wrap(a: float) -> float:
@@ -246,6 +248,13 @@ class DiverCommandEnv(UnderwaterEnv):
         if name in _STILL:
             return float(np.hypot(*moved)) <= _STILL_MAX
         return True
+
+    def _start_info(self, frame: SensedFrame) -> dict:
+        position = self._state.position
+        return {**dict.fromkeys(_REWARD_TERMS, 0.0), "is_success": False, "outcome": None, "commands": [],
+                "tokens": list(self._tokens), "pictures": self._pictures,
+                "distance_to_diver": float(np.linalg.norm(self.world.diver_position() - position)),
+                "distance_to_card": float(np.linalg.norm(self.world.card_position() - position))}
 
     def _score(self, frame: SensedFrame, action: np.ndarray) -> Score:
         w = self.weights

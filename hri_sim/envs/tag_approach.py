@@ -16,6 +16,9 @@ from hri_sim.envs.base import Score, UnderwaterEnv, _check_between, _check_posit
 from hri_sim.envs.sensing import TAG_FEATURES, SensedFrame
 from hri_sim.world.config import CARD_DIAMETER_RANGE_M, WorldConfig
 
+# The reward's named terms, as a step's info reports them.
+_REWARD_TERMS = ("reward_bits", "reward_approach", "reward_time", "reward_control", "reward_success", "reward_wrong",
+                 "reward_collision", "reward_lost")
 # Longest hold of one action, s (the episode is 200 of them).
 _MAX_CONTROL_PERIOD = 2.0
 
@@ -196,6 +199,13 @@ class TagApproachEnv(UnderwaterEnv):
     def _after_reset(self, frame: SensedFrame) -> None:
         self._bits_potential = self._bit_potential(frame)
         self._approach_potential = self._distance_potential(frame.robot.position)
+
+    def _start_info(self, frame: SensedFrame) -> dict:
+        position = frame.robot.position
+        return {**dict.fromkeys(_REWARD_TERMS, 0.0), "is_success": False, "outcome": None,
+                "card_value": self._value,
+                "distance_to_diver": float(np.linalg.norm(self.world.diver_position() - position)),
+                "distance_to_card": float(np.linalg.norm(self.world.card_position() - position))}
 
     def _bit_potential(self, frame: SensedFrame) -> int:
         p = frame.primary

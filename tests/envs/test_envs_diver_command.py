@@ -90,3 +90,13 @@ def test_a_scenario_camera_the_world_takes_the_env_takes_too(tmp_path):
     env = gym.make(ID, scenario=str(wide))
     assert env.observation_space is not None and env.unwrapped.camera_size[0] == 1280
     env.close()
+
+
+def test_reset_reports_the_keys_a_step_reports():
+    env = DiverCommandEnv(camera_size=(96, 96))
+    _, start = env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(4, np.float32))
+    assert set(start) == set(info)
+    assert start["is_success"] is False and start["outcome"] is None and start["commands"] == []
+    assert all(start[k] == 0.0 for k in start if k.startswith("reward_"))
+    env.close()

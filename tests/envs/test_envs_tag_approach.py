@@ -160,3 +160,13 @@ def test_the_render_rate_is_the_steps_own(period):
     # Rounded, a 2 s period gave 0 fps, which RecordVideo and check_env refuse.
     env = TagApproachEnv(control_period=period, **SMALL)
     assert env.metadata["render_fps"] == pytest.approx(1.0 / period)
+
+
+def test_reset_reports_the_keys_a_step_reports():
+    env = TagApproachEnv(**SMALL)
+    _, start = env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(4, np.float32))
+    assert set(start) == set(info)
+    assert start["is_success"] is False and start["outcome"] is None
+    assert all(start[k] == 0.0 for k in start if k.startswith("reward_"))
+    env.close()
