@@ -154,6 +154,8 @@ def coarse_compression(img8: np.ndarray, *, quality: int = GUARDED_QUALITY) -> b
     whether the frame was JPEG-compressed at ``quality`` or coarser (a step at (0, 1) or (1, 0)
     larger than the standard table's at ``quality + 1``), the only case in which
     :func:`quantisation_steps` is worth its cost to the detector."""
+    if isinstance(quality, bool) or not isinstance(quality, (int, np.integer)) or not 1 <= quality <= 100:
+        raise ValueError(f"quality must be an int in [1, 100] (IJG), got {quality!r}")
     finer = _ijg_table(min(int(quality) + 1, 100))
     return any(q > finer[uv] for uv, q in _lowest_steps(img8))
 

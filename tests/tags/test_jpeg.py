@@ -226,3 +226,9 @@ def test_a_small_frame_whose_table_cannot_be_estimated_is_guarded_by_the_coarses
     assert table is not None and table[1, 0] == 7 and (table >= _ijg_table(70)).all()
     (d,) = TagDetector().detect(frame)
     assert format(value, "08b").startswith(d.bits) and len(d.bits) >= 3, d.bits
+
+
+@pytest.mark.parametrize("quality", [0, 101, 84.0, True])
+def test_the_guards_quality_is_an_ijg_quality(quality):
+    with pytest.raises(ValueError, match=r"^quality must be an int in \[1, 100\] \(IJG\), got "):
+        coarse_compression(np.zeros((32, 32), np.uint8), quality=quality)
