@@ -665,8 +665,9 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
 
     Window pixels at the end of the image's range (0 or 1) where the model lies beyond it were
     clipped by the camera (an overexposed card, a black below the sensor's zero): they are left
-    out of the fit, found at the outline's geometry and again at the refined one, and counted in
-    ``clipped``; the levels fitted to the rest may then lie beyond the range at that end.
+    out of the fit, found at the outline's geometry and again at the refined one (wherever a
+    pixel is at an end of the range: the outline's fit can bend to the clipped values and hide
+    them), and counted in ``clipped``; the levels fitted to the rest may then lie beyond the range at that end.
 
     ``prescreen``, if given, is called as ``prescreen(black, contrast, sigma, clipped)`` (image
     units, px; ``clipped`` as in the result)
@@ -720,6 +721,10 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     kept = _unclipped(family, xs, ys, y, ell, sigmas[1], resolvable(ell, sigmas[1]))
     if kept is not None and not drop_clipped(kept):
         return None
+    # Pixels at an end of the range are looked at again once the geometry is refined, even where
+    # the outline's model found none clipped: a fit at the outline's ellipse can bend to the
+    # clipped values and hide them (24 px cards with half their whites clipped read wrong bits).
+    at_range_end = kept is not None or bool(((y <= _CLIP_EPS) | (y >= 1.0 - _CLIP_EPS)).any())
 
     # The contour-based radius is good to about a pixel: search scale and blur coarsely first.
     # Geometry needs far fewer pixels than the bits: refine on a regular subsample of large discs.
@@ -752,7 +757,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             # the longer step can leave the basin (seeds 0-2 found fewer 12 px discs).
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS,
                                 project=True, iterations=1)
-    if refine_geometry and kept is not None:
+    if refine_geometry and at_range_end:
         # Again at the refined geometry, whose model is the nearer the truth at the rim's edges.
         more = _unclipped(family, xs, ys, y, ell, sigma, resolvable(ell, sigma))
         if more is not None:

@@ -223,6 +223,21 @@ def test_clipped_cards_vouch_no_wrong_bit_and_read_most_of_them():
     assert read >= 0.9 * 8 * 32
 
 
+@pytest.mark.parametrize("noise", [0.0, 2.0])
+def test_a_small_overexposed_card_vouches_no_wrong_bit(noise):
+    # 24 px, half the whites clipped: the outline's fit bent to the clipped values and found none,
+    # so none was looked for at the refined geometry, and 200, 236 and 248 vouched a wrong bit.
+    det = TagDetector()
+    read = 0
+    for value in (200, 236, 248, 252, 128, 60):
+        rng = np.random.default_rng(value)
+        img = render_tag(value, 24, margin=12).astype(float) * 1.6 - 40.0 + rng.normal(0.0, noise, (48, 48))
+        for d in det.detect(np.clip(np.round(img), 0, 255).astype(np.uint8)):
+            assert format(value, "08b").startswith(d.bits), (value, d.bits)
+            read += len(d.bits)
+    assert read >= 6 * 5
+
+
 def test_partial_occlusion_keeps_the_prefix_honest():
     canvas = np.full((180, 180), 128, np.uint8)
     _paste(canvas, _card(201, 96), 16, 16)
