@@ -4,6 +4,7 @@ and the commands' check of an output folder, look-up of a shipped file and readi
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import numbers
 import os
@@ -11,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["check_number", "check_count", "check_time", "is_finite_real", "shown", "output_folder", "shipped_file",
-           "read_text_file"]
+__all__ = ["check_number", "check_count", "check_time", "is_finite_real", "shown", "output_folder", "output_file",
+           "opencv_name", "shipped_file", "read_text_file"]
 
 # Integers longer than this are named by their length in messages (a file can hold thousands of digits).
 _SHOWN_DIGITS = 24
@@ -80,6 +81,42 @@ def output_folder(path, *, option: str):
     if not os.access(folder, os.W_OK | os.X_OK):
         raise ValueError(f"{option}: the folder {folder} is not writable")
     return folder
+
+
+def opencv_name(path, *, what: str) -> str:
+    """``path`` as the string OpenCV's file functions take: they need valid UTF-8, and a name that
+    is not (bytes a shell passed through as they were) crashed the process in ``imread``."""
+    name = str(path)
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ValueError(f"{what} {name.encode('utf-8', 'backslashreplace').decode()}: OpenCV cannot open a "
+                         "file whose name is not valid UTF-8; rename it") from None
+    return name
+
+
+def output_file(path, *, option: str) -> Path:
+    """Refuse an output file that cannot be written, before any work is done: ``path`` names a
+    folder, its folder does not exist, or opening it for writing fails (a folder that is not
+    writable, ``/proc``). An existing file is opened for appending and left as it is; a file
+    that did not exist is removed again; returns it as a Path. Raises ValueError naming
+    ``option``."""
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{option}: {path} is a directory, expected a file name")
+    if not path.parent.is_dir():
+        raise ValueError(f"{option}: the folder {path.parent} of {path} does not exist")
+    existed = path.exists()
+    try:
+        with open(path, "ab"):
+            pass
+    except OSError as exc:
+        raise ValueError(f"{option}: cannot write {path}: {exc.strerror or exc}") from None
+    finally:
+        if not existed:
+            with contextlib.suppress(OSError):
+                path.unlink()
+    return path
 
 
 def shipped_file(path: Path, folder: str, root: Path, suffixes: tuple[str, ...] = ("",)) -> Path | None:

@@ -17,6 +17,7 @@ import re
 import sys
 from pathlib import Path
 
+from hri_sim._checks import opencv_name, output_file
 from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register"]
@@ -132,46 +133,13 @@ def _render(args) -> int:
         raise ValueError(f"--output {args.output!r} has no file name before .png (give one, e.g. tag.png)")
     if out.suffix.lower() != ".png":
         raise ValueError(f"--output must end in .png, got {args.output!r}")
-    _check_output_file(out, option="--output")
-    name = _opencv_name(out, what="--output")
+    output_file(out, option="--output")
+    name = opencv_name(out, what="--output")
     img = render_tag(args.value, args.size, margin=margin)
     if not cv2.imwrite(name, img):
         raise ValueError(f"could not write {args.output!r}")
     print(f"wrote {out} ({img.shape[1]}x{img.shape[0]} px, disc {args.size} px, value {args.value})")
     return 0
-
-
-def _opencv_name(path, *, what: str) -> str:
-    """``path`` as the string OpenCV's file functions take: they need valid UTF-8, and a name that
-    is not (bytes a shell passed through as they were) crashed the process in ``imread``."""
-    name = str(path)
-    try:
-        name.encode("utf-8")
-    except UnicodeEncodeError:
-        raise ValueError(f"{what} {name.encode('utf-8', 'backslashreplace').decode()}: OpenCV cannot open a "
-                         "file whose name is not valid UTF-8; rename it") from None
-    return name
-
-
-def _check_output_file(path: Path, *, option: str) -> None:
-    """Refuse an output file that cannot be written, before any work is done: ``path`` names a
-    folder, its folder does not exist, or opening it for writing fails (a folder that is not
-    writable, ``/proc``). An existing file is opened for appending and left as it is; a file
-    that did not exist is removed again. Raises ValueError naming ``option``."""
-    if path.is_dir():
-        raise ValueError(f"{option}: {path} is a directory, expected a file name")
-    if not path.parent.is_dir():
-        raise ValueError(f"{option}: the folder {path.parent} of {path} does not exist")
-    existed = path.exists()
-    try:
-        with open(path, "ab"):
-            pass
-    except OSError as exc:
-        raise ValueError(f"{option}: cannot write {path}: {exc.strerror or exc}") from None
-    finally:
-        if not existed:
-            with contextlib.suppress(OSError):
-                path.unlink()
 
 
 def _print(args) -> int:
@@ -229,7 +197,7 @@ def _print(args) -> int:
     # Every page's file (an SVG sheet writes one a page) is checked before the first is written.
     layout = sheet_layout(values, diameter_mm=d, labels=labels, page=page)
     for path in page_paths(out, layout.pages):
-        _check_output_file(path, option="--output" if path == out else f"--output (its page {path.name})")
+        output_file(path, option="--output" if path == out else f"--output (its page {path.name})")
     stale = stale_pages(out, layout.pages)
     pages = print_sheet(values, args.output, diameter_mm=d, labels=labels, page=page)
     files = page_paths(out, pages)
@@ -260,7 +228,7 @@ def _open_sources(args):
             raise FileNotFoundError(f"no such file: {source}")
         if path.is_dir():
             raise IsADirectoryError(f"{source} is a directory, expected an image or video file")
-        _opencv_name(path, what="SOURCE")
+        opencv_name(path, what="SOURCE")
     return [(str(source), _file_frames(source)) for source in args.sources]
 
 
@@ -440,7 +408,7 @@ class _Annotations:
         if self.path.suffix and not self.video and not self.path.is_dir():  # an existing folder may hold a dot
             raise ValueError(f"--annotate must be a .mp4 file or a folder, got {out!r}")
         if self.video:  # a file: its folder must exist, as --plot's must
-            _check_output_file(self.path, option="--annotate")
+            output_file(self.path, option="--annotate")
         else:  # the folder is the output: made if need be
             output_folder(self.path, option="--annotate")
             import tempfile  # a folder the permission bits allow can still refuse files (/proc, read-only)
@@ -504,7 +472,7 @@ def _decode(args) -> int:
     if args.plot:
         from hri_sim.tags.plot import check_plot_path
 
-        _check_output_file(check_plot_path(args.plot), option="--plot")   # before the frames are read, not after
+        output_file(check_plot_path(args.plot), option="--plot")   # before the frames are read, not after
     # Outputs first (a camera, once opened, is released only when its frames are read).
     annotate = _Annotations(args.annotate, _frame_rate(args)) if args.annotate else None
     sources = _open_sources(args)

@@ -12,7 +12,7 @@ import argparse
 import tomllib
 from pathlib import Path
 
-from hri_sim._checks import is_finite_real, read_text_file
+from hri_sim._checks import is_finite_real, opencv_name, output_file, read_text_file
 from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register", "load_world_config", "render_scenario"]
@@ -101,14 +101,16 @@ def _main(args: argparse.Namespace) -> int:
     out = Path(args.output)
     if out.suffix.lower() not in (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff"):
         raise ValueError(f"-o must name a .png (or .jpg/.bmp/.tif) file, got {args.output!r}")
-    if not out.parent.is_dir():
-        raise FileNotFoundError(f"output directory does not exist: {out.parent}")
+    # Before the render: a folder that does not exist or a name OpenCV cannot take (imwrite
+    # crashed the process on a name that is not valid UTF-8).
+    output_file(out, option="-o")
+    name = opencv_name(out, what="-o")
     try:
         image = render_scenario(args.scenario, time=args.time, camera=args.camera, water=not args.no_water,
                                 seed=args.seed)
     except OffscreenGLError as exc:
         raise CliError(str(exc)) from None
-    if not cv2.imwrite(str(out), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
+    if not cv2.imwrite(name, cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
         raise ValueError(f"could not write image {out}")
     print(f"wrote {out} ({image.shape[1]}x{image.shape[0]}, camera {args.camera}, t = {args.time:g} s)")
     return 0

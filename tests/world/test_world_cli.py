@@ -53,6 +53,23 @@ def test_render_reports_bad_options(tmp_path, capsys, argv, fragment):
     assert fragment in capsys.readouterr().err
 
 
+def test_render_refuses_outputs_it_cannot_write_before_rendering(tmp_path, capsys):
+    import os
+    import subprocess
+    import sys
+
+    # A name that is not valid UTF-8 crashed the process inside OpenCV's imwrite (exit 139).
+    odd = os.path.join(str(tmp_path), os.fsdecode(b"f\xff.png"))
+    r = subprocess.run([sys.executable, "-m", "hri_sim.cli", "render", str(PREVIEW), "--time", "0", "-o", odd],
+                       capture_output=True, text=True, errors="replace", cwd=ROOT)
+    assert r.returncode == 2 and "-o" in r.stderr and "not valid UTF-8" in r.stderr and r.stderr.count("\n") == 1, r
+    assert main(["render", str(PREVIEW), "-o", str(tmp_path / "none" / "f.png")]) == 2
+    assert "-o: the folder" in capsys.readouterr().err and not (tmp_path / "none").exists()
+    (tmp_path / "d.png").mkdir()
+    assert main(["render", str(PREVIEW), "-o", str(tmp_path / "d.png")]) == 2
+    assert "is a directory" in capsys.readouterr().err
+
+
 def test_render_of_a_missing_file(tmp_path, capsys):
     assert main(["render", str(tmp_path / "none.toml"), "-o", str(tmp_path / "f.png")]) == 2
     assert "not found" in capsys.readouterr().err
