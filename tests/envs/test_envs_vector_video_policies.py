@@ -249,7 +249,7 @@ def test_a_scripted_policys_controller_must_be_a_table_and_a_policy_must_be_name
     for value in ("5", "[1, 2]", '"abc"', "false"):
         path = tmp_path / "c.toml"
         path.write_text(f'kind = "scripted"\ncontroller = {value}\n')
-        with pytest.raises(ValueError, match=rf"c\.toml: controller must be a table of controller options, got "):
+        with pytest.raises(ValueError, match=r"c\.toml: controller must be a table of controller options, got "):
             load_policy(path)
     with pytest.raises(ValueError, match="policy must name a policy .json or .toml file, 'scripted' or 'random', "
                                          "got an empty name"):

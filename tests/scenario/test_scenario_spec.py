@@ -210,7 +210,7 @@ def test_a_typo_of_the_sentences_table_is_named_among_the_diver_keys():
 def test_a_diver_position_of_a_show_must_be_under_water_above_the_seabed(z):
     text = BASE + f'\n[[diver.sentences]]\ntokens = ["start", "go"]\nt_start = 3.0\ndiver_pos = [2.0, 0.0, {z}]\n'
     msg = error(text)
-    assert "[[diver.sentences]] #1" in msg and f"diver_pos z must be between -seabed_depth + 0.5 = -9.5 and -0.5 m" in msg
+    assert "[[diver.sentences]] #1" in msg and "diver_pos z must be between -seabed_depth + 0.5 = -9.5 and -0.5 m" in msg
     assert f"got {z:g}" in msg
 
 
