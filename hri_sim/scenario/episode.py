@@ -63,18 +63,25 @@ def run_scenario(scenario: Scenario | str | Path, *, out_dir: str | Path | None 
                           passed=report["passed"], out_dir=out)
 
 
+def _run_files(out: Path) -> list[Path]:
+    """The files a run writes in ``out`` (``report.json``, ``episode.mp4``,
+    ``plots/{bits,range,reading}.png``), and the numbered pictures ``pictures/`` holds now."""
+    files = [out / "report.json", out / "episode.mp4", *(out / "plots" / f"{n}.png" for n in ("bits", "range", "reading"))]
+    pictures = out / "pictures"
+    if pictures.is_dir():
+        files += [p for p in pictures.glob("picture_*.png") if re.fullmatch(r"picture_\d{3,}\.png", p.name)]
+    return files
+
+
 def check_outputs(out: Path) -> None:
     """Refuse, before the episode runs, a folder in which a run's files cannot be written: one of
-    ``report.json``, ``episode.mp4`` or the plots there is a folder, or ``plots`` or ``pictures``
-    is a file (found only after the whole episode, the run would be lost half written)."""
-    folders = [out / "plots", out / "pictures"]
-    files = [out / "report.json", out / "episode.mp4", *(out / "plots" / f"{n}.png" for n in ("bits", "range", "reading"))]
-    if (out / "pictures").is_dir():  # the pictures are written during the episode
-        files += [p for p in (out / "pictures").glob("picture_*") if re.fullmatch(r"picture_\d{3,}\.png", p.name)]
-    for f in folders:
+    ``report.json``, ``episode.mp4``, the plots or the numbered pictures there is a folder, or
+    ``plots`` or ``pictures`` is a file (found only after the whole episode, or during it for a
+    picture, the run would be lost half written)."""
+    for f in (out / "plots", out / "pictures"):
         if f.exists() and not f.is_dir():
             raise ValueError(f"{f} is a file where the run writes a folder; move it or choose another output folder")
-    for f in files:
+    for f in _run_files(out):
         if f.is_dir():
             raise ValueError(f"{f} is a folder where the run writes a file; move it or choose another output folder")
 
@@ -83,10 +90,6 @@ def clear_outputs(out: Path) -> None:
     """Remove the files a run writes (``report.json``, ``episode.mp4``, ``plots/{bits,range,reading}.png``,
     ``pictures/picture_NNN.png``) from ``out``: a run in a folder used before must not leave the
     earlier run's video, plots or pictures beside its report. Nothing else is touched."""
-    names = [out / "report.json", out / "episode.mp4", *(out / "plots" / f"{n}.png" for n in ("bits", "range", "reading"))]
-    pictures = out / "pictures"
-    if pictures.is_dir():
-        names += [p for p in pictures.glob("picture_*.png") if re.fullmatch(r"picture_\d{3,}\.png", p.name)]
-    for p in names:
+    for p in _run_files(out):
         if p.is_file():
             p.unlink()
