@@ -56,7 +56,7 @@ def _check_size(camera_size) -> tuple[int, int]:
             w, h = (int(v) for v in camera_size)
             ok = all(is_finite_real(v) and float(v) == int(v) for v in camera_size)
         except (TypeError, ValueError, OverflowError):
-            ok = False
+            pass  # not two numbers: ok stays False
     lo, hi = CAMERA_PX_RANGE  # the world's own range, so a scenario's camera is always one the env takes
     if not ok or not (lo <= w <= hi and lo <= h <= hi):
         raise ValueError(f"camera_size must be (width, height) in pixels, each an integer in [{lo}, {hi}], "
@@ -186,6 +186,12 @@ class UnderwaterEnv(gym.Env):
         """The task's entries of ``info`` at a reset: what a step reports, before any step (every
         reward term 0, no outcome)."""
         return {}
+
+    def _distances(self, position: np.ndarray) -> tuple[float, float]:
+        """``(to the diver's torso, to the card)`` from ``position``, m: ground truth, for the
+        rewards and ``info`` only."""
+        return (float(np.linalg.norm(self.world.diver_position() - position)),
+                float(np.linalg.norm(self.world.card_position() - position)))
 
     def step(self, action):
         if self.world is None:

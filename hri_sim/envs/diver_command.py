@@ -206,8 +206,8 @@ class DiverCommandEnv(UnderwaterEnv):
 
         for acc in frame.accepted:
             tok = token_for_value(acc.value)
-            if tok is not None and acc.track_id != self._attended and tok.name == "start" and not interp.in_sentence \
-                    and (adopted := self._attention.start_on(frame.tracks, acc.track_id, t, yaw=yaw)) is not None:
+            if acc.track_id != self._attended and (adopted := self._attention.start_on(
+                    frame.tracks, acc.track_id, tok, t, in_sentence=interp.in_sentence, yaw=yaw)) is not None:
                 target, self._attended = adopted, acc.track_id  # a sentence begins on the tag that shows start
             if tok is not None and acc.track_id == self._attended:
                 self._tokens.append(tok.name)
@@ -250,11 +250,10 @@ class DiverCommandEnv(UnderwaterEnv):
         return True
 
     def _start_info(self, frame: SensedFrame) -> dict:
-        position = self._state.position
+        d_diver, d_card = self._distances(self._state.position)
         return {**dict.fromkeys(_REWARD_TERMS, 0.0), "is_success": False, "outcome": None, "commands": [],
                 "tokens": list(self._tokens), "pictures": self._pictures,
-                "distance_to_diver": float(np.linalg.norm(self.world.diver_position() - position)),
-                "distance_to_card": float(np.linalg.norm(self.world.card_position() - position))}
+                "distance_to_diver": d_diver, "distance_to_card": d_card}
 
     def _score(self, frame: SensedFrame, action: np.ndarray) -> Score:
         w = self.weights
@@ -274,9 +273,7 @@ class DiverCommandEnv(UnderwaterEnv):
             self._verdicts.append((ec.label, ok))
             terms["reward_command"] += w["command_reward"] if ok else -w["wrong_penalty"]
             self._judged += 1
-        world = self.world
-        d_diver = float(np.linalg.norm(world.diver_position() - s.position))
-        d_card = float(np.linalg.norm(world.card_position() - s.position))
+        d_diver, d_card = self._distances(s.position)
         collision = d_diver < self.diver_clearance or d_card < self.card_clearance
         if collision:
             terms["reward_collision"] = -w["collision_penalty"]

@@ -201,11 +201,9 @@ class TagApproachEnv(UnderwaterEnv):
         self._approach_potential = self._distance_potential(frame.robot.position)
 
     def _start_info(self, frame: SensedFrame) -> dict:
-        position = frame.robot.position
+        d_diver, d_card = self._distances(frame.robot.position)
         return {**dict.fromkeys(_REWARD_TERMS, 0.0), "is_success": False, "outcome": None,
-                "card_value": self._value,
-                "distance_to_diver": float(np.linalg.norm(self.world.diver_position() - position)),
-                "distance_to_card": float(np.linalg.norm(self.world.card_position() - position))}
+                "card_value": self._value, "distance_to_diver": d_diver, "distance_to_card": d_card}
 
     def _bit_potential(self, frame: SensedFrame) -> int:
         p = frame.primary
@@ -232,8 +230,7 @@ class TagApproachEnv(UnderwaterEnv):
         p = frame.primary
         success = p is not None and p.value is not None and p.value == self._value
         wrong = p is not None and p.value is not None and p.value != self._value
-        d_diver = float(np.linalg.norm(world.diver_position() - state.position))
-        d_card = float(np.linalg.norm(world.card_position() - state.position))
+        d_diver, d_card = self._distances(state.position)
         collision = d_diver < self.diver_clearance or d_card < self.card_clearance
         lost = d_card > 10.0 or state.depth < 0.5 or state.depth > world.config.seabed_depth - 0.3
         if success:

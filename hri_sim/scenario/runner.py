@@ -158,10 +158,14 @@ class Attention:
             self.adopt(chosen, t, yaw=yaw)
         return chosen
 
-    def start_on(self, tracks, track_id: int, t: float, *, yaw: float = 0.0):
-        """A ``start`` token read, outside a sentence, from the track ``track_id`` of ``tracks``:
-        a sentence begins on that tag, so it is attended from now on (a marker in view before the
-        diver began keeps no hold). Returns the track, or None where it is not among ``tracks``."""
+    def start_on(self, tracks, track_id: int, token, t: float, *, in_sentence: bool, yaw: float = 0.0):
+        """``token`` (a :class:`~hri_sim.language.Token` or None) read from the track ``track_id``
+        of ``tracks``: where it is ``start`` and no sentence is open, a sentence begins on that
+        tag, so it is attended from now on (a marker in view before the diver began keeps no
+        hold). Returns the track so attended, or None (another token, a sentence open, or the
+        track not among ``tracks``)."""
+        if token is None or token.name != "start" or in_sentence:
+            return None
         track = next((tr for tr in tracks if tr.track_id == track_id), None)
         if track is not None:
             self.adopt(track, t, yaw=yaw)
@@ -252,8 +256,8 @@ def run_episode(scenario: Scenario, *, seed: int | None = None, out_dir: str | P
             for acc in frame.accepted:
                 tok = token_for_value(acc.value)
                 used = tok is not None and acc.track_id == attended_id
-                if not used and tok is not None and tok.name == "start" and not interp.in_sentence \
-                        and (adopted := attention.start_on(frame.tracks, acc.track_id, t, yaw=yaw)) is not None:
+                if not used and (adopted := attention.start_on(frame.tracks, acc.track_id, tok, t,
+                                                               in_sentence=interp.in_sentence, yaw=yaw)) is not None:
                     target, attended_id, used = adopted, acc.track_id, True
                 note = "" if used else ("no token has this value" if tok is None
                                         else "not the card the robot attends to")
