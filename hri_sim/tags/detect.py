@@ -538,14 +538,7 @@ class TagDetector:
         frames never compressed are read as they are)."""
         frame = self._call.frame
         if not hasattr(self._call, "jpeg_steps"):  # once per frame, where a disc vouched bits
-            steps = None
-            if jpeg.coarse_compression(frame):
-                # Where the blocks show too few coefficients to estimate the table (a small,
-                # mostly flat frame), the coarsest table with the lowest steps seen.
-                steps = jpeg.quantisation_steps(frame)
-                if steps is None:
-                    steps = jpeg.coarsest_table(frame)
-            self._call.jpeg_steps = steps
+            self._call.jpeg_steps = jpeg.guard_steps(frame)
         steps = self._call.jpeg_steps
         if steps is None:
             return len(fit.bits)

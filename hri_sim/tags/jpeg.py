@@ -31,7 +31,7 @@ import numpy as np
 
 from hri_sim.tags import _kernels
 
-__all__ = ["GUARDED_QUALITY", "STANDARD_LUMINANCE", "block_dct", "coarse_compression", "coarsest_table", "file_steps", "quantisation_steps",
+__all__ = ["GUARDED_QUALITY", "STANDARD_LUMINANCE", "block_dct", "coarse_compression", "coarsest_table", "file_steps", "guard_steps", "quantisation_steps",
            "surviving_share"]
 
 #: The standard luminance quantisation table (ITU-T T.81, Annex K, table K.1), quality 50.
@@ -149,15 +149,30 @@ def _lowest_steps(img8: np.ndarray) -> list[tuple[tuple[int, int], int]]:
     return [(uv, q) for uv, q in found if q is not None]
 
 
+def _coarser_than(found, quality) -> bool:
+    """Whether the lowest steps ``found`` (:func:`_lowest_steps`) are those of quality
+    ``quality`` or coarser: one larger than the standard table's at ``quality + 1``."""
+    if isinstance(quality, bool) or not isinstance(quality, (int, np.integer)) or not 1 <= quality <= 100:
+        raise ValueError(f"quality must be an int in [1, 100] (IJG), got {quality!r}")
+    finer = _ijg_table(min(int(quality) + 1, 100))
+    return any(q > finer[uv] for uv, q in found)
+
+
+def _coarsest_of(found) -> np.ndarray | None:
+    """The standard table of the coarsest quality with the lowest steps ``found``, or None."""
+    for quality in range(1, 101):  # coarsest first
+        table = _ijg_table(quality)
+        if all(table[uv] == q for uv, q in found):
+            return None if table.max() <= 2 else table
+    return None
+
+
 def coarse_compression(img8: np.ndarray, *, quality: int = GUARDED_QUALITY) -> bool:
     """A cheap look at the two lowest frequencies of a few hundred of the frame's blocks:
     whether the frame was JPEG-compressed at ``quality`` or coarser (a step at (0, 1) or (1, 0)
     larger than the standard table's at ``quality + 1``), the only case in which
     :func:`quantisation_steps` is worth its cost to the detector."""
-    if isinstance(quality, bool) or not isinstance(quality, (int, np.integer)) or not 1 <= quality <= 100:
-        raise ValueError(f"quality must be an int in [1, 100] (IJG), got {quality!r}")
-    finer = _ijg_table(min(int(quality) + 1, 100))
-    return any(q > finer[uv] for uv, q in _lowest_steps(img8))
+    return _coarser_than(_lowest_steps(img8), quality)
 
 
 def coarsest_table(img8: np.ndarray) -> np.ndarray | None:
@@ -167,13 +182,20 @@ def coarsest_table(img8: np.ndarray) -> np.ndarray | None:
     frame, mostly flat). The coarsest such table erases the most, so the guard stops readings
     at least where the true one would (a step found at (1, 0) alone, 7, is qualities 69-72)."""
     found = _lowest_steps(img8)
-    if not found:
+    return _coarsest_of(found) if found else None
+
+
+def guard_steps(img8: np.ndarray, *, quality: int = GUARDED_QUALITY) -> np.ndarray | None:
+    """The steps the detector's guard reads a frame with, from its pixels: None where the cheap
+    look sees no compression at ``quality`` or coarser (:func:`coarse_compression`); else the
+    estimated table (:func:`quantisation_steps`), or, where too few coefficients show to
+    estimate it (a small, mostly flat frame), the coarsest table with the lowest steps seen
+    (:func:`coarsest_table`). The cheap look is made once."""
+    found = _lowest_steps(img8)
+    if not _coarser_than(found, quality):
         return None
-    for quality in range(1, 101):  # coarsest first
-        table = _ijg_table(quality)
-        if all(table[uv] == q for uv, q in found):
-            return None if table.max() <= 2 else table
-    return None
+    steps = quantisation_steps(img8)
+    return steps if steps is not None else _coarsest_of(found)
 
 
 def quantisation_steps(img8: np.ndarray) -> np.ndarray | None:
