@@ -188,13 +188,11 @@ def range_bearing(center, radius: float, intrinsics, *, card_diameter: float = 0
         raise ValueError(f"center must be finite, got {center!r}")
     if max(abs(x), abs(y)) > MAX_INTRINSIC_PX:
         raise ValueError(f"center must lie within {MAX_INTRINSIC_PX:g} pixels of the image origin, got {center!r}")
-    if isinstance(radius, bool) or not isinstance(radius, (int, float, np.floating, np.integer)) \
-            or not MIN_RADIUS_PX <= radius <= MAX_INTRINSIC_PX:
+    if not is_finite_real(radius) or not MIN_RADIUS_PX <= radius <= MAX_INTRINSIC_PX:
         raise ValueError(f"radius must be a number of pixels in [{MIN_RADIUS_PX:g}, {MAX_INTRINSIC_PX:g}], "
                          f"got {radius!r}")
     card_diameter = check_card_diameter(card_diameter)
-    if isinstance(angle, bool) or not isinstance(angle, (int, float, np.floating, np.integer)) \
-            or not math.isfinite(angle):
+    if not is_finite_real(angle):
         raise ValueError(f"angle must be a finite number of radians, got {angle!r}")
     ratio = 1.0
     if axes is not None:

@@ -246,7 +246,9 @@ def _model_jacobian(family: TagFamily, xs, ys, ell: Ellipse, sigma: float, beta:
 
     The blurred columns move with each pixel's normalised radius (table derivative in radius)
     and with its blur in radius units (derivative in log blur), which itself depends on the
-    axes along the pixel's direction; the plane terms ``x, y`` move with the centre.
+    axes along the pixel's direction; the plane terms ``x, y`` move with the centre. The
+    refinement and :func:`_reading_gram` fill the same Jacobian inside their compiled calls;
+    this call of its own is the one the finite-difference tests check.
     """
     d_rho, d_logs = _derivative_tables(family)
     J = np.empty((len(xs), 8))

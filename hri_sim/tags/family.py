@@ -35,11 +35,6 @@ MAX_RENDER_SIDE = 8192
 _RENDER_BLOCK_PX = 1 << 20
 
 
-def _is_real(x) -> bool:
-    """Whether ``x`` is a finite real number (booleans are not numbers here)."""
-    return is_finite_real(x)
-
-
 def _is_int(x) -> bool:
     """Whether ``x`` is an integer, Python or NumPy (booleans are not integers here)."""
     return isinstance(x, numbers.Integral) and not isinstance(x, (bool, np.bool_))
@@ -160,17 +155,17 @@ class TagFamily:
         if not _is_int(self.payload_bits) or not 1 <= self.payload_bits <= 16:
             raise ValueError(f"TagFamily: payload_bits must be an int in [1, 16], got {self.payload_bits!r}")
         object.__setattr__(self, "payload_bits", int(self.payload_bits))
-        if not _is_real(self.rim_inner) or not 0.5 < self.rim_inner < 0.95:
+        if not is_finite_real(self.rim_inner) or not 0.5 < self.rim_inner < 0.95:
             raise ValueError(f"TagFamily: rim_inner must be a number in (0.5, 0.95), got {self.rim_inner!r}")
-        if not _is_real(self.grey) or not 0.0 < self.grey < 1.0:
+        if not is_finite_real(self.grey) or not 0.0 < self.grey < 1.0:
             raise ValueError(f"TagFamily: grey must be a number in (0, 1), got {self.grey!r}")
-        if not _is_real(self.amplitude_exponent) or not self.amplitude_exponent >= 0:
+        if not is_finite_real(self.amplitude_exponent) or not self.amplitude_exponent >= 0:
             raise ValueError(f"TagFamily: amplitude_exponent must be a finite number >= 0, "
                              f"got {self.amplitude_exponent!r}")
         if not _is_int(self.check_bits) or self.check_bits != 0:
             raise ValueError("TagFamily: check_bits must be 0 (the decoder reads no parity bits: it vouches "
                              f"for each payload bit from its noise model), got {self.check_bits!r}")
-        if not _is_real(self.surround) or not self.surround > 0:
+        if not is_finite_real(self.surround) or not self.surround > 0:
             raise ValueError(f"TagFamily: surround must be a finite number > 0 (disc radii of grey around "
                              f"the disc), got {self.surround!r}")
         if not isinstance(self.signs, (tuple, list)) or not all(_is_int(s) and s in (1, -1) for s in self.signs):

@@ -298,14 +298,13 @@ class UnderwaterWorld:
             # Steps that cannot bring the hull's top to the surface run in one call (mj_step counts
             # them in a C int); near it, one at a time, each with the buoyancy of the hull's share
             # under water. Nothing in the water moves up faster than _MAX_RISE_SPEED.
-            clear = -float(self.data.qpos[z_adr]) - h
-            k = min(n, _MAX_STEPS_PER_CALL, int(clear / (_MAX_RISE_SPEED * dt)))
+            depth = -float(self.data.qpos[z_adr])
+            k = min(n, _MAX_STEPS_PER_CALL, int((depth - h) / (_MAX_RISE_SPEED * dt)))
             if k >= 1:
                 self.model.body_gravcomp[self._robot_body] = self._buoyancy
             else:
                 k = 1
-                self.model.body_gravcomp[self._robot_body] = self._buoyancy * _submerged_share(
-                    -float(self.data.qpos[z_adr]) / h)
+                self.model.body_gravcomp[self._robot_body] = self._buoyancy * _submerged_share(depth / h)
             mujoco.mj_step(self.model, self.data, nstep=k)
             n -= k
 
