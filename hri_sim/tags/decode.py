@@ -46,6 +46,20 @@ _MIN_RESPONSE = 0.12
 _CLIP_EPS = 1e-6
 _CLIP_MARGIN = 0.01
 _CLIP_ROUNDS = 4
+# Occluders (fit_tag, _occluded): the window is cut into _SECTORS equal angles about the disc's
+# centre (in the ellipse's own frame); a sector whose pixels' mean squared residual exceeds
+# _OCCLUDED_RATIO times the median sector's is covered by something the model does not describe
+# (a finger over the card) and is left out, at most _MAX_OCCLUDED sectors, found in up to
+# _OCCLUDED_ROUNDS fits. A sector needs _SECTOR_PIXELS pixels for its residual to count.
+_SECTORS = 16
+_BANDS = np.array([0.0, 0.5, 1.0])
+_OCCLUDED_RATIO = 4.0
+_OCCLUDED_TRIGGER = 30.0
+_OCCLUDED_REFITS = 3
+_REFERENCE_QUANTILE = 0.3
+_MAX_OCCLUDED = 0.4
+_OCCLUDED_ROUNDS = 4
+_SECTOR_PIXELS = 6
 # Pixels a candidate's quick screening fit works on at least (a regular grid of larger windows).
 _QUICK_PIXELS = 300
 # Pixels the geometry refinement works on at most (a regular subsample of larger windows).
@@ -180,6 +194,7 @@ class FitResult:
     surround_resid: float         # rms residual in the surround ring / contrast
     black: float                  # fitted black level (the rim), image units
     clipped: tuple[int, int] = (0, 0)  # window pixels left out as clipped at 0 and at 1 (_unclipped)
+    occluded: int = 0             # window pixels left out as covered by an occluder (_occluded)
 
 
 def excursion_z(amplitudes: np.ndarray, amplitude_std: np.ndarray, *, floor: float = 0.5) -> float:
@@ -572,6 +587,57 @@ def _unclipped(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, p: int)
     return None if keep.all() else keep
 
 
+def _cells(xs, ys, ell: Ellipse) -> np.ndarray:
+    """Each pixel's cell of the window: one of :data:`_SECTORS` equal angles about the centre of
+    ``ell`` (taken in the ellipse's own frame, its axes scaled to a circle) times one of the
+    radial bands :data:`_BANDS` (in disc radii)."""
+    ca, sa = math.cos(ell.angle), math.sin(ell.angle)
+    dx, dy = xs - ell.cx, ys - ell.cy
+    u, v = (ca * dx + sa * dy) / ell.a, (-sa * dx + ca * dy) / ell.b
+    sector = ((np.arctan2(v, u) + math.pi) * (_SECTORS / (2.0 * math.pi))).astype(np.int64) % _SECTORS
+    band = np.searchsorted(_BANDS, np.hypot(u, v), side="right") - 1
+    # The central band holds a third of the next one's pixels: half as many sectors there.
+    return np.where(band == 0, sector // 2, _SECTORS // 2 + (band - 1) * _SECTORS + sector)
+
+
+def _occluded(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, p: int, *,
+              known: bool = False) -> np.ndarray | None:
+    """Which window pixels to keep, or None to keep them all: the pixels of the cells
+    (:func:`_cells`, sectors times radial bands) that an occluder covers are dropped. The disc's
+    model is the same all round, so a cell that fits far worse than the others holds something
+    else (a finger, the edge of another card), which the fit would bend every amplitude to
+    explain; the cells left still hold every harmonic. A cell is covered where the mean squared
+    residual of its pixels exceeds :data:`_OCCLUDED_RATIO` times the window's typical cell's (the
+    :data:`_REFERENCE_QUANTILE` of the cells), under the fit to the cells kept (made again until
+    no cell changes). None too where more than :data:`_MAX_OCCLUDED` of the cells would be
+    dropped: then too little of the disc is seen to tell an occluder from a misfit."""
+    cell = _cells(xs, ys, ell)
+    n_cells = _SECTORS // 2 + (len(_BANDS) - 1) * _SECTORS
+    n_k = np.bincount(cell, minlength=n_cells)
+    counted = n_k >= _SECTOR_PIXELS
+    if counted.sum() < n_cells // 4:
+        return None
+    X, _ = _columns(family, xs, ys, ell, sigma)
+    covered = np.zeros(n_cells, bool)
+    for _ in range(_OCCLUDED_ROUNDS):
+        keep = ~covered[cell]
+        if keep.sum() <= 2 * p:
+            return None
+        beta, _, _ = _solve(X[keep], y[keep], p)
+        r = y - X[:, :p] @ beta
+        ms = np.bincount(cell, weights=r * r, minlength=n_cells) / np.maximum(n_k, 1)
+        ratio = ms / float(np.quantile(ms[counted], _REFERENCE_QUANTILE))
+        if not known and not covered.any() and not (ratio[counted] > _OCCLUDED_TRIGGER).any():
+            return None  # no cell fits as badly as a covered one (a clean disc's worst: 8-12)
+        now = counted & (ratio > _OCCLUDED_RATIO)
+        if (now == covered).all():
+            break
+        covered = now
+    if covered.sum() > _MAX_OCCLUDED * counted.sum():
+        return None
+    return ~covered[cell]
+
+
 def quick_fit(family: TagFamily, gray: np.ndarray, ell: Ellipse, *, sigma: float = 0.6,
               min_response: float = _MIN_RESPONSE) -> tuple[float, float, float] | None:
     """One linear fit at the given geometry and one blur, with the harmonics that blur leaves:
@@ -671,6 +737,19 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     pixel is at an end of the range: the outline's fit can bend to the clipped values and hide
     them), and counted in ``clipped``; the levels fitted to the rest may then lie beyond the range at that end.
 
+    Something over the card that the model does not describe (a diver's finger across the rim)
+    fits far worse than the rest of the window, and the fit would bend every amplitude to explain
+    it. So, once the geometry is refined, the window is cut into cells (16 sectors about the
+    centre, in three radial bands, 8 sectors in the central one: :func:`_occluded`); where one
+    cell's mean squared residual is over 30 times the window's typical cell's (a clean disc's
+    worst is 8-12 times), the cells over 4 times it are left out, the geometry is refined again
+    without them, and the cells are judged again at that geometry, from all the pixels, up to
+    three times. The disc's model is the same all round, so the cells left still hold every
+    harmonic; the pixels left out are counted in ``occluded``. Where more than 40 % of the cells
+    would go, too little of the disc is seen to tell an occluder from a misfit: the window is
+    fitted whole if that is so at the outline's geometry, and the disc is not read if only at the
+    refined one.
+
     ``prescreen``, if given, is called as ``prescreen(black, contrast, sigma, clipped)`` (image
     units, px; ``clipped`` as in the result)
     on the refined geometry, before the costlier checks; where it returns False the fit stops and
@@ -710,6 +789,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # overexposed card, a black level below the sensor's zero): it says only that the truth is
     # at least (or at most) that value, and fitted as a value it bends every amplitude.
     clipped = [0, 0]
+    occluded = [0]  # window pixels left out as covered by an occluder (_occluded)
 
     def drop_clipped(keep) -> bool:
         """Leave out the pixels ``keep`` does not keep, counting them by end of the range; False
@@ -765,6 +845,25 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         if more is not None:
             if not drop_clipped(more):
                 return None
+            step = max(1, len(y) // _REFINE_PIXELS)
+            sx, sy, sv = xs[::step], ys[::step], y[::step]
+            ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS)
+    if refine_geometry:
+        # An occluder (a finger over the card) fits as nothing the model describes: its sectors
+        # are left out and the geometry refined again without them, then the sectors are judged
+        # again at that geometry, from all the pixels.
+        seen, last = (xs, ys, y), None
+        for _ in range(_OCCLUDED_REFITS):
+            covering = _occluded(family, *seen, ell, sigma, resolvable(ell, sigma), known=last is not None)
+            if covering is None:
+                if last is not None:
+                    return None  # at the refined geometry too much of the disc is covered
+                break
+            if last is not None and np.array_equal(covering, last):
+                break
+            last = covering
+            occluded[0] = int((~covering).sum())
+            xs, ys, y = seen[0][covering], seen[1][covering], seen[2][covering]
             step = max(1, len(y) // _REFINE_PIXELS)
             sx, sy, sv = xs[::step], ys[::step], y[::step]
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS)
@@ -946,7 +1045,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     return FitResult(ellipse=ell, sigma=sigma, bits="".join(bits), confidence=tuple(conf),
                      amplitudes=amps, amplitude_std=amp_std, contrast=contrast,
                      contrast_snr=contrast / max(noise, 1e-9), r2=r2, surround_resid=surround_resid,
-                     black=float(beta[0]), clipped=(clipped[0], clipped[1]))
+                     black=float(beta[0]), clipped=(clipped[0], clipped[1]), occluded=occluded[0])
 
 
 # Payload frequencies in cycles per disc radius, by family (asked a dozen times per fit: a dict

@@ -246,6 +246,69 @@ def test_partial_occlusion_keeps_the_prefix_honest():
         assert _truth(201).startswith(d.bits)
 
 
+def _fingered(value, size, *, width, depth, level, angle, seed):
+    """A card of ``value`` whose disc is ``size`` px across, under a finger: a bar ``width``
+    disc diameters wide coming in from beyond the card along ``angle`` (rad), its end ``depth``
+    radii inside the rim, of grey ``level``; then blur 0.8 px and noise of 3 grey levels.
+    Returns the frame and the fraction of the disc the finger covers."""
+    card = _card(value, size).astype(float)
+    side = card.shape[0] + 40
+    img = np.full((side, side), 110.0)
+    img[20:20 + card.shape[0], 20:20 + card.shape[0]] = card
+    c, r = side / 2, size / 2
+    yy, xx = np.mgrid[0:side, 0:side] + 0.5
+    along = (xx - c) * math.cos(angle) + (yy - c) * math.sin(angle)
+    across = -(xx - c) * math.sin(angle) + (yy - c) * math.cos(angle)
+    bar = (along > r * (1.0 - depth)) & (np.abs(across) < width * size / 2)
+    img[bar] = level
+    disc = (xx - c) ** 2 + (yy - c) ** 2 < r * r
+    img = cv2.GaussianBlur(img, (0, 0), 0.8) + np.random.default_rng(seed).normal(0.0, 3.0, img.shape)
+    return np.clip(np.round(img), 0, 255).astype(np.uint8), (bar & disc).sum() / disc.sum()
+
+
+@pytest.mark.parametrize("angle", [0.4, 2.0, 3.6, 5.2])
+def test_a_finger_over_the_rim_and_code_leaves_the_rest_of_the_disc_read(angle):
+    # A bright finger over 8 % of a 48 px disc, across its rim and halfway to the centre: the
+    # model fitted it as part of the disc, explained too little of the window and read nothing.
+    value = 37 + int(angle * 40)
+    img, covered = _fingered(value, 48, width=0.25, depth=0.5, level=190, angle=angle, seed=int(angle * 10))
+    assert 0.06 < covered < 0.1
+    near = [d for d in DET.detect(img) if math.dist(d.center, (img.shape[1] / 2, img.shape[0] / 2)) < 6]
+    assert len(near) == 1
+    assert near[0].value == value
+
+
+def test_fingers_that_cover_the_centre_of_a_small_disc_vouch_no_wrong_bit():
+    # Fingers reaching the centre of a 24 px disc, up to a third of it covered: what the
+    # occluder leaves may be too little to read, but never a wrong bit. (Read with too few
+    # cells in the central band, a bright finger there made the MSB of 46 read 1.)
+    read = wrong = 0
+    rng = np.random.default_rng(5)
+    for trial in range(24):
+        value = int(rng.integers(256))
+        img, _ = _fingered(value, 24, width=float(rng.choice([0.25, 0.35])), depth=1.0,
+                           level=float(rng.choice([40.0, 180.0])), angle=float(rng.uniform(0, 2 * math.pi)),
+                           seed=trial)
+        for d in DET.detect(img):
+            if math.dist(d.center, (img.shape[1] / 2, img.shape[0] / 2)) < 6:
+                read += len(d.bits)
+                wrong += not _truth(value).startswith(d.bits)
+    assert wrong == 0
+    assert read > 0  # some are read, so the test sees the occluded fits
+
+
+def test_fit_tag_reports_the_pixels_it_left_out_as_covered():
+    from hri_sim.tags.decode import Ellipse, fit_tag  # noqa: PLC0415
+
+    img, _ = _fingered(201, 48, width=0.25, depth=0.5, level=190, angle=1.0, seed=0)
+    c = img.shape[0] / 2
+    fit = fit_tag(F, img, Ellipse(c, c, 24.0, 24.0, 0.0))
+    assert fit.occluded > 0 and fit.bits == _truth(201)
+    clean = fit_tag(F, _fingered(201, 48, width=0.0, depth=0.0, level=190, angle=1.0, seed=0)[0],
+                    Ellipse(c, c, 24.0, 24.0, 0.0))
+    assert clean.occluded == 0 and clean.bits == _truth(201)
+
+
 def test_grey_and_colour_uint8_and_float_agree():
     canvas = np.full((120, 120), 128, np.uint8)
     _paste(canvas, _card(99, 64), 10, 10)
