@@ -10,6 +10,8 @@
   error of the pose each marker gives.
 * :mod:`hri_sim.bench.haze` (``python -m hri_sim.bench.haze``): markers seen through hazy water,
   as the veiling light takes their contrast away.
+* :mod:`hri_sim.bench.occlusion` (``python -m hri_sim.bench.occlusion``): markers partly covered
+  by fingers lying on the card, from a thin one at the edge to two reaching in.
 * :mod:`hri_sim.bench.truth` (``python -m hri_sim.bench.truth``): the decoder started at each
   disc's true ellipse beside the detector, which splits what finding costs from what reading does.
 * :mod:`hri_sim.bench.degrade` (``python -m hri_sim.bench.degrade``): clean renders through one
