@@ -952,6 +952,24 @@ def component_boxes(stats, r_lo, r_hi, idx, rough):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def joined_boxes(stats, least, most, min_area, skip, idx):
+    """Components of ``stats`` (OpenCV's ``x, y, w, h, area`` rows, background first) whose box
+    is at least ``least`` px both ways and at most ``most`` px either way, of at least
+    ``min_area`` pixels, leaving out those ``skip`` marks (``skip[i]`` for ``stats[i + 1]``):
+    their indices into ``stats[1:]`` in ``idx``; returns how many."""
+    m = 0
+    for i in range(1, stats.shape[0]):
+        if skip[i - 1]:
+            continue
+        bw = stats[i, 2]
+        bh = stats[i, 3]
+        if min(bw, bh) >= least and max(bw, bh) <= most and stats[i, 4] >= min_area:
+            idx[m] = i - 1
+            m += 1
+    return m
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def _cross(ox, oy, ax, ay, bx, by):
     return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
 
@@ -1312,6 +1330,97 @@ def ring_spread(im, E, rhos, n_angles, spread):
     for c in range(E.shape[0]):
         _sample_rings(im, E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4], rhos, cos_t, sin_t, rings)
         spread[c] = math.sqrt(_mean_var(rings, 0, n_r)[1])
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def window_cells(xs, ys, cx, cy, a, b, angle, n_sectors, band_edges, cells):
+    """``cells[i]``: pixel ``i``'s cell about the ellipse ``(cx, cy, a, b, angle)``, one of
+    ``n_sectors`` equal angles (in the ellipse's own frame, its axes scaled to a circle) in each
+    radial band ``band_edges[j] <= rho < band_edges[j + 1]`` (disc radii; the last band is open),
+    with half as many sectors in the first band: cells ``0 .. n_sectors / 2 - 1`` there, then
+    ``n_sectors`` per band."""
+    ca = math.cos(angle)
+    sa = math.sin(angle)
+    half = n_sectors // 2
+    scale = n_sectors / (2.0 * math.pi)
+    for i in range(xs.shape[0]):
+        dx = xs[i] - cx
+        dy = ys[i] - cy
+        u = (ca * dx + sa * dy) / a
+        v = (-sa * dx + ca * dy) / b
+        sector = int((math.atan2(v, u) + math.pi) * scale) % n_sectors
+        rho = math.hypot(u, v)
+        band = 0
+        for j in range(1, band_edges.shape[0]):
+            if rho >= band_edges[j]:
+                band = j
+        cells[i] = sector // 2 if band == 0 else half + (band - 1) * n_sectors + sector
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def cell_ratios(cells, resid, min_pixels, quantile, ratio, counted):
+    """Each cell's mean squared ``resid`` (pixels by ``cells``, indices below ``len(ratio)``)
+    over the ``quantile`` (linear interpolation, as NumPy's default) of those of the cells with at
+    least ``min_pixels`` pixels, in ``ratio``, and which cells have that many in ``counted``;
+    returns how many do."""
+    n_cells = ratio.shape[0]
+    n_k = np.zeros(n_cells, np.int64)
+    ss = np.zeros(n_cells)
+    for i in range(cells.shape[0]):
+        n_k[cells[i]] += 1
+        ss[cells[i]] += resid[i] * resid[i]
+    m = 0
+    for c in range(n_cells):
+        counted[c] = n_k[c] >= min_pixels
+        ratio[c] = ss[c] / max(n_k[c], 1)
+        if counted[c]:
+            m += 1
+    if m == 0:
+        return 0
+    v = np.empty(m)
+    j = 0
+    for c in range(n_cells):
+        if counted[c]:
+            v[j] = ratio[c]
+            j += 1
+    v.sort()
+    pos = quantile * (m - 1)
+    lo = int(pos)
+    hi = min(lo + 1, m - 1)
+    ref = max(v[lo] + (pos - lo) * (v[hi] - v[lo]), 1e-300)
+    for c in range(n_cells):
+        ratio[c] /= ref
+    return m
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def ring_spread_trimmed(im, E, rhos, n_angles, drop, spread):
+    """As ``ring_spread``, but without the ``drop`` angles whose samples lie farthest from their
+    rings' medians (summed over the rings): what a surround covered at a few angles (a finger
+    across the card) spreads round its other angles."""
+    n_r = rhos.shape[0]
+    rings = np.empty((n_r, n_angles))
+    cos_t, sin_t = _angle_tables(n_angles)
+    dev = np.empty(n_angles)
+    keep = n_angles - drop
+    for c in range(E.shape[0]):
+        _sample_rings(im, E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4], rhos, cos_t, sin_t, rings)
+        dev[:] = 0.0
+        for r in range(n_r):
+            med = np.median(rings[r])
+            for k in range(n_angles):
+                dev[k] += abs(rings[r, k] - med)
+        order = np.argsort(dev, kind="mergesort")
+        mean = 0.0
+        for j in range(keep):
+            for r in range(n_r):
+                mean += rings[r, order[j]]
+        mean /= keep * n_r
+        var = 0.0
+        for j in range(keep):
+            for r in range(n_r):
+                var += (rings[r, order[j]] - mean) ** 2
+        spread[c] = math.sqrt(var / (keep * n_r))
 
 
 @njit(cache=True, fastmath=False, nogil=True)

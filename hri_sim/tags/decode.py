@@ -60,6 +60,7 @@ _REFERENCE_QUANTILE = 0.3
 _MAX_OCCLUDED = 0.4
 _OCCLUDED_ROUNDS = 4
 _SECTOR_PIXELS = 6
+_N_CELLS = _SECTORS // 2 + (len(_BANDS) - 1) * _SECTORS
 # Pixels a candidate's quick screening fit works on at least (a regular grid of larger windows).
 _QUICK_PIXELS = 300
 # Pixels the geometry refinement works on at most (a regular subsample of larger windows).
@@ -589,15 +590,31 @@ def _unclipped(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, p: int)
 
 def _cells(xs, ys, ell: Ellipse) -> np.ndarray:
     """Each pixel's cell of the window: one of :data:`_SECTORS` equal angles about the centre of
-    ``ell`` (taken in the ellipse's own frame, its axes scaled to a circle) times one of the
-    radial bands :data:`_BANDS` (in disc radii)."""
-    ca, sa = math.cos(ell.angle), math.sin(ell.angle)
-    dx, dy = xs - ell.cx, ys - ell.cy
-    u, v = (ca * dx + sa * dy) / ell.a, (-sa * dx + ca * dy) / ell.b
-    sector = ((np.arctan2(v, u) + math.pi) * (_SECTORS / (2.0 * math.pi))).astype(np.int64) % _SECTORS
-    band = np.searchsorted(_BANDS, np.hypot(u, v), side="right") - 1
-    # The central band holds a third of the next one's pixels: half as many sectors there.
-    return np.where(band == 0, sector // 2, _SECTORS // 2 + (band - 1) * _SECTORS + sector)
+    ``ell`` (taken in the ellipse's own frame, its axes scaled to a circle) in each of the radial
+    bands :data:`_BANDS` (disc radii), half as many sectors in the central band, which holds a
+    third of the next one's pixels (:func:`hri_sim.tags._kernels.window_cells`)."""
+    cells = np.empty(len(xs), np.int64)
+    _kernels.window_cells(np.ascontiguousarray(xs, float), np.ascontiguousarray(ys, float), float(ell.cx),
+                          float(ell.cy), float(ell.a), float(ell.b), float(ell.angle), _SECTORS, _BANDS, cells)
+    return cells
+
+
+def _cell_ratios(cell: np.ndarray, resid: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Each cell's mean squared residual over the window's typical cell's (the
+    :data:`_REFERENCE_QUANTILE` of the cells with at least :data:`_SECTOR_PIXELS` pixels), and
+    which cells have that many; None where under a quarter of the cells do."""
+    ratio, counted = np.empty(_N_CELLS), np.empty(_N_CELLS, np.bool_)
+    m = _kernels.cell_ratios(cell, np.ascontiguousarray(resid, float), _SECTOR_PIXELS, _REFERENCE_QUANTILE, ratio,
+                             counted)
+    return (ratio, counted) if m >= _N_CELLS // 4 else None
+
+
+def _suspect_occluder(xs, ys, ell: Ellipse, resid: np.ndarray) -> bool:
+    """Whether some cell of the window (:func:`_cells`) fits more than :data:`_OCCLUDED_TRIGGER`
+    times worse than the typical cell under the free fit whose residuals are ``resid``: the cheap
+    look, on the refinement's pixels, before :func:`_occluded` judges every pixel."""
+    judged = _cell_ratios(_cells(xs, ys, ell), resid)
+    return judged is not None and bool((judged[0][judged[1]] > _OCCLUDED_TRIGGER).any())
 
 
 def _occluded(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, p: int, *,
@@ -612,23 +629,25 @@ def _occluded(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, p: int, 
     no cell changes). None too where more than :data:`_MAX_OCCLUDED` of the cells would be
     dropped: then too little of the disc is seen to tell an occluder from a misfit."""
     cell = _cells(xs, ys, ell)
-    n_cells = _SECTORS // 2 + (len(_BANDS) - 1) * _SECTORS
-    n_k = np.bincount(cell, minlength=n_cells)
-    counted = n_k >= _SECTOR_PIXELS
-    if counted.sum() < n_cells // 4:
-        return None
-    X, _ = _columns(family, xs, ys, ell, sigma)
-    covered = np.zeros(n_cells, bool)
+    X = None
+    covered = np.zeros(_N_CELLS, bool)
     for _ in range(_OCCLUDED_ROUNDS):
         keep = ~covered[cell]
         if keep.sum() <= 2 * p:
             return None
-        beta, _, _ = _solve(X[keep], y[keep], p)
-        r = y - X[:, :p] @ beta
-        ms = np.bincount(cell, weights=r * r, minlength=n_cells) / np.maximum(n_k, 1)
-        ratio = ms / float(np.quantile(ms[counted], _REFERENCE_QUANTILE))
+        if X is None:  # the fit to every pixel, compiled; the design itself only once it is needed
+            r = _linear_fits(family, xs, ys, y, ell, (sigma,), [p])[0][1]
+        else:
+            beta, _, _ = _solve(X[keep], y[keep], p)
+            r = y - X[:, :p] @ beta
+        judged = _cell_ratios(cell, r)
+        if judged is None:
+            return None
+        ratio, counted = judged
         if not known and not covered.any() and not (ratio[counted] > _OCCLUDED_TRIGGER).any():
             return None  # no cell fits as badly as a covered one (a clean disc's worst: 8-12)
+        if X is None:
+            X = _columns(family, xs, ys, ell, sigma)[0]
         now = counted & (ratio > _OCCLUDED_RATIO)
         if (now == covered).all():
             break
@@ -848,9 +867,18 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             step = max(1, len(y) // _REFINE_PIXELS)
             sx, sy, sv = xs[::step], ys[::step], y[::step]
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS)
-    if refine_geometry:
-        # An occluder (a finger over the card) fits as nothing the model describes: its sectors
-        # are left out and the geometry refined again without them, then the sectors are judged
+    # The free fit on the refinement's pixels at the refined geometry: the prescreen's, and the
+    # cheap look for an occluder.
+    sub_fit = _linear_fits(family, sx, sy, sv, ell, (sigma,), [resolvable(ell, sigma)])[0]
+
+    def screened(b) -> bool:
+        return prescreen is None or prescreen(float(b[0]), float(b[3]), float(sigma), (clipped[0], clipped[1]))
+
+    if not screened(sub_fit[0]):
+        return None  # before the costlier look for an occluder, as for the rest of the fit
+    if refine_geometry and _suspect_occluder(sx, sy, ell, sub_fit[1]):
+        # An occluder (a finger over the card) fits as nothing the model describes: its cells
+        # are left out and the geometry refined again without them, then the cells are judged
         # again at that geometry, from all the pixels.
         seen, last = (xs, ys, y), None
         for _ in range(_OCCLUDED_REFITS):
@@ -867,9 +895,8 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             step = max(1, len(y) // _REFINE_PIXELS)
             sx, sy, sv = xs[::step], ys[::step], y[::step]
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS)
-    if prescreen is not None:
-        b0 = _linear_fits(family, sx, sy, sv, ell, (sigma,), [resolvable(ell, sigma)])[0][0]
-        if not prescreen(float(b0[0]), float(b0[3]), float(sigma), (clipped[0], clipped[1])):
+        if occluded[0] and not screened(_linear_fits(family, sx, sy, sv, ell, (sigma,),
+                                                     [resolvable(ell, sigma)])[0][0]):
             return None
     if refine_geometry:
         if ell.a < _SMALL_DISC:

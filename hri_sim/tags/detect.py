@@ -83,6 +83,12 @@ _OUTLINE_SHRINK = 0.4
 # the benchmark's seeds 0 and 1, with every component of a plausible size searched, it kept 91 of
 # the 1209 fits of clutter and lost 3 of the 401 discs those holes gave.
 _HOLE_SURROUND_SCREEN = 3.0
+# Components whose holes are searched as those of a rim something dark has joined
+# (TagDetector._joined_components) have boxes of at most this many times the largest disc's.
+_JOINED_BOX = 2.0
+# Angles of the 16 on a surround ring left out where its spread is judged for such a hole: a
+# finger across the card covers a few of them.
+_COVERED_ANGLES = 3
 # Axis ratio (cos 60 degrees) of the tilted disc a component's box is also tested as, where the
 # box itself fails the lenient ring test (hri_sim.tags._kernels.lenient_boxes).
 _TILTED_RATIO = 0.5
@@ -204,6 +210,13 @@ class DetectorOptions:
         disc, never inside a disc already read, and for discs of at least 5 px radius (a smaller
         disc's hole is too few pixels to start its fit). Such a disc is reported only where its
         surround is quiet (``max_hole_surround``).
+    occluded_candidates : bool
+        With ``hole_candidates``, also search the holes of components that fail a disc's size or
+        ring tests but could be a rim joined to something dark across the card, such as a gloved
+        finger (:meth:`TagDetector._joined_components`); their surround is judged without the 3
+        of its 16 angles that stray most. The fit then leaves out what the finger covers
+        (:func:`hri_sim.tags.decode.fit_tag`). ``False`` saves the search's time (see the README's
+        *Occlusion* benchmark for what each costs and finds).
     max_hole_surround : float
         Largest spread of a disc's surround rings (1.2 and 1.35 radii, fitted ellipse), in units of
         the image's pixel noise, for a disc found by its hole to be reported. A card's surround is
@@ -242,6 +255,7 @@ class DetectorOptions:
     min_quick_r2: float = 0.65
     quick_retry_radii: tuple[float, ...] = (0.94,)
     hole_candidates: bool = True
+    occluded_candidates: bool = True
     max_hole_surround: float = 2.0
     full_fit_band: tuple[float, float] | None = (0.5, 1.5)
     full_fit_radius: float = 7.0
@@ -275,6 +289,8 @@ class DetectorOptions:
             bad("jpeg_guard", self.jpeg_guard, "True or False")
         if not isinstance(self.hole_candidates, bool):
             bad("hole_candidates", self.hole_candidates, "True or False")
+        if not isinstance(self.occluded_candidates, bool):
+            bad("occluded_candidates", self.occluded_candidates, "True or False")
         check_number("faint_noise_ratio", self.faint_noise_ratio, inclusive=True, owner="TagDetector: ",
                      unit=" (0 turns faint discs off)")
         for name in ("min_r2", "max_surround_resid", "min_quick_r2"):
@@ -494,13 +510,13 @@ class TagDetector:
         # disc, and none inside a disc already read (the same disc seen at another level, or the
         # dark rings of a payload, which enclose holes too).
         for ctx, read in holes:
-            for ell in self._hole_candidates(*ctx, read, results):
-                got = self._read(levels, ell, by_hole=True)
+            for ell, covered in self._hole_candidates(*ctx, read, results):
+                got = self._read(levels, ell, by_hole=True, covered=covered)
                 if got is not None:
                     results.append(got)
         return self._merge(results)
 
-    def _read(self, levels: list[np.ndarray], full: Ellipse, *, by_hole: bool):
+    def _read(self, levels: list[np.ndarray], full: Ellipse, *, by_hole: bool, covered: bool = False):
         """Screen and fit one candidate (``full``: its ellipse at full resolution); the disc read,
         ``(ellipse at full resolution, fit)``, or None."""
         o = self.options
@@ -517,7 +533,7 @@ class TagDetector:
                       frame_noise=noise / 255.0 if o.faint_noise_ratio > 0 else None)
         if fit is None or not self._accept(fit, noise):
             return None
-        if by_hole and not self._quiet_surround(fit.ellipse, dl):
+        if by_hole and not self._quiet_surround(fit.ellipse, dl, covered=covered):
             return None
         e = fit.ellipse.from_level(dl)
         if e.a < (max(o.min_radius, _HOLE_MIN_RADIUS) if by_hole else o.min_radius):
@@ -651,8 +667,27 @@ class TagDetector:
         stats = np.empty((n, 5), np.int32)
         _kernels.component_stats(labels, n, stats)
         outlined, ringed = self._outline_candidates(im, labels, stats, r_lo, r_hi)
-        ctx = (im, level, labels, stats, ringed, r_lo, r_hi) if o.hole_candidates and len(ringed) else None
+        joined = self._joined_components(stats, ringed, level, r_lo, r_hi) if o.occluded_candidates else ringed[:0]
+        ctx = (im, level, labels, stats, ringed, joined, r_lo, r_hi) if o.hole_candidates and (
+            len(ringed) or len(joined)) else None
         return [(Ellipse(*c), i) for c, i in outlined], ctx
+
+    @staticmethod
+    def _joined_components(stats, ringed: np.ndarray, level: int, r_lo: float, r_hi: float) -> np.ndarray:
+        """Components (indices into ``stats[1:]``) whose holes are also searched, as those of a rim
+        that something dark has joined (a gloved finger across the card, narrower than the
+        top-hat's block, is part of the rim's component): boxes that fail a disc's size or ring
+        tests but span a searchable hole's diameter both ways, are at most :data:`_JOINED_BOX`
+        times the largest disc's box and hold at least a one-pixel ring's pixels; ``ringed``'s
+        are left out (they are searched as they are)."""
+        r_min = max(r_lo, _HOLE_MIN_RADIUS / 2.0 ** level)
+        skip = np.zeros(len(stats) - 1, np.bool_)
+        skip[ringed] = True
+        idx = np.empty(len(stats) - 1, np.int64)
+        # A rim is at least a pixel wide all round: 2 pi r pixels.
+        m = _kernels.joined_boxes(stats, 2.0 * r_min - 1.0, _JOINED_BOX * (2.0 * r_hi + 2.0), 2.0 * math.pi * r_min,
+                                  skip, idx)
+        return idx[:m]
 
     def _outline_candidates(self, im: np.ndarray, labels, stats, r_lo: float, r_hi: float):
         """``((cx, cy, a, b, angle), component)`` of the ellipses fitted to the outlines of
@@ -695,11 +730,13 @@ class TagDetector:
         passed = self._ring_test(im, E)
         return list(zip(map(tuple, E[passed].tolist()), idx[ok][passed].tolist())), ringed
 
-    def _hole_candidates(self, im: np.ndarray, level: int, labels, stats, comps: np.ndarray, r_lo: float,
-                         r_hi: float, read: set[int], results: list) -> list[Ellipse]:
-        """Ellipses (at full resolution) of discs found by the holes of the dark components
-        ``comps`` of pyramid ``level`` (those whose boxes passed the lenient ring test), leaving
-        out the components in ``read`` and the holes inside a disc of ``results``.
+    def _hole_candidates(self, im: np.ndarray, level: int, labels, stats, ringed: np.ndarray, joined: np.ndarray,
+                         r_lo: float, r_hi: float, read: set[int], results: list) -> list[tuple[Ellipse, bool]]:
+        """``(ellipse at full resolution, covered)`` of discs found by the holes of the dark
+        components ``ringed`` of pyramid ``level`` (those whose boxes passed the lenient ring test)
+        and ``joined`` (:meth:`_joined_components`, ``covered`` True: their surround is judged
+        without the angles an occluder covers), leaving out the components in ``read`` and the
+        holes inside a disc of ``results``.
 
         Where dark background or clutter touches a rim, the component's outline takes it in and
         its ellipse is too large to pass the screening; but the rim still encloses the code region,
@@ -713,20 +750,34 @@ class TagDetector:
         instead of these found one more of the 320 discs, for three times the time.
         """
         k = 2.0 ** level
+        comps = np.concatenate([ringed, joined]) if len(joined) else ringed
         discs = [(d.cx, d.cy, d.a) for d in (e.to_level(level) for e, _ in results)]
         if read or discs:
             # A component whose box lies inside a disc already read is its rim or a dark ring of
             # its payload (a box of clutter joining the rim to another disc reaches beyond it).
-            # Plain loops: there are a few components and discs, too few for array calls to pay.
-            searched = []
-            for c, (x, y, bw, bh) in zip(comps.tolist(), stats[comps + 1, :4].tolist()):
-                cx, cy, half = x + 0.5 * bw, y + 0.5 * bh, 0.5 * max(bw, bh)
-                if c not in read and not any(math.hypot(cx - dx, cy - dy) < r and half <= 1.2 * r
-                                             for dx, dy, r in discs):
-                    searched.append(c)
-            if not searched:
+            # Plain loops where there are a few components, too few for array calls to pay.
+            if len(comps) <= 8:
+                searched = []
+                for c, (x, y, bw, bh) in zip(comps.tolist(), stats[comps + 1, :4].tolist()):
+                    cx, cy, half = x + 0.5 * bw, y + 0.5 * bh, 0.5 * max(bw, bh)
+                    if c not in read and not any(math.hypot(cx - dx, cy - dy) < r and half <= 1.2 * r
+                                                 for dx, dy, r in discs):
+                        searched.append(c)
+                comps = np.array(searched, np.int64)
+            else:
+                box = stats[comps + 1, :4].astype(float)
+                keep = np.ones(len(comps), bool)
+                for c in read:  # a few components at most
+                    keep &= comps != c
+                if discs:
+                    d = np.array(discs)
+                    cx, cy = box[:, 0] + 0.5 * box[:, 2], box[:, 1] + 0.5 * box[:, 3]
+                    half = 0.5 * np.maximum(box[:, 2], box[:, 3])
+                    keep &= ~((np.hypot(cx[:, None] - d[None, :, 0], cy[:, None] - d[None, :, 1]) < d[None, :, 2])
+                              & (half[:, None] <= 1.2 * d[None, :, 2])).any(axis=1)
+                comps = comps[keep]
+            if not len(comps):
                 return []
-            comps = np.array(searched, np.int64)
         holes = np.empty((len(comps), 7))
         m = _kernels.component_holes(labels, stats, np.ascontiguousarray(comps, np.int64), 4.0, holes)
         if m == 0:
@@ -754,26 +805,43 @@ class TagDetector:
         if not keep.any():
             return []
         C = S[np.flatnonzero(keep) * ks + best[keep]]
-        quiet = self._surround_spread(C, level) <= _HOLE_SURROUND_SCREEN * max(self._noise, _NOISE_FLOOR)
-        return [Ellipse(*c).from_level(level) for c in C[quiet].tolist()]
+        covered = np.zeros(len(C), bool)
+        if len(joined):
+            is_joined = np.zeros(len(stats) - 1, bool)
+            is_joined[joined] = True
+            covered = is_joined[hs[keep, 0].astype(np.int64)]
+        spread = np.empty(len(C))
+        for flag in (False, True):
+            if (covered == flag).any():
+                spread[covered == flag] = self._surround_spread(C[covered == flag], level, covered=flag)
+        quiet = spread <= _HOLE_SURROUND_SCREEN * max(self._noise, _NOISE_FLOOR)
+        return [(Ellipse(*c).from_level(level), bool(f)) for c, f in zip(C[quiet].tolist(), covered[quiet].tolist())]
 
-    def _surround_spread(self, E: np.ndarray, level: int) -> np.ndarray:
-        """Standard deviation of the samples on the surround rings (``_HOLE_SURROUND_RHOS``) of each
-        ellipse ``E[c] = (cx, cy, a, b, angle)`` of pyramid ``level``, grey levels of the full
-        frame (sampled there, so that they compare with its pixel noise)."""
+    def _surround_spread(self, E: np.ndarray, level: int, *, covered: bool = False) -> np.ndarray:
+        """Standard deviation of the samples on the surround rings (``_HOLE_SURROUND_RHOS``, 16
+        angles) of each ellipse ``E[c] = (cx, cy, a, b, angle)`` of pyramid ``level``, grey levels
+        of the full frame (sampled there, so that they compare with its pixel noise). With
+        ``covered``, without the :data:`_COVERED_ANGLES` angles farthest from their rings' medians
+        (where a finger lies across the surround)."""
         E = np.array(E, float)
         if level:  # to full resolution, as Ellipse.from_level
             k, off = pyramid_scale(level)
             E[:, :4] *= k
             E[:, :2] -= off
         spread = np.empty(len(E))
-        _kernels.ring_spread(self._frame, np.ascontiguousarray(E), _HOLE_SURROUND_RHO_ARRAY, 16, spread)
+        if covered:
+            _kernels.ring_spread_trimmed(self._frame, np.ascontiguousarray(E), _HOLE_SURROUND_RHO_ARRAY, 16,
+                                         _COVERED_ANGLES, spread)
+        else:
+            _kernels.ring_spread(self._frame, np.ascontiguousarray(E), _HOLE_SURROUND_RHO_ARRAY, 16, spread)
         return spread
 
-    def _quiet_surround(self, ell: Ellipse, level: int) -> bool:
+    def _quiet_surround(self, ell: Ellipse, level: int, *, covered: bool = False) -> bool:
         """Whether the surround of the fitted ``ell`` (pyramid ``level``) is as uniform as a
-        card's: its rings' spread at most ``max_hole_surround`` times the frame's pixel noise."""
-        spread = self._surround_spread(np.array([[ell.cx, ell.cy, ell.a, ell.b, ell.angle]]), level)[0]
+        card's: its rings' spread at most ``max_hole_surround`` times the frame's pixel noise
+        (with ``covered``, as :meth:`_surround_spread` judges a surround a finger lies across)."""
+        spread = self._surround_spread(np.array([[ell.cx, ell.cy, ell.a, ell.b, ell.angle]]), level,
+                                       covered=covered)[0]
         return spread <= self.options.max_hole_surround * max(self._noise, _NOISE_FLOOR)
 
     def _ring_test(self, im: np.ndarray, cands) -> np.ndarray:

@@ -278,6 +278,23 @@ def test_a_finger_over_the_rim_and_code_leaves_the_rest_of_the_disc_read(angle):
     assert near[0].value == value
 
 
+@pytest.mark.parametrize("angle", [0.4, 2.0, 3.6, 5.2])
+@pytest.mark.parametrize("width, depth", [(0.1, 0.2), (0.15, 0.5)])
+def test_a_gloved_finger_joined_to_the_rim_is_read_past(angle, width, depth):
+    # A dark finger narrower than the top-hat's block is part of the rim's dark component: its
+    # outline and box are no disc's, and the disc was lost unless the box happened to pass. Its
+    # hole is still the code region.
+    value = 37 + int(angle * 40)
+    img, _ = _fingered(value, 48, width=width, depth=depth, level=40, angle=angle, seed=int(angle * 10))
+    centre = (img.shape[1] / 2, img.shape[0] / 2)
+    near = [d for d in DET.detect(img) if math.dist(d.center, centre) < 6]
+    assert len(near) == 1 and near[0].value == value
+    # The search for such components is what finds it (it is an option).
+    if (angle, width) in ((0.4, 0.1), (3.6, 0.15)):
+        alone = TagDetector(occluded_candidates=False).detect(img)
+        assert not [d for d in alone if math.dist(d.center, centre) < 6]
+
+
 def test_fingers_that_cover_the_centre_of_a_small_disc_vouch_no_wrong_bit():
     # Fingers reaching the centre of a 24 px disc, up to a third of it covered: what the
     # occluder leaves may be too little to read, but never a wrong bit. (Read with too few
@@ -384,6 +401,8 @@ def test_bad_options_are_named():
         TagDetector(max_excursion_z=-1.0)
     with pytest.raises(ValueError, match="hole_candidates"):
         TagDetector(hole_candidates=1)
+    with pytest.raises(ValueError, match="occluded_candidates"):
+        TagDetector(occluded_candidates="yes")
     with pytest.raises(ValueError, match="max_hole_surround"):
         TagDetector(max_hole_surround=0.0)
     for band in ((1.5, 0.5), (0.5,), [0.5, 1.5], (-1.0, 1.0), (0.5, float("inf")), (True, 2.0)):
