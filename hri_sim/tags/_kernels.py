@@ -952,19 +952,46 @@ def component_boxes(stats, r_lo, r_hi, idx, rough):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def joined_boxes(stats, least, most, min_area, skip, idx):
+def joined_boxes(stats, least, most, ratio, min_area, skip, idx):
     """Components of ``stats`` (OpenCV's ``x, y, w, h, area`` rows, background first) whose box
-    is at least ``least`` px both ways and at most ``most`` px either way, of at least
-    ``min_area`` pixels, leaving out those ``skip`` marks (``skip[i]`` for ``stats[i + 1]``):
-    their indices into ``stats[1:]`` in ``idx``; returns how many."""
+    is at least ``least`` px both ways, at most ``most`` px either way and at least ``ratio`` as
+    wide as long, of at least ``min_area`` pixels, leaving out those ``skip`` marks (``skip[i]``
+    for ``stats[i + 1]``): their indices into ``stats[1:]`` in ``idx``; returns how many."""
     m = 0
     for i in range(1, stats.shape[0]):
         if skip[i - 1]:
             continue
-        bw = stats[i, 2]
-        bh = stats[i, 3]
-        if min(bw, bh) >= least and max(bw, bh) <= most and stats[i, 4] >= min_area:
+        small = min(stats[i, 2], stats[i, 3])
+        big = max(stats[i, 2], stats[i, 3])
+        if small >= least and big <= most and small >= ratio * big and stats[i, 4] >= min_area:
             idx[m] = i - 1
+            m += 1
+    return m
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def with_long_gap(labels, stats, comps, min_gap, row_step, out):
+    """Of the components ``comps`` (indices into ``stats[1:]``), those with, on some row of their
+    box among every ``row_step``-th, a run of at least ``min_gap`` other cells between two of its
+    own: what a hole of a disc's size needs (a chord near its centre). Their indices in ``out``;
+    returns how many. Reads a ``row_step``-th of the boxes' cells."""
+    m = 0
+    for j in range(comps.shape[0]):
+        label = comps[j] + 1
+        x0, y0, bw, bh = stats[label, 0], stats[label, 1], stats[label, 2], stats[label, 3]
+        found = False
+        for r in range(row_step // 2, bh, row_step):
+            last = -1
+            for c in range(bw):
+                if labels[y0 + r, x0 + c] == label:
+                    if last >= 0 and c - last - 1 >= min_gap:
+                        found = True
+                        break
+                    last = c
+            if found:
+                break
+        if found:
+            out[m] = comps[j]
             m += 1
     return m
 

@@ -86,6 +86,14 @@ _HOLE_SURROUND_SCREEN = 3.0
 # Components whose holes are searched as those of a rim something dark has joined
 # (TagDetector._joined_components) have boxes of at most this many times the largest disc's.
 _JOINED_BOX = 2.0
+# ... and at least this ratio of width to length (a finger lengthens a rim's box by a part of the
+# disc's width: 0.54-0.76 on the occlusion bench's 48 px cards).
+_JOINED_RATIO = 0.45
+# ... and hold a disc of at least this radius (px, full resolution): 20 px footprints.
+_JOINED_MIN_RADIUS = 10.0
+# The inner edge of the rim, in disc radii, that sets the least chord through the code region a
+# joined component must show (DEFAULT_FAMILY's rim_inner, 0.86, less a little).
+_HOLE_CHORD_RIM = 0.8
 # Angles of the 16 on a surround ring left out where its spread is judged for such a hole: a
 # finger across the card covers a few of them.
 _COVERED_ANGLES = 3
@@ -667,27 +675,36 @@ class TagDetector:
         stats = np.empty((n, 5), np.int32)
         _kernels.component_stats(labels, n, stats)
         outlined, ringed = self._outline_candidates(im, labels, stats, r_lo, r_hi)
-        joined = self._joined_components(stats, ringed, level, r_lo, r_hi) if o.occluded_candidates else ringed[:0]
+        joined = (self._joined_components(labels, stats, ringed, level, r_lo, r_hi) if o.occluded_candidates
+                  else ringed[:0])
         ctx = (im, level, labels, stats, ringed, joined, r_lo, r_hi) if o.hole_candidates and (
             len(ringed) or len(joined)) else None
         return [(Ellipse(*c), i) for c, i in outlined], ctx
 
     @staticmethod
-    def _joined_components(stats, ringed: np.ndarray, level: int, r_lo: float, r_hi: float) -> np.ndarray:
+    def _joined_components(labels, stats, ringed: np.ndarray, level: int, r_lo: float, r_hi: float) -> np.ndarray:
         """Components (indices into ``stats[1:]``) whose holes are also searched, as those of a rim
         that something dark has joined (a gloved finger across the card, narrower than the
         top-hat's block, is part of the rim's component): boxes that fail a disc's size or ring
         tests but span a searchable hole's diameter both ways, are at most :data:`_JOINED_BOX`
-        times the largest disc's box and hold at least a one-pixel ring's pixels; ``ringed``'s
-        are left out (they are searched as they are)."""
-        r_min = max(r_lo, _HOLE_MIN_RADIUS / 2.0 ** level)
+        times the largest disc's box and at least :data:`_JOINED_RATIO` as wide as long, and hold
+        at least a one-pixel ring's pixels, and a chord of the code region on some row;
+        ``ringed``'s are left out (they are searched as they are)."""
+        r_min = max(r_lo, _JOINED_MIN_RADIUS / 2.0 ** level)
         skip = np.zeros(len(stats) - 1, np.bool_)
         skip[ringed] = True
         idx = np.empty(len(stats) - 1, np.int64)
         # A rim is at least a pixel wide all round: 2 pi r pixels.
-        m = _kernels.joined_boxes(stats, 2.0 * r_min - 1.0, _JOINED_BOX * (2.0 * r_hi + 2.0), 2.0 * math.pi * r_min,
-                                  skip, idx)
-        return idx[:m]
+        m = _kernels.joined_boxes(stats, 2.0 * r_min - 1.0, _JOINED_BOX * (2.0 * r_hi + 2.0), _JOINED_RATIO,
+                                  2.0 * math.pi * r_min, skip, idx)
+        if m == 0:
+            return idx[:0]
+        # Only boxes with a chord of such a disc's code region on some third row: the hole search
+        # scans every cell of a box, which on a busy photo's boxes costs more than the rest.
+        out = np.empty(m, np.int64)
+        chord = 1.5 * (_HOLE_CHORD_RIM * r_min - _HOLE_INSET)
+        n = _kernels.with_long_gap(labels, stats, idx[:m], max(int(chord), 2), 3, out)
+        return out[:n]
 
     def _outline_candidates(self, im: np.ndarray, labels, stats, r_lo: float, r_hi: float):
         """``((cx, cy, a, b, angle), component)`` of the ellipses fitted to the outlines of
@@ -751,33 +768,8 @@ class TagDetector:
         """
         k = 2.0 ** level
         comps = np.concatenate([ringed, joined]) if len(joined) else ringed
-        discs = [(d.cx, d.cy, d.a) for d in (e.to_level(level) for e, _ in results)]
-        if read or discs:
-            # A component whose box lies inside a disc already read is its rim or a dark ring of
-            # its payload (a box of clutter joining the rim to another disc reaches beyond it).
-            # Plain loops where there are a few components, too few for array calls to pay.
-            if len(comps) <= 8:
-                searched = []
-                for c, (x, y, bw, bh) in zip(comps.tolist(), stats[comps + 1, :4].tolist()):
-                    cx, cy, half = x + 0.5 * bw, y + 0.5 * bh, 0.5 * max(bw, bh)
-                    if c not in read and not any(math.hypot(cx - dx, cy - dy) < r and half <= 1.2 * r
-                                                 for dx, dy, r in discs):
-                        searched.append(c)
-                comps = np.array(searched, np.int64)
-            else:
-                box = stats[comps + 1, :4].astype(float)
-                keep = np.ones(len(comps), bool)
-                for c in read:  # a few components at most
-                    keep &= comps != c
-                if discs:
-                    d = np.array(discs)
-                    cx, cy = box[:, 0] + 0.5 * box[:, 2], box[:, 1] + 0.5 * box[:, 3]
-                    half = 0.5 * np.maximum(box[:, 2], box[:, 3])
-                    keep &= ~((np.hypot(cx[:, None] - d[None, :, 0], cy[:, None] - d[None, :, 1]) < d[None, :, 2])
-                              & (half[:, None] <= 1.2 * d[None, :, 2])).any(axis=1)
-                comps = comps[keep]
-            if not len(comps):
-                return []
+        # Every component's holes in one compiled pass (their boxes are scanned once), then the
+        # few holes of a plausible size are sorted out by what is already read.
         holes = np.empty((len(comps), 7))
         m = _kernels.component_holes(labels, stats, np.ascontiguousarray(comps, np.int64), 4.0, holes)
         if m == 0:
@@ -786,11 +778,24 @@ class TagDetector:
         ab = (hs[:, 4:6] + _HOLE_INSET) / self.family.rim_inner
         r_lo = max(r_lo, _HOLE_MIN_RADIUS / k)
         good = (ab[:, 0] >= 0.9 * r_lo) & (ab[:, 0] <= 1.15 * r_hi) & (ab[:, 1] >= _MIN_AXIS_RATIO * ab[:, 0])
-        for j, (hx, hy) in enumerate(hs[:, 2:4].tolist()):
-            if good[j] and any(math.hypot(hx - dx, hy - dy) < r for dx, dy, r in discs):
-                good[j] = False
         if not good.any():
             return []
+        if read or results:
+            # Not of a component whose outline read a disc, nor of one whose box lies inside a
+            # disc already read (its rim or a dark ring of its payload; a box of clutter joining
+            # the rim to another disc reaches beyond it), nor inside such a disc. Plain loops:
+            # there are a few holes and discs, too few for array calls to pay.
+            discs = [(d.cx, d.cy, d.a) for d in (e.to_level(level) for e, _ in results)]
+            for j in np.flatnonzero(good).tolist():
+                c = int(hs[j, 0])
+                x, y, bw, bh = stats[c + 1, :4].tolist()
+                cx, cy, half = x + 0.5 * bw, y + 0.5 * bh, 0.5 * max(bw, bh)
+                hx, hy = float(hs[j, 2]), float(hs[j, 3])
+                if c in read or any((math.hypot(cx - dx, cy - dy) < r and half <= 1.2 * r)
+                                    or math.hypot(hx - dx, hy - dy) < r for dx, dy, r in discs):
+                    good[j] = False
+            if not good.any():
+                return []
         hs, ab = hs[good], ab[good]
         n, ks = len(hs), len(_HOLE_SCALES)
         S = np.empty((n, ks, 5))
