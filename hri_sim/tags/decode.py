@@ -46,11 +46,14 @@ _MIN_RESPONSE = 0.12
 _CLIP_EPS = 1e-6
 _CLIP_MARGIN = 0.01
 _CLIP_ROUNDS = 4
-# Occluders (fit_tag, _occluded): the window is cut into _SECTORS equal angles about the disc's
-# centre (in the ellipse's own frame); a sector whose pixels' mean squared residual exceeds
-# _OCCLUDED_RATIO times the median sector's is covered by something the model does not describe
-# (a finger over the card) and is left out, at most _MAX_OCCLUDED sectors, found in up to
-# _OCCLUDED_ROUNDS fits. A sector needs _SECTOR_PIXELS pixels for its residual to count.
+# Occluders (fit_tag, _occluded): the window is cut into cells, _SECTORS equal angles about the
+# disc's centre (in the ellipse's own frame) in each radial band of _BANDS (disc radii; half as
+# many sectors in the first). Where some cell's mean squared residual exceeds _OCCLUDED_TRIGGER
+# times the _REFERENCE_QUANTILE of the cells' (a clean disc's worst on the captured bench and
+# environment frames: 8-12), the cells over _OCCLUDED_RATIO times it are covered by something
+# the model does not describe (a finger over the card) and are left out, found in up to
+# _OCCLUDED_ROUNDS fits, and judged again after each of up to _OCCLUDED_REFITS refinements; at
+# most a share _MAX_OCCLUDED of the cells. A cell needs _SECTOR_PIXELS pixels to count.
 _SECTORS = 16
 _BANDS = np.array([0.0, 0.5, 1.0])
 _OCCLUDED_RATIO = 4.0
@@ -766,13 +769,14 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     three times. The disc's model is the same all round, so the cells left still hold every
     harmonic; the pixels left out are counted in ``occluded``. Where more than 40 % of the cells
     would go, too little of the disc is seen to tell an occluder from a misfit: the window is
-    fitted whole if that is so at the outline's geometry, and the disc is not read if only at the
-    refined one.
+    fitted whole if that is so at the first look, and the disc is not read if only at a later
+    one.
 
     ``prescreen``, if given, is called as ``prescreen(black, contrast, sigma, clipped)`` (image
     units, px; ``clipped`` as in the result)
-    on the refined geometry, before the costlier checks; where it returns False the fit stops and
-    ``None`` is returned (the detector passes the tests it would apply to the result anyway).
+    on the refined geometry, before the look for an occluder and the costlier checks (and again
+    where an occluder was left out); where it returns False the fit stops and ``None`` is
+    returned (the detector passes the tests it would apply to the result anyway).
 
     Returns ``None`` where the window leaves the image or the model is degenerate there.
     """
