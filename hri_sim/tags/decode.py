@@ -63,6 +63,10 @@ _REFERENCE_QUANTILE = 0.3
 _MAX_OCCLUDED = 0.4
 _OCCLUDED_ROUNDS = 4
 _SECTOR_PIXELS = 6
+# Least disc radius (px) whose covered cells are left out: a smaller disc's cells hold a few
+# pixels each, and leaving some out let a 16 px disc under three small blobs vouch a wrong MSB;
+# where one fits as badly as a covered cell, such a disc vouches no bit.
+_OCCLUDED_MIN_RADIUS = 10.0
 _N_CELLS = _SECTORS // 2 + (len(_BANDS) - 1) * _SECTORS
 # Pixels a candidate's quick screening fit works on at least (a regular grid of larger windows).
 _QUICK_PIXELS = 300
@@ -655,7 +659,10 @@ def _occluded(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, p: int, 
         if (now == covered).all():
             break
         covered = now
-    if covered.sum() > _MAX_OCCLUDED * counted.sum():
+    if covered.sum() > _MAX_OCCLUDED * counted.sum() or covered[:_SECTORS // 2].sum() >= _SECTORS // 2 - 1:
+        # Too little of the disc left, or most of its centre covered: an occluder over the centre
+        # changes every sector's profile at the radii around it alike, which no sector's residual
+        # shows (a patch over a 32 px disc's centre read bit 3 wrong once its cells were left out).
         return None
     return ~covered[cell]
 
@@ -768,9 +775,12 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     without them, and the cells are judged again at that geometry, from all the pixels, up to
     three times. The disc's model is the same all round, so the cells left still hold every
     harmonic; the pixels left out are counted in ``occluded``. Where more than 40 % of the cells
-    would go, too little of the disc is seen to tell an occluder from a misfit: the window is
-    fitted whole if that is so at the first look, and the disc is not read if only at a later
-    one.
+    would go, or all but one of the central band's, too little of the disc is seen to tell an
+    occluder from a misfit (and an occluder over the centre changes every sector alike around
+    it, which no cell's residual shows): the window is fitted whole if that is so at the first
+    look, and then no bit is vouched (the disc can still be reported), and the disc is not read
+    at all if that is so only at a later look. Discs under 10 px radius, whose cells hold a few
+    pixels each, are fitted whole, and vouch no bit where a cell fits that badly.
 
     ``prescreen``, if given, is called as ``prescreen(black, contrast, sigma, clipped)`` (image
     units, px; ``clipped`` as in the result)
@@ -874,13 +884,17 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # The free fit on the refinement's pixels at the refined geometry: the prescreen's, and the
     # cheap look for an occluder.
     sub_fit = _linear_fits(family, sx, sy, sv, ell, (sigma,), [resolvable(ell, sigma)])[0]
+    unexplained = False  # an occluder seen but not left out (below)
 
     def screened(b) -> bool:
         return prescreen is None or prescreen(float(b[0]), float(b[3]), float(sigma), (clipped[0], clipped[1]))
 
     if not screened(sub_fit[0]):
         return None  # before the costlier look for an occluder, as for the rest of the fit
-    if refine_geometry and _suspect_occluder(sx, sy, ell, sub_fit[1]):
+    suspect = refine_geometry and _suspect_occluder(sx, sy, ell, sub_fit[1])
+    if suspect and ell.a < _OCCLUDED_MIN_RADIUS:
+        unexplained = True  # too few pixels a cell to leave any out: fitted whole, no bit vouched
+    elif suspect:
         # An occluder (a finger over the card) fits as nothing the model describes: its cells
         # are left out and the geometry refined again without them, then the cells are judged
         # again at that geometry, from all the pixels.
@@ -890,6 +904,9 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             if covering is None:
                 if last is not None:
                     return None  # at the refined geometry too much of the disc is covered
+                # Something the model does not describe covers too much of the disc, or its
+                # centre, to be left out: the window is fitted whole, and vouches no bit.
+                unexplained = True
                 break
             if last is not None and np.array_equal(covering, last):
                 break
@@ -980,7 +997,8 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         if one_late:
             n_read = min(n_read, first_bad)
         # The model explains the window: most of its variance, or all of it but the sensor's noise.
-        adequate = r2 >= min_r2 or (frame_noise is not None and noise <= faint_noise_ratio * frame_noise)
+        adequate = not unexplained and (r2 >= min_r2 or (frame_noise is not None
+                                                          and noise <= faint_noise_ratio * frame_noise))
         consistent = (one_late or not bad.any()) and adequate
         return _FreeFit(f, contrast, noise, surround_resid, amps, amp_std, m, gram, n_read, worst_z,
                         adequate, consistent)

@@ -1,5 +1,6 @@
 """TagDetector on rendered tags: round trip, graceful degradation, several tags, tilt, bad input."""
 import math
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -312,6 +313,15 @@ def test_fingers_that_cover_the_centre_of_a_small_disc_vouch_no_wrong_bit():
                 wrong += not _truth(value).startswith(d.bits)
     assert wrong == 0
     assert read > 0  # some are read, so the test sees the occluded fits
+
+
+def test_a_patch_over_the_centre_is_not_left_out_to_read_what_remains():
+    # A 32 px card of value 189 under a patch of noise texture over its centre (the bench's
+    # camera chain, JPEG 94), cropped round the card. Its central cells were left out, and the
+    # cells round them, which the patch changes alike in every sector, read bit 3 wrong ("100").
+    img = np.load(Path(__file__).with_name("centre_patch_189_32.npy"))
+    for d in TagDetector().detect(img):
+        assert _truth(189).startswith(d.bits), d.bits
 
 
 def test_fit_tag_reports_the_pixels_it_left_out_as_covered():
