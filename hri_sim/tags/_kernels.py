@@ -1385,11 +1385,11 @@ def window_cells(xs, ys, cx, cy, a, b, angle, n_sectors, band_edges, cells):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def cell_ratios(cells, resid, min_pixels, quantile, ratio, counted):
+def cell_ratios(cells, resid, min_pixels, quantile, floor, ratio, counted):
     """Each cell's mean squared ``resid`` (pixels by ``cells``, indices below ``len(ratio)``)
     over the ``quantile`` (linear interpolation, as NumPy's default) of those of the cells with at
-    least ``min_pixels`` pixels, in ``ratio``, and which cells have that many in ``counted``;
-    returns how many do."""
+    least ``min_pixels`` pixels, or over ``floor`` where that is larger, in ``ratio``, and which
+    cells have that many in ``counted``; returns how many do."""
     n_cells = ratio.shape[0]
     n_k = np.zeros(n_cells, np.int64)
     ss = np.zeros(n_cells)
@@ -1414,7 +1414,7 @@ def cell_ratios(cells, resid, min_pixels, quantile, ratio, counted):
     pos = quantile * (m - 1)
     lo = int(pos)
     hi = min(lo + 1, m - 1)
-    ref = max(v[lo] + (pos - lo) * (v[hi] - v[lo]), 1e-300)
+    ref = max(v[lo] + (pos - lo) * (v[hi] - v[lo]), floor, 1e-300)
     for c in range(n_cells):
         ratio[c] /= ref
     return m

@@ -68,6 +68,10 @@ _SECTOR_PIXELS = 6
 # where one fits as badly as a covered cell, such a disc vouches no bit.
 _OCCLUDED_MIN_RADIUS = 10.0
 _N_CELLS = _SECTORS // 2 + (len(_BANDS) - 1) * _SECTORS
+# Least typical cell's mean squared residual (image units): 1.5 grey levels of 255 rms, the
+# quantisation and anti-aliasing a noise-free render leaves, so that the model's small errors
+# there are not taken for an occluder.
+_CELL_FLOOR = (1.5 / 255.0) ** 2
 # Pixels a candidate's quick screening fit works on at least (a regular grid of larger windows).
 _QUICK_PIXELS = 300
 # Pixels the geometry refinement works on at most (a regular subsample of larger windows).
@@ -608,11 +612,12 @@ def _cells(xs, ys, ell: Ellipse) -> np.ndarray:
 
 def _cell_ratios(cell: np.ndarray, resid: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     """Each cell's mean squared residual over the window's typical cell's (the
-    :data:`_REFERENCE_QUANTILE` of the cells with at least :data:`_SECTOR_PIXELS` pixels), and
+    :data:`_REFERENCE_QUANTILE` of the cells with at least :data:`_SECTOR_PIXELS` pixels, at least
+    :data:`_CELL_FLOOR`), and
     which cells have that many; None where under a quarter of the cells do."""
     ratio, counted = np.empty(_N_CELLS), np.empty(_N_CELLS, np.bool_)
-    m = _kernels.cell_ratios(cell, np.ascontiguousarray(resid, float), _SECTOR_PIXELS, _REFERENCE_QUANTILE, ratio,
-                             counted)
+    m = _kernels.cell_ratios(cell, np.ascontiguousarray(resid, float), _SECTOR_PIXELS, _REFERENCE_QUANTILE,
+                             _CELL_FLOOR, ratio, counted)
     return (ratio, counted) if m >= _N_CELLS // 4 else None
 
 
@@ -891,7 +896,9 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
 
     if not screened(sub_fit[0]):
         return None  # before the costlier look for an occluder, as for the rest of the fit
-    suspect = refine_geometry and _suspect_occluder(sx, sy, ell, sub_fit[1])
+    # (Not where pixels were clipped: the cells they leave thin fit worse without an occluder, and
+    # half of a clipped 48 px card's readings were lost to the look.)
+    suspect = refine_geometry and not (clipped[0] or clipped[1]) and _suspect_occluder(sx, sy, ell, sub_fit[1])
     if suspect and ell.a < _OCCLUDED_MIN_RADIUS:
         unexplained = True  # too few pixels a cell to leave any out: fitted whole, no bit vouched
     elif suspect:
