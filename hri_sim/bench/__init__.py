@@ -12,6 +12,9 @@
   as the veiling light takes their contrast away.
 * :mod:`hri_sim.bench.occlusion` (``python -m hri_sim.bench.occlusion``): markers partly covered
   by fingers lying on the card, from a thin one at the edge to two reaching in.
+* :mod:`hri_sim.bench.occluders` (``python -m hri_sim.bench.occluders``): the Fourier tag under
+  fifteen families of occluder (blobs, lines, highlights, shadows, veils, a second card, ...),
+  looking for any frame where it vouches a wrong bit.
 * :mod:`hri_sim.bench.truth` (``python -m hri_sim.bench.truth``): the decoder started at each
   disc's true ellipse beside the detector, which splits what finding costs from what reading does.
 * :mod:`hri_sim.bench.degrade` (``python -m hri_sim.bench.degrade``): clean renders through one
