@@ -325,8 +325,6 @@ def test_a_patch_over_the_centre_is_not_left_out_to_read_what_remains():
 
 
 def test_fit_tag_reports_the_pixels_it_left_out_as_covered():
-    from hri_sim.tags.decode import Ellipse, fit_tag  # noqa: PLC0415
-
     img, _ = _fingered(201, 48, width=0.25, depth=0.5, level=190, angle=1.0, seed=0)
     c = img.shape[0] / 2
     fit = fit_tag(F, img, Ellipse(c, c, 24.0, 24.0, 0.0))
