@@ -621,6 +621,13 @@ def _cell_ratios(cell: np.ndarray, resid: np.ndarray) -> tuple[np.ndarray, np.nd
     return (ratio, counted) if m >= _N_CELLS // 4 else None
 
 
+def _refinement_pixels(xs, ys, y):
+    """The regular subsample of the window's pixels the geometry is refined on: at most about
+    :data:`_REFINE_PIXELS` (geometry needs far fewer pixels than the bits)."""
+    step = max(1, len(y) // _REFINE_PIXELS)
+    return xs[::step], ys[::step], y[::step]
+
+
 def _suspect_occluder(xs, ys, ell: Ellipse, resid: np.ndarray) -> bool:
     """Whether some cell of the window (:func:`_cells`) fits more than :data:`_OCCLUDED_TRIGGER`
     times worse than the typical cell under the free fit whose residuals are ``resid``: the cheap
@@ -848,8 +855,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
 
     # The contour-based radius is good to about a pixel: search scale and blur coarsely first.
     # Geometry needs far fewer pixels than the bits: refine on a regular subsample of large discs.
-    step = max(1, len(y) // _REFINE_PIXELS)
-    sx, sy, sv = xs[::step], ys[::step], y[::step]
+    sx, sy, sv = _refinement_pixels(xs, ys, y)
     starts = [(k, sigmas if k == 1.0 else sigmas[1:2]) for k in (0.96, 1.0, 1.04)]  # radius factor, blurs
     k_sharp = 1.0 + _SHARP_RIM_OFFSET / max(ell.a, 1e-6)
     if k_sharp > 1.04:  # beyond the grid's own step: a sharp disc, its rim just outside the contour
@@ -883,8 +889,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         if more is not None:
             if not drop_clipped(more):
                 return None
-            step = max(1, len(y) // _REFINE_PIXELS)
-            sx, sy, sv = xs[::step], ys[::step], y[::step]
+            sx, sy, sv = _refinement_pixels(xs, ys, y)
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS)
     # The free fit on the refinement's pixels at the refined geometry: the prescreen's, and the
     # cheap look for an occluder.
@@ -920,8 +925,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             last = covering
             occluded[0] = int((~covering).sum())
             xs, ys, y = seen[0][covering], seen[1][covering], seen[2][covering]
-            step = max(1, len(y) // _REFINE_PIXELS)
-            sx, sy, sv = xs[::step], ys[::step], y[::step]
+            sx, sy, sv = _refinement_pixels(xs, ys, y)
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS)
         if occluded[0] and not screened(_linear_fits(family, sx, sy, sv, ell, (sigma,),
                                                      [resolvable(ell, sigma)])[0][0]):
