@@ -58,7 +58,7 @@ import numpy as np
 from hri_sim._checks import check_count
 from hri_sim.bench import photos, run_main
 from hri_sim.bench.occlusion import GLOVE, SKIN, Finger, render_occluded
-from hri_sim.bench.tags import PlanarMarker, match_tolerance
+from hri_sim.bench.tags import PlanarMarker, _nearest, match_tolerance
 from hri_sim.tags import DEFAULT_FAMILY
 from hri_sim.tags.printing import card_half_side
 
@@ -503,13 +503,12 @@ def score_detections(detections: Sequence, frame: OccluderFrame) -> tuple[bool, 
     centre, the bits of the first detection within it that are not a prefix of the truth, or None)."""
     truth = format(frame.value, "08b")
     tol = match_tolerance(frame.footprint)
-    near = [(math.hypot(d.center[0] - frame.center[0], d.center[1] - frame.center[1]), i, d)
-            for i, d in enumerate(detections)]
-    near = [(dist, i, d) for dist, i, d in near if dist <= tol]
-    if not near:
+    nearest = _nearest([d.center for d in detections], frame.center, tol)
+    if nearest is None:
         return False, 0, None
-    wrong = next((d.bits for _, _, d in near if not truth.startswith(d.bits)), None)
-    return True, len(min(near, key=lambda t: (t[0], t[1]))[2].bits), wrong
+    near = [d for d in detections if math.hypot(d.center[0] - frame.center[0], d.center[1] - frame.center[1]) <= tol]
+    wrong = next((d.bits for d in near if not truth.startswith(d.bits)), None)
+    return True, len(detections[nearest].bits), wrong
 
 
 def default_frame_count(seed: int, family: str) -> int:
