@@ -116,7 +116,7 @@ class DiverCommandEnv(UnderwaterEnv):
     | obs_mode | "features" | "features", "image" or "both" |
     | render_mode | None | "rgb_array": chase view beside robot view, 2x enlarged |
     | camera_size | None | robot camera (width, height), px; None: the scenario's |
-    | start_noise | 0.2 | m; 0 starts exactly as the scenario says |
+    | start_noise | 0.2 | m, at most 1 and small enough to keep the start 1 m from the diver; 0 starts exactly as the scenario says |
     | command_reward, wrong_penalty | 5.0, 5.0 | |
     | tracking_weight, ctrl_cost_weight | 0.05, 0.01 | |
     | collision_penalty | 10.0 | |
@@ -150,6 +150,16 @@ class DiverCommandEnv(UnderwaterEnv):
         self.start_noise = _check_positive("start_noise", start_noise, allow_zero=True)
         if self.start_noise > 1.0:
             raise ValueError(f"start_noise must be at most 1 m, got {start_noise!r}")
+        # The noise moves the robot's start by up to start_noise along x and along y: it must not
+        # bring it within the world's start clearance of the diver.
+        from hri_sim.world.config import START_CLEARANCE  # noqa: PLC0415  (no MuJoCo)
+
+        gap = math.dist(sc.world.robot_pose[:3], sc.world.diver_pose[:3])
+        if gap - math.sqrt(2.0) * self.start_noise < START_CLEARANCE:
+            raise ValueError(f"start_noise must be at most {(gap - START_CLEARANCE) / math.sqrt(2.0):.3g} m with "
+                             f"{sc.path}, whose robot starts {gap:.3g} m from the diver (a start may move by "
+                             f"start_noise along x and along y, and must stay {START_CLEARANCE:g} m from the "
+                             f"diver), got {start_noise!r}")
         self.weights = {name: _check_positive(name, v, allow_zero=True) for name, v in (
             ("command_reward", command_reward), ("wrong_penalty", wrong_penalty),
             ("tracking_weight", tracking_weight), ("ctrl_cost_weight", ctrl_cost_weight),

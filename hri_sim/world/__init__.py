@@ -10,9 +10,10 @@ Records (:class:`WorldConfig`, :class:`CardShow`, :class:`RobotState`) import wi
 (210, 640, 480)
 """
 from hri_sim.world import gl as _gl  # noqa: F401  (sets MUJOCO_GL now, before anything loads mujoco)
-from hri_sim.world.config import CardShow, RobotState, TagMarker, WorldConfig, card_ahead_config
+from hri_sim.world.config import START_CLEARANCE, CardShow, RobotState, TagMarker, WorldConfig, card_ahead_config
 
-__all__ = ["CardShow", "RobotState", "TagMarker", "UnderwaterWorld", "WorldConfig", "card_ahead_config"]
+__all__ = ["START_CLEARANCE", "CardShow", "RobotState", "TagMarker", "UnderwaterWorld", "WorldConfig",
+           "card_ahead_config"]
 
 
 def __getattr__(name):  # MuJoCo and OpenGL load only when a world is built

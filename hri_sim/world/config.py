@@ -29,7 +29,7 @@ from hri_sim.water.model import DEGRADATION_MAX
 from hri_sim.water.presets import water_preset
 
 __all__ = ["CAMERA_FOVY_RANGE_DEG", "CAMERA_PX_RANGE", "CARD_DIAMETER_RANGE_M", "SEABED_HALF_EXTENT", "CardShow",
-           "RobotState", "TagMarker", "WorldConfig", "WORLD_TABLES", "ROBOT_CAMERA_OFFSET", "card_ahead_config"]
+           "RobotState", "START_CLEARANCE", "TagMarker", "WorldConfig", "WORLD_TABLES", "ROBOT_CAMERA_OFFSET", "card_ahead_config"]
 
 #: Tables of a scenario file that belong to the world.
 WORLD_TABLES = ("world", "robot", "diver")
@@ -44,6 +44,11 @@ _MAX_TILT_DEG = 80.0
 _MAX_CARD_REACH = 1.2
 # A marker may lie flat (tilt 90: face up, e.g. on the seabed); nobody holds it.
 _MAX_MARKER_TILT_DEG = 90.0
+#: Least distance, m, from the robot's start to the diver's (the torso's centre). The diver holds
+#: a card out about 0.46 m ahead of the torso and the robot's hull reaches 0.33 m from its centre,
+#: so a closer start would put the robot inside the diver or the card, where the environments'
+#: collision distances (0.7 m from the torso, 0.45 m from the card) are already crossed.
+START_CLEARANCE = 1.0
 #: The camera sizes a world allows, pixels (each of width and height).
 CAMERA_PX_RANGE = (16, 4096)
 #: Fastest water current a world takes, m/s: a strong tidal stream, beyond which no diver works
@@ -257,7 +262,8 @@ class WorldConfig:
     robot_buoyancy : float
         Buoyant force over weight; 1 is neutral, > 1 floats up, in [0.8, 1.2].
     diver_pose : (x, y, z, yaw_deg)
-        Diver start (torso centre) and heading; the default faces the robot 2 m ahead of it.
+        Diver start (torso centre) and heading; the default faces the robot 2 m ahead of it. The
+        two start at least :data:`START_CLEARANCE` (1 m) apart.
     diver_kick_hz : float
         Frequency of the diver's flutter kick, Hz (0 = still).
     cards : tuple of CardShow
@@ -321,6 +327,11 @@ class WorldConfig:
         _set(self, "diver_pose", _vector(self.diver_pose, f"{w}diver_pose", 4))
         for name in ("robot_pose", "diver_pose"):
             self._check_swimmer(getattr(self, name), f"{w}{name}")
+        gap = math.dist(self.robot_pose[:3], self.diver_pose[:3])
+        if gap < START_CLEARANCE:
+            raise ValueError(f"{w}robot_pose must be at least {START_CLEARANCE:g} m from the diver's start (the robot's "
+                             f"centre from the diver's torso, which holds the card out ahead), got {gap:.3g} m: "
+                             f"robot at {_xyz(self.robot_pose)}, diver at {_xyz(self.diver_pose)}")
         _set(self, "robot_buoyancy", _number(self.robot_buoyancy, f"{w}robot_buoyancy", lo=0.8, hi=1.2))
         _set(self, "diver_kick_hz", _number(self.diver_kick_hz, f"{w}diver_kick_hz", lo=0.0, hi=3.0))
         cards = self.cards
@@ -499,6 +510,10 @@ def _check_keys(table: dict, allowed, where: str, *, what: str = "keys") -> None
 
 def _strip(exc: Exception, prefix: str) -> str:
     return str(exc).replace(prefix, "", 1)
+
+
+def _xyz(pose) -> str:
+    return "(" + ", ".join(f"{v:g}" for v in pose[:3]) + ")"
 
 
 def _toml_name(message: str) -> str:

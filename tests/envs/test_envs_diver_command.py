@@ -73,6 +73,12 @@ def test_scenario_errors_name_the_file_or_the_parameter(tmp_path):
         DiverCommandEnv(scenario=f)
     with pytest.raises(ValueError, match="start_noise"):
         DiverCommandEnv(start_noise=-1.0)
+    # A start noise that could move the robot within the world's start clearance of the diver is
+    # refused at once, not at some later reset (imperative_close: 2 m apart, so at most 0.707 m).
+    with pytest.raises(ValueError, match=r"^start_noise must be at most 0.707 m with .*imperative_close.toml, whose "
+                                         r"robot starts 2 m from the diver .* got 0.8$"):
+        DiverCommandEnv(start_noise=0.8)
+    assert DiverCommandEnv(start_noise=0.7).start_noise == 0.7
     for junk in (None, 123):
         with pytest.raises(ValueError, match=r"scenario must be a scenario file's path or a shipped scenario's "
                                              r"name \(str or Path\), got " + repr(junk)):

@@ -59,6 +59,9 @@ def test_from_dict_maps_every_table():
     ({"diver": {"cards": [{"value": 1, "t_start": 0, "t_end": 1, "diver_pos": [500, 0, -3]}]}},
      ["[[diver.cards]] #1", "diver_pos x must be between -400 and 400 m"]),
     ({"world": {"markers": [{"value": 1, "pos": [0, 450, -5]}]}}, ["#1", "pos y must be between -400 and 400 m"]),
+    ({"diver": {"pos": [0.8, 0.3, -3]}},
+     ["[robot] pos must be at least 1 m from the diver's start", "got 0.854 m", "diver at (0.8, 0.3, -3)"]),
+    ({"robot": {"pos": [1.2, 0.0, -3.4]}}, ["[robot] pos must be at least 1 m", "robot at (1.2, 0, -3.4)"]),
     ({"robot": {"speed": 1}}, ["[robot]", "'speed'", "pos, yaw_deg, buoyancy"]),
     ({"diver": {"cards": {"value": 1}}}, ["[diver] cards must be an array of tables"]),
     ({"diver": {"cards": [{"value": 1, "t_start": 0}]}}, ["[[diver.cards]] #1", "missing t_end"]),
@@ -95,6 +98,11 @@ def test_direct_construction_validates_too():
         CardShow(value=1, t_start=0, t_end=1, offset=(0, 0))
     with pytest.raises(ValueError, match="CardShow.value"):
         CardShow(value=True, t_start=0, t_end=1)
+    # A robot started inside the diver, or the card held out ahead of the torso.
+    with pytest.raises(ValueError, match=r"^WorldConfig.robot_pose must be at least 1 m from the diver's start .*"
+                                         r"got 0 m"):
+        WorldConfig(robot_pose=(2.0, 0.0, -3.0, 0.0))
+    assert WorldConfig(robot_pose=(1.0, 0.0, -3.0, 0.0)).robot_pose[0] == 1.0  # 1 m is allowed
 
 
 def test_cards_are_sorted_and_active_half_open():
