@@ -16,7 +16,7 @@ from numba import njit
 
 __all__ = ["blur_table", "design_matrix", "model_jacobian", "least_squares", "linear_fits", "reading_gram", "reading_rss", "spd_inverse", "refine_geometry",
            "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "unclipped_blocks", "component_stats", "component_boxes", "lenient_boxes",
-           "component_holes", "ring_spread", "outline_ellipses"]
+           "component_holes", "ring_spread", "outline_ellipses", "cut_rims"]
 
 _TINY = 1e-9
 # A component box's rough ellipse lies this far (px) inside the box's half-widths: the box runs
@@ -1002,12 +1002,159 @@ def _cross(ox, oy, ax, ay, bx, by):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _solve_small(G, rhs, n):
+    """Solve ``G x = rhs`` (``n`` x ``n``, both overwritten; ``x`` into ``rhs``) by Gaussian
+    elimination with partial pivoting; False where a pivot is under 1e-12 of the matrix's
+    largest entry (no LAPACK call, whose overhead is most of a 5 x 5 solve's time)."""
+    big = 0.0
+    for i in range(n):
+        for k in range(n):
+            big = max(big, abs(G[i, k]))
+    if big <= 0.0:
+        return False
+    for c in range(n):
+        piv = c
+        for r in range(c + 1, n):
+            if abs(G[r, c]) > abs(G[piv, c]):
+                piv = r
+        if abs(G[piv, c]) < 1e-12 * big:
+            return False
+        if piv != c:
+            for k in range(n):
+                G[c, k], G[piv, k] = G[piv, k], G[c, k]
+            rhs[c], rhs[piv] = rhs[piv], rhs[c]
+        for r in range(c + 1, n):
+            f = G[r, c] / G[c, c]
+            for k in range(c, n):
+                G[r, k] -= f * G[c, k]
+            rhs[r] -= f * rhs[c]
+    for c in range(n - 1, -1, -1):
+        acc = rhs[c]
+        for k in range(c + 1, n):
+            acc -= G[c, k] * rhs[k]
+        rhs[c] = acc / G[c, c]
+    return True
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _vertex_conic(hx, hy, nv, out, at):
+    """The ellipse through the hull's ``nv`` vertices by least squares on the conic
+    ``A u² + B uv + C v² + D u + E v + F = 0`` with ``A + C = 1`` (a normalisation that turning
+    and shifting the points leave as it is), in coordinates centred and scaled to the vertices;
+    into ``out[at:at + 5] = (cx, cy, a, b, angle)``, left 0 where the conic is no ellipse. A
+    disc's rim cut by a bright finger is an arc whose hull vertices all lie on its outer edge (the
+    hull bridges the gap), so this ellipse is the disc's where the hull's area moments are not."""
+    for k in range(5):
+        out[at + k] = 0.0
+    if nv < 6:
+        return
+    mx = 0.0
+    my = 0.0
+    for v in range(nv):
+        mx += hx[v]
+        my += hy[v]
+    mx /= nv
+    my /= nv
+    ss = 0.0
+    for v in range(nv):
+        ss += (hx[v] - mx) ** 2 + (hy[v] - my) ** 2
+    sc = math.sqrt(ss / nv)
+    if sc <= 0.0:
+        return
+    G = np.zeros((5, 5))
+    rhs = np.zeros(5)
+    row = np.empty(5)
+    for v in range(nv):
+        u = (hx[v] - mx) / sc
+        w = (hy[v] - my) / sc
+        row[0] = u * u - w * w
+        row[1] = u * w
+        row[2] = u
+        row[3] = w
+        row[4] = 1.0
+        for i in range(5):
+            rhs[i] -= row[i] * w * w
+            for k in range(5):
+                G[i, k] += row[i] * row[k]
+    if not _solve_small(G, rhs, 5):
+        return
+    A, B, D, E, F = rhs[0], rhs[1], rhs[2], rhs[3], rhs[4]
+    C = 1.0 - A
+    det = 4.0 * A * C - B * B
+    if det <= 0.0:
+        return
+    u0 = (B * E - 2.0 * C * D) / det
+    v0 = (B * D - 2.0 * A * E) / det
+    level = F + 0.5 * (D * u0 + E * v0)  # the conic at the centre
+    mid = 0.5 * (A + C)
+    half = math.sqrt(0.25 * (A - C) ** 2 + 0.25 * B * B)
+    if level >= 0.0 or mid - half <= 0.0:
+        return
+    out[at] = mx + sc * u0
+    out[at + 1] = my + sc * v0
+    out[at + 2] = math.sqrt(-level / (mid - half)) * sc  # the major axis: the smaller eigenvalue's
+    out[at + 3] = math.sqrt(-level / (mid + half)) * sc
+    out[at + 4] = 0.5 * math.atan2(B, A - C) + 0.5 * math.pi
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _vertex_circle(hx, hy, nv, out, at):
+    """The circle through the hull's ``nv`` vertices by least squares on ``u² + v² + D u + E v +
+    F = 0`` (Kåsa's fit), centred and scaled as :func:`_vertex_conic`: ``out[at:at + 3] = (cx, cy,
+    r)``, 0 where there is none. Two parameters fewer than the ellipse: on an arc of a little over
+    half the rim the ellipse's axes trade against its centre, the circle's do not."""
+    for k in range(3):
+        out[at + k] = 0.0
+    if nv < 6:
+        return
+    mx = 0.0
+    my = 0.0
+    for v in range(nv):
+        mx += hx[v]
+        my += hy[v]
+    mx /= nv
+    my /= nv
+    ss = 0.0
+    for v in range(nv):
+        ss += (hx[v] - mx) ** 2 + (hy[v] - my) ** 2
+    sc = math.sqrt(ss / nv)
+    if sc <= 0.0:
+        return
+    G = np.zeros((3, 3))
+    rhs = np.zeros(3)
+    row = np.empty(3)
+    for v in range(nv):
+        u = (hx[v] - mx) / sc
+        w = (hy[v] - my) / sc
+        row[0] = u
+        row[1] = w
+        row[2] = 1.0
+        for i in range(3):
+            rhs[i] -= row[i] * (u * u + w * w)
+            for k in range(3):
+                G[i, k] += row[i] * row[k]
+    if not _solve_small(G, rhs, 3):
+        return
+    u0 = -0.5 * rhs[0]
+    v0 = -0.5 * rhs[1]
+    r2 = u0 * u0 + v0 * v0 - rhs[2]
+    if r2 <= 0.0:
+        return
+    out[at] = mx + sc * u0
+    out[at + 1] = my + sc * v0
+    out[at + 2] = math.sqrt(r2) * sc
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def outline_ellipses(labels, stats, comps, out):
     """The ellipse of each component ``comps[j]`` (an index into ``stats[1:]``) with the second
     moments of its convex hull, into ``out[j] = (hull vertices, cx, cy, a, b, angle)`` in pixel
     indices (a pixel's centre is at its index): the hull of the row extremes of the component's
     pixels (Andrew's monotone chain), whose area moments follow from its edges (Green's theorem).
-    Fewer than three vertices, or no area, leave ``out[j, 0]`` at the vertex count and the rest 0."""
+    Fewer than three vertices, or no area, leave ``out[j, 0]`` at the vertex count and the rest 0.
+    Where ``out`` has 14 columns, ``out[j, 6:11]`` is the ellipse through the hull's vertices
+    (:func:`_vertex_conic`; 0 where there is none) and ``out[j, 11:14]`` the circle through them
+    (``cx, cy, r``, :func:`_vertex_circle`), which a short arc determines better."""
     h_max = 1
     for j in range(comps.shape[0]):
         h_max = max(h_max, stats[comps[j] + 1, 3])
@@ -1037,7 +1184,7 @@ def outline_ellipses(labels, stats, comps, out):
                     px[n] = x0 + hi
                     py[n] = y0 + r
                     n += 1
-        for k in range(6):
+        for k in range(out.shape[1]):
             out[j, k] = 0.0
         if n < 3:
             out[j, 0] = n
@@ -1062,6 +1209,9 @@ def outline_ellipses(labels, stats, comps, out):
             k += 1
         nv = k - 1  # the last vertex repeats the first
         out[j, 0] = nv
+        if out.shape[1] >= 14:
+            _vertex_conic(hx, hy, nv, out[j], 6)
+            _vertex_circle(hx, hy, nv, out[j], 11)
         if nv < 3:
             continue
         # Area moments of the polygon, about its first vertex (better conditioned).
@@ -1288,6 +1438,128 @@ def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
             worst = max(worst, _mean_var(rings, r, r + 1)[1])
         contrast[c] = sur_mean - rim_mean
         spread[c] = math.sqrt(worst)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _trimmed_scores(im, cx, cy, a, b, ang, rhos, n_sur, drop, cos_t, sin_t, rings, kept, dev):
+    """``(contrast, spread)`` of ``ring_scores`` for one ellipse, without the ``drop`` angles
+    whose samples lie farthest from their rings' medians (summed over the rings)."""
+    n_r, n_angles = rings.shape
+    _sample_rings(im, cx, cy, a, b, ang, rhos, cos_t, sin_t, rings)
+    dev[:] = 0.0
+    for r in range(n_r):
+        med = np.median(rings[r])
+        for k in range(n_angles):
+            dev[k] += abs(rings[r, k] - med)
+    order = np.argsort(dev, kind="mergesort")
+    for j in range(n_angles - drop):
+        for r in range(n_r):
+            kept[r, j] = rings[r, order[j]]
+    rim_mean, worst = _mean_var(kept, 0, 1)
+    sur_mean, sur_var = _mean_var(kept, 1, 1 + n_sur)
+    worst = max(worst, sur_var)
+    for r in range(1 + n_sur, n_r):
+        worst = max(worst, _mean_var(kept, r, r + 1)[1])
+    return sur_mean - rim_mean, math.sqrt(worst)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _rim_gap(im, cx, cy, a, b, ang, rhos, stray, cos_t, sin_t, rings):
+    """The gaps in the rim of one ellipse: the angles (``rings.shape[1]`` round it) at which its
+    sample at ``rhos[0]`` lies nearer the surround's level (the median at ``rhos[1]``) than the
+    rim's own (the median of the darker half of the rim's samples). Returns the longest run of
+    adjacent such angles, and the share of them at which the surround's sample strays from its
+    median by more than ``stray`` (what cuts a rim from outside, a finger, covers the surround
+    beside it too; a printed letter *c* shows the paper there), 0 where there is no gap."""
+    n_angles = rings.shape[1]
+    _sample_rings(im, cx, cy, a, b, ang, rhos, cos_t, sin_t, rings)
+    rim = np.sort(rings[0])
+    dark = np.median(rim[:max(n_angles // 2, 1)])
+    sur = np.median(rings[1])
+    cut = 0.5 * (dark + sur)
+    longest = 0
+    run = 0
+    for k in range(2 * n_angles):  # twice round, for a run across the start
+        if rings[0, k % n_angles] > cut:
+            run += 1
+            longest = max(longest, run)
+        else:
+            run = 0
+    n_gap = 0
+    n_cov = 0
+    for k in range(n_angles):
+        if rings[0, k] > cut:
+            n_gap += 1
+            if abs(rings[1, k] - sur) > stray:
+                n_cov += 1
+    return min(longest, n_angles), (n_cov / n_gap if n_gap else 0.0)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def cut_rims(im, fits, min_vertices, r_min, r_hi, min_ratio, difference, shrink, rhos, n_sur, drop, noise,
+             gap_rhos, n_gap_angles, max_gap, stray_k, min_covered, out, comps):
+    """The rims cut into arcs among the outlines ``fits`` (``outline_ellipses``' 14 columns, raw):
+    for each row, its hull vertices' ellipse and then their circle (shifted to pixel centres and
+    shrunk by ``shrink`` as the outlines are), where it has at least ``min_vertices`` vertices, a
+    major axis in ``[0.9 r_min, 1.15 r_hi]``, a minor one at least ``min_ratio`` of it, and lies
+    farther than ``difference`` of its radius (centre or an axis) from the area moments'
+    ellipse; that then passes the ring test without the ``drop`` angles that stray most (the
+    rings ``rhos``, ``n_sur`` of them surround; a contrast over 6 and 3 ``noise``, a spread under
+    ``(0.45 + 2 / a)`` times it plus 1.5 ``noise``), and whose rim (``gap_rhos``: rim, surround;
+    ``n_gap_angles``) has no gap longer than ``max_gap`` angles and one at whose angles the
+    surround strays (by 3 ``noise`` and ``stray_k`` of the contrast) at least ``min_covered`` of
+    the time. Into ``out[m] = (cx, cy, a, b, angle)`` and ``comps[m]`` (its row); returns ``m``."""
+    n_r = rhos.shape[0]
+    rings = np.empty((n_r, 16))
+    kept = np.empty((n_r, 16 - drop))
+    dev = np.empty(16)
+    cos_t, sin_t = _angle_tables(16)
+    g_rings = np.empty((2, n_gap_angles))
+    g_cos, g_sin = _angle_tables(n_gap_angles)
+    m = 0
+    for j in range(fits.shape[0]):
+        if fits[j, 0] < min_vertices:
+            continue
+        mcx = fits[j, 1] + 0.5
+        mcy = fits[j, 2] + 0.5
+        ma = max(fits[j, 3] - shrink, 1.0)
+        mb = max(fits[j, 4] - shrink, 1.0)
+        for variant in range(2):
+            if variant == 0:
+                cx, cy, a, b, ang = fits[j, 6], fits[j, 7], fits[j, 8], fits[j, 9], fits[j, 10]
+            else:
+                cx, cy, a, b, ang = fits[j, 11], fits[j, 12], fits[j, 13], fits[j, 13], 0.0
+            if a <= 0.0:
+                continue
+            cx += 0.5
+            cy += 0.5
+            a = max(a - shrink, 1.0)
+            b = max(b - shrink, 1.0)
+            if not (0.9 * r_min <= a <= 1.15 * r_hi and b >= min_ratio * a):
+                continue
+            if (abs(a - ma) <= difference * a and abs(b - mb) <= difference * a
+                    and math.hypot(cx - mcx, cy - mcy) <= difference * a):
+                continue  # a whole rim: its vertices and its area give the same ellipse
+            # First the rim against the first surround ring, all angles: a cut rim is still darker.
+            _sample_rings(im, cx, cy, a, b, ang, rhos[:2], cos_t, sin_t, rings)
+            if not _mean_var(rings[:2], 1, 2)[0] - _mean_var(rings[:2], 0, 1)[0] > max(4.0, 2.0 * noise):
+                continue
+            contrast, spread = _trimmed_scores(im, cx, cy, a, b, ang, rhos, n_sur, drop, cos_t, sin_t, rings, kept,
+                                               dev)
+            if not (contrast > max(6.0, 3.0 * noise) and spread < (0.45 + 2.0 / a) * contrast + 1.5 * noise):
+                continue
+            gap, covered = _rim_gap(im, cx, cy, a, b, ang, gap_rhos, max(3.0 * noise, stray_k * contrast), g_cos,
+                                    g_sin, g_rings)
+            if gap > max_gap or covered < min_covered:
+                continue
+            out[m, 0] = cx
+            out[m, 1] = cy
+            out[m, 2] = a
+            out[m, 3] = b
+            out[m, 4] = ang
+            comps[m] = j
+            m += 1
+    return m
 
 
 @njit(cache=True, fastmath=False, nogil=True)

@@ -707,7 +707,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             refine_geometry: bool = True, prescreen=None,
             full_fit_band: tuple[float, float] | None = (0.5, 1.5),
             full_fit_radius: float = 7.0, frame_noise: float | None = None,
-            faint_noise_ratio: float = 1.2) -> FitResult | None:
+            faint_noise_ratio: float = 1.2, require_occluder: bool = False) -> FitResult | None:
     """Fit the family's model at ``ell`` in ``gray`` (float image in [0, 1], or uint8 read as
     /255) and read its bits.
 
@@ -799,6 +799,10 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     on the refined geometry, before the look for an occluder and the costlier checks (and again
     where an occluder was left out); where it returns False the fit stops and ``None`` is
     returned (the detector passes the tests it would apply to the result anyway).
+
+    With ``require_occluder``, ``None`` is returned as soon as it is clear that no occluder is
+    left out (``occluded`` would be 0): for a candidate that only an occluded disc explains (the
+    detector's cut rims), the rest of the fit is not paid for.
 
     Returns ``None`` where the window leaves the image or the model is degenerate there.
     """
@@ -904,6 +908,8 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # (Not where pixels were clipped: the cells they leave thin fit worse without an occluder, and
     # half of a clipped 48 px card's readings were lost to the look.)
     suspect = refine_geometry and not (clipped[0] or clipped[1]) and _suspect_occluder(sx, sy, ell, sub_fit[1])
+    if require_occluder and not (suspect and ell.a >= _OCCLUDED_MIN_RADIUS):
+        return None
     if suspect and ell.a < _OCCLUDED_MIN_RADIUS:
         unexplained = True  # too few pixels a cell to leave any out: fitted whole, no bit vouched
     elif suspect:
@@ -930,6 +936,8 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         if occluded[0] and not screened(_linear_fits(family, sx, sy, sv, ell, (sigma,),
                                                      [resolvable(ell, sigma)])[0][0]):
             return None
+    if require_occluder and not occluded[0]:
+        return None
     if refine_geometry:
         if ell.a < _SMALL_DISC:
             # A small disc's likelihood has more than one minimum in radius and blur (a larger,

@@ -26,6 +26,7 @@ from hri_sim._checks import check_number, is_finite_real
 from hri_sim.tags import _kernels, jpeg
 from hri_sim.tags.decode import (
     _SHARP_RIM_OFFSET,
+    WINDOW,
     Ellipse,
     FitResult,
     _columns,
@@ -97,6 +98,30 @@ _HOLE_CHORD_RIM = 0.8
 # Angles of the 16 on a surround ring left out where its spread is judged for such a hole: a
 # finger across the card covers a few of them.
 _COVERED_ANGLES = 3
+# Arcs of a rim cut by bright fingers (TagDetector._cut_rims): the smallest radius searched (px, full
+# resolution), the fewest hull vertices an ellipse is fitted through, how far (a fraction of the
+# radius) the vertices' ellipse must lie from the area moments' to be tried, and the angles of 16
+# the ring test leaves out (two fingers cross two to four).
+_ARC_MIN_RADIUS = 10.0
+_ARC_MIN_VERTICES = 8
+_ARC_DIFFERENCE = 0.06
+_CUT_ANGLES = 4
+# The rim gaps a cut rim may have (TagDetector._cut_rims): sampled at the rim's middle and in
+# the surround at 32 angles, no gap longer than 6 of them (67 degrees; a finger a quarter of the
+# disc wide leaves one of 3-4).
+_CUT_GAP_RHOS = np.array((0.93, 1.25))
+_CUT_GAP_ANGLES = 32
+_CUT_MAX_GAP = 6
+# ...and at half the angles where the rim does not show, the surround's sample strays from its
+# median by more than 3 times the noise and this share of the rim's contrast.
+_CUT_STRAY = 0.25
+_CUT_MIN_COVERED = 0.5
+# The most of its window (pi WINDOW² a b pixels) the fit of a cut rim's disc may leave out as
+# covered. Two fingers across a card covered at most 26 % in the occlusion bench; a disc whose
+# rim was made up of its own arc and another card's, over most of its code region (whose grey is
+# the code's mean, which the fit cannot tell from bits that are off), 39 % and read a wrong value.
+_CUT_MAX_COVERED = 0.35
+_NO_ARCS = (np.empty((0, 5)), np.empty(0, np.int64))
 # Axis ratio (cos 60 degrees) of the tilted disc a component's box is also tested as, where the
 # box itself fails the lenient ring test (hri_sim.tags._kernels.lenient_boxes).
 _TILTED_RATIO = 0.5
@@ -225,6 +250,17 @@ class DetectorOptions:
         of its 16 angles that stray most. The fit then leaves out what the finger covers
         (:func:`hri_sim.tags.decode.fit_tag`). ``False`` saves the search's time (see the README's
         *Occlusion* benchmark for what each costs and finds).
+    cut_rim_candidates : bool
+        Also try the ellipse and the circle through the hull vertices of components whose
+        outline read no disc, where they differ from the hull's area moments: a rim that bright
+        fingers cut into arcs (:meth:`TagDetector._cut_rims`, discs of 10 px radius or more).
+        Such a disc passes the ring test without the 4 of its 16 angles that stray most, shows
+        narrow gaps in its rim with something over the surround beside them, and a quick fit that
+        explains 0.45 of its window; it is reported only where the fit leaves something out as
+        covered, at most 35 % of the window. Under two fingers it finds 0.70-0.77 of the
+        occlusion bench's 24-48 px cards instead of 0.30-0.43; it costs about 3 % of the tags
+        bench's median frame and 12 % of its mean, most of that on a page of print, whose
+        letters are arcs (the README's *Occlusion*). ``False`` saves that time.
     max_hole_surround : float
         Largest spread of a disc's surround rings (1.2 and 1.35 radii, fitted ellipse), in units of
         the image's pixel noise, for a disc found by its hole to be reported. A card's surround is
@@ -264,6 +300,7 @@ class DetectorOptions:
     quick_retry_radii: tuple[float, ...] = (0.94,)
     hole_candidates: bool = True
     occluded_candidates: bool = True
+    cut_rim_candidates: bool = True
     max_hole_surround: float = 2.0
     full_fit_band: tuple[float, float] | None = (0.5, 1.5)
     full_fit_radius: float = 7.0
@@ -299,6 +336,8 @@ class DetectorOptions:
             bad("hole_candidates", self.hole_candidates, "True or False")
         if not isinstance(self.occluded_candidates, bool):
             bad("occluded_candidates", self.occluded_candidates, "True or False")
+        if not isinstance(self.cut_rim_candidates, bool):
+            bad("cut_rim_candidates", self.cut_rim_candidates, "True or False")
         check_number("faint_noise_ratio", self.faint_noise_ratio, inclusive=True, owner="TagDetector: ",
                      unit=" (0 turns faint discs off)")
         for name in ("min_r2", "max_surround_resid", "min_quick_r2"):
@@ -499,13 +538,14 @@ class TagDetector:
         self._call.level_noise = {0: _noise_sigma(img8)}
         results: list[tuple[Ellipse, FitResult]] = []
         holes = []  # each level's (search context, the components its outlines read)
+        cut = []  # each level's arcs of cut rims, and the components its outlines read
         for lv, im in enumerate(levels):
             # Each level searches one octave of radius (level 0 everything up to 24 px, the
             # coarsest level everything that remains), so every disc is seen once or twice.
             k = 2 ** lv
             r_lo = o.min_radius if lv == 0 else 12.0
             r_hi = max_r / k if lv == len(levels) - 1 else 24.0
-            outlined, ctx = self._candidates(im, lv, r_lo, r_hi)
+            outlined, ctx, arcs = self._candidates(im, lv, r_lo, r_hi)
             read: set[int] = set()
             for ell, comp in outlined:
                 got = self._read(levels, ell.from_level(lv), by_hole=False)
@@ -514,6 +554,15 @@ class TagDetector:
                     results.append(got)
             if ctx is not None:
                 holes.append((ctx, read))
+            if len(arcs[1]):
+                cut.append((lv, arcs, read))
+        # Then the arcs of rims cut by a finger, after every level's outlines: only of components
+        # whose outline read no disc, and none inside a disc already read.
+        for lv, arcs, read in cut:
+            for ell in self._arc_candidates(lv, arcs, read, results):
+                got = self._read(levels, ell, by_hole=False, cut=True)
+                if got is not None:
+                    results.append(got)
         # Then the holes, after every level's outlines: only of components whose outline read no
         # disc, and none inside a disc already read (the same disc seen at another level, or the
         # dark rings of a payload, which enclose holes too).
@@ -524,9 +573,13 @@ class TagDetector:
                     results.append(got)
         return self._merge(results)
 
-    def _read(self, levels: list[np.ndarray], full: Ellipse, *, by_hole: bool, covered: bool = False):
+    def _read(self, levels: list[np.ndarray], full: Ellipse, *, by_hole: bool, covered: bool = False,
+              cut: bool = False):
         """Screen and fit one candidate (``full``: its ellipse at full resolution); the disc read,
-        ``(ellipse at full resolution, fit)``, or None."""
+        ``(ellipse at full resolution, fit)``, or None. A candidate from the arc of a ``cut`` rim
+        (:meth:`_arc_candidates`) passes a quick fit that explains :data:`_RETRY_QUICK_R2` of its
+        window (a finger across it explains nothing), and is read only where the fit leaves
+        something out as covered, and no more than :data:`_CUT_MAX_COVERED` of the window."""
         o = self.options
         # Decode at the finest level where the disc is no larger than decode_radius.
         dl = 0
@@ -534,12 +587,14 @@ class TagDetector:
             dl += 1
         e_dl = full.to_level(dl)
         q, e_dl = self._screen(levels[dl], e_dl)
-        if q is None or q[0] < o.min_quick_r2 or q[2] <= 0.02:
+        if q is None or q[0] < (_RETRY_QUICK_R2 if cut else o.min_quick_r2) or q[2] <= 0.02:
             return None
         noise = self._level_noise(levels, dl)
         fit = fit_tag(self.family, levels[dl], e_dl, **o.fit_options(), prescreen=self._prescreen,
-                      frame_noise=noise / 255.0 if o.faint_noise_ratio > 0 else None)
+                      frame_noise=noise / 255.0 if o.faint_noise_ratio > 0 else None, require_occluder=cut)
         if fit is None or not self._accept(fit, noise):
+            return None
+        if cut and not 0 < fit.occluded <= _CUT_MAX_COVERED * math.pi * WINDOW ** 2 * fit.ellipse.a * fit.ellipse.b:
             return None
         if by_hole and not self._quiet_surround(fit.ellipse, dl, covered=covered):
             return None
@@ -671,15 +726,15 @@ class TagDetector:
         # OpenCV's statistics (1.15 against 1.31 ms per 640x480 mask, labelling included).
         n, labels = cv2.connectedComponentsWithAlgorithm(dark, 8, cv2.CV_32S, cv2.CCL_BBDT)
         if n <= 1:
-            return [], None
+            return [], None, _NO_ARCS
         stats = np.empty((n, 5), np.int32)
         _kernels.component_stats(labels, n, stats)
-        outlined, ringed = self._outline_candidates(im, labels, stats, r_lo, r_hi)
+        outlined, ringed, arcs = self._outline_candidates(im, labels, stats, r_lo, r_hi, level)
         joined = (self._joined_components(labels, stats, ringed, level, r_lo, r_hi) if o.occluded_candidates
                   else ringed[:0])
         ctx = (im, level, labels, stats, ringed, joined, r_lo, r_hi) if o.hole_candidates and (
             len(ringed) or len(joined)) else None
-        return [(Ellipse(*c), i) for c, i in outlined], ctx
+        return [(Ellipse(*c), i) for c, i in outlined], ctx, arcs
 
     @staticmethod
     def _joined_components(labels, stats, ringed: np.ndarray, level: int, r_lo: float, r_hi: float) -> np.ndarray:
@@ -706,10 +761,11 @@ class TagDetector:
         n = _kernels.with_long_gap(labels, stats, idx[:m], max(int(chord), 2), 3, out)
         return out[:n]
 
-    def _outline_candidates(self, im: np.ndarray, labels, stats, r_lo: float, r_hi: float):
+    def _outline_candidates(self, im: np.ndarray, labels, stats, r_lo: float, r_hi: float, level: int):
         """``((cx, cy, a, b, angle), component)`` of the ellipses fitted to the outlines of
-        plausible components that pass the ring test (``component`` indexes ``stats[1:]``), and
-        the components whose boxes passed the first, lenient ring test."""
+        plausible components that pass the ring test (``component`` indexes ``stats[1:]``), the
+        components whose boxes passed the first, lenient ring test, and the arcs of cut rims
+        among them (:meth:`_cut_rims`; none without ``cut_rim_candidates``)."""
         n = len(stats)
         # Boxes that could hold a disc of the searched radii (compiled: a busy photo has
         # thousands of specks, which whole-array filters would each pass over several times).
@@ -717,7 +773,7 @@ class TagDetector:
         rough = np.empty((n - 1, 5))
         m = _kernels.component_boxes(stats, float(r_lo), float(r_hi), idx, rough)
         if m == 0:
-            return [], idx[:0]
+            return [], idx[:0], _NO_ARCS
         idx, rough = idx[:m], rough[:m]
         # A first, lenient ring test on the components' bounding boxes, all at once, so that only
         # the few plausible ones pay for a contour and an ellipse fit. A box is a poor ellipse for
@@ -732,20 +788,48 @@ class TagDetector:
         ringed = idx[flags == 1]
         idx = idx[flags > 0]
         # Each component's ellipse, from the area moments of the convex hull of its pixels' row
-        # extremes (one compiled pass over each box).
-        fits = np.empty((len(idx), 6))
+        # extremes (one compiled pass over each box), and the ellipse and circle through the
+        # hull's vertices, which give the disc of a rim cut into arcs (_cut_rims).
+        fits = np.empty((len(idx), 14))
         _kernels.outline_ellipses(labels, stats, np.ascontiguousarray(idx, np.int64), fits)
+        arcs = self._cut_rims(im, fits, idx, level, r_lo, r_hi) if self.options.cut_rim_candidates else _NO_ARCS
         a, b = fits[:, 3], fits[:, 4]
         ok = (fits[:, 0] >= 5) & (a >= 0.9 * r_lo) & (a <= 1.15 * r_hi) & (b >= _MIN_AXIS_RATIO * a)
         if not ok.any():
-            return [], ringed
+            return [], ringed, arcs
         # Pixel centres are at +0.5. The hull runs through the outermost dark pixels, which the
         # blurred rim darkens a little beyond its edge.
         E = fits[ok, 1:6].copy()
         E[:, 0:2] += 0.5
         E[:, 2:4] = np.maximum(E[:, 2:4] - _OUTLINE_SHRINK, 1.0)
         passed = self._ring_test(im, E)
-        return list(zip(map(tuple, E[passed].tolist()), idx[ok][passed].tolist())), ringed
+        return list(zip(map(tuple, E[passed].tolist()), idx[ok][passed].tolist())), ringed, arcs
+
+    def _cut_rims(self, im: np.ndarray, fits: np.ndarray, idx: np.ndarray, level: int, r_lo: float, r_hi: float):
+        """``(ellipses, components)`` of the rims that bright fingers cut into arcs among the
+        outlined components (``fits`` as :func:`hri_sim.tags._kernels.outline_ellipses` fills
+        it, for the components ``idx``): the ellipse, or the circle, through the hull's vertices,
+        where it differs from the hull's area moments' (the hull bridges each gap, so its vertices
+        still lie on the rim's outer edge, where its area, the arc's and the chords', is no
+        disc's), passes the ring test without the :data:`_CUT_ANGLES` of its 16 angles that stray
+        most, and shows gaps in its rim as fingers make them (:func:`hri_sim.tags._kernels.cut_rims`)."""
+        out = np.empty((2 * len(fits), 5))
+        rows = np.empty(2 * len(fits), np.int64)
+        m = _kernels.cut_rims(np.ascontiguousarray(im), fits, _ARC_MIN_VERTICES, max(r_lo, _ARC_MIN_RADIUS / 2.0 ** level),
+                              float(r_hi), _MIN_AXIS_RATIO, _ARC_DIFFERENCE, _OUTLINE_SHRINK, _STRICT_RHOS, 2,
+                              _CUT_ANGLES, float(self._noise), _CUT_GAP_RHOS, _CUT_GAP_ANGLES, _CUT_MAX_GAP, _CUT_STRAY,
+                              _CUT_MIN_COVERED, out, rows)
+        return (out[:m], idx[rows[:m]]) if m else _NO_ARCS
+
+    @staticmethod
+    def _arc_candidates(level: int, arcs, read: set[int], results) -> list[Ellipse]:
+        """Full-resolution ellipses of the cut rims ``arcs`` (:meth:`_cut_rims`) found at pyramid
+        ``level``: not of a component whose outline read a disc (``read``), nor centred inside a
+        disc already read."""
+        E, comps = arcs
+        discs = [(d.cx, d.cy, d.a) for d in (e.to_level(level) for e, _ in results)]
+        return [Ellipse(*e).from_level(level) for e, c in zip(E.tolist(), comps.tolist(), strict=True)
+                if c not in read and not any(math.hypot(e[0] - dx, e[1] - dy) < r for dx, dy, r in discs)]
 
     def _hole_candidates(self, im: np.ndarray, level: int, labels, stats, ringed: np.ndarray, joined: np.ndarray,
                          r_lo: float, r_hi: float, read: set[int], results: list) -> list[tuple[Ellipse, bool]]:

@@ -249,18 +249,21 @@ def test_partial_occlusion_keeps_the_prefix_honest():
 
 def _fingered(value, size, *, width, depth, level, angle, seed):
     """A card of ``value`` whose disc is ``size`` px across, under a finger: a bar ``width``
-    disc diameters wide coming in from beyond the card along ``angle`` (rad), its end ``depth``
-    radii inside the rim, of grey ``level``; then blur 0.8 px and noise of 3 grey levels.
-    Returns the frame and the fraction of the disc the finger covers."""
+    disc diameters wide coming in from beyond the card along ``angle`` (rad; a tuple of angles
+    for a finger along each), its end ``depth`` radii inside the rim, of grey ``level``; then
+    blur 0.8 px and noise of 3 grey levels. Returns the frame and the fraction of the disc the
+    fingers cover."""
     card = _card(value, size).astype(float)
     side = card.shape[0] + 40
     img = np.full((side, side), 110.0)
     img[20:20 + card.shape[0], 20:20 + card.shape[0]] = card
     c, r = side / 2, size / 2
     yy, xx = np.mgrid[0:side, 0:side] + 0.5
-    along = (xx - c) * math.cos(angle) + (yy - c) * math.sin(angle)
-    across = -(xx - c) * math.sin(angle) + (yy - c) * math.cos(angle)
-    bar = (along > r * (1.0 - depth)) & (np.abs(across) < width * size / 2)
+    bar = np.zeros(img.shape, bool)
+    for a in (angle if isinstance(angle, tuple) else (angle,)):
+        along = (xx - c) * math.cos(a) + (yy - c) * math.sin(a)
+        across = -(xx - c) * math.sin(a) + (yy - c) * math.cos(a)
+        bar |= (along > r * (1.0 - depth)) & (np.abs(across) < width * size / 2)
     img[bar] = level
     disc = (xx - c) ** 2 + (yy - c) ** 2 < r * r
     img = cv2.GaussianBlur(img, (0, 0), 0.8) + np.random.default_rng(seed).normal(0.0, 3.0, img.shape)
@@ -293,6 +296,26 @@ def test_a_gloved_finger_joined_to_the_rim_is_read_past(angle, width, depth):
     # The search for such components is what finds it (it is an option).
     if (angle, width) in ((0.4, 0.1), (3.6, 0.15)):
         alone = TagDetector(occluded_candidates=False).detect(img)
+        assert not [d for d in alone if math.dist(d.center, centre) < 6]
+
+
+@pytest.mark.parametrize("angle", [0.4, 2.0, 3.6, 5.2])
+@pytest.mark.parametrize("size, turn", [(48, 1.3), (48, 2.4), (64, 1.8), (32, 1.8)])
+def test_two_bright_fingers_that_cut_the_rim_in_two_are_read_past(angle, size, turn):
+    # Two bright fingers across the rim, halfway to the centre, cut it into two arcs: neither
+    # arc's outline is a disc's, nor the hull's area moments of the larger, and the disc was
+    # lost. The ellipse through the hull's vertices is the rim's (TagDetector._cut_rims).
+    value = 37 + int(angle * 40)
+    img, covered = _fingered(value, size, width=0.15, depth=0.5, level=190, angle=(angle, angle + turn),
+                             seed=int(angle * 10))
+    assert 0.07 < covered < 0.1
+    centre = (img.shape[1] / 2, img.shape[0] / 2)
+    near = [d for d in DET.detect(img) if math.dist(d.center, centre) < 6]
+    assert len(near) == 1 and len(near[0].bits) >= (7 if size < 48 else 8)
+    assert _truth(value).startswith(near[0].bits)
+    # The cut rims' search is what finds it (one of these cards, by chance, is found without it).
+    if (size, turn, angle) != (48, 1.3, 3.6):
+        alone = TagDetector(cut_rim_candidates=False).detect(img)
         assert not [d for d in alone if math.dist(d.center, centre) < 6]
 
 
@@ -332,6 +355,11 @@ def test_fit_tag_reports_the_pixels_it_left_out_as_covered():
     clean = fit_tag(F, _fingered(201, 48, width=0.0, depth=0.0, level=190, angle=1.0, seed=0)[0],
                     Ellipse(c, c, 24.0, 24.0, 0.0))
     assert clean.occluded == 0 and clean.bits == _truth(201)
+    # Asked for an occluder, the fit stops where none is left out, and is the same where one is.
+    assert fit_tag(F, _fingered(201, 48, width=0.0, depth=0.0, level=190, angle=1.0, seed=0)[0],
+                   Ellipse(c, c, 24.0, 24.0, 0.0), require_occluder=True) is None
+    again = fit_tag(F, img, Ellipse(c, c, 24.0, 24.0, 0.0), require_occluder=True)
+    assert again.occluded == fit.occluded and again.bits == fit.bits and again.confidence == fit.confidence
 
 
 def test_grey_and_colour_uint8_and_float_agree():
@@ -411,6 +439,8 @@ def test_bad_options_are_named():
         TagDetector(hole_candidates=1)
     with pytest.raises(ValueError, match="occluded_candidates"):
         TagDetector(occluded_candidates="yes")
+    with pytest.raises(ValueError, match=r"^TagDetector: cut_rim_candidates must be True or False, got 1$"):
+        TagDetector(cut_rim_candidates=1)
     with pytest.raises(ValueError, match="max_hole_surround"):
         TagDetector(max_hole_surround=0.0)
     for band in ((1.5, 0.5), (0.5,), [0.5, 1.5], (-1.0, 1.0), (0.5, float("inf")), (True, 2.0)):
@@ -535,6 +565,32 @@ def test_component_holes_are_what_each_ring_encloses():
     tilted = next(r for r in rows.values() if r[2] > 50)
     assert tilted[4] == pytest.approx(12 - 1, abs=0.6) and tilted[5] == pytest.approx(7 - 1, abs=0.6)
     assert math.degrees(tilted[6]) % 180 == pytest.approx(30, abs=3)
+
+
+def test_the_hull_vertices_of_a_cut_rim_lie_on_its_ellipse():
+    # A rim cut twice (two fingers across it): its larger arc's hull has the area of an arc and
+    # the chords across the gaps, so its moments are no disc's; its vertices lie on the rim's
+    # outer edge, and the ellipse and the circle through them are the rim's.
+    from hri_sim.tags import _kernels
+
+    mask = np.zeros((120, 240), np.uint8)
+    cv2.ellipse(mask, (60, 60), (30, 22), 20, 15, 245, 255, 3)    # a tilted rim, 230 degrees of it
+    cv2.ellipse(mask, (60, 60), (30, 22), 20, 275, 345, 255, 3)   # and the piece between the fingers
+    cv2.ellipse(mask, (170, 60), (26, 26), 0, 100, 330, 255, 3)   # a round rim, 230 degrees of it
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, 8, cv2.CV_32S)
+    comps = np.arange(n - 1, dtype=np.int64)
+    out = np.empty((len(comps), 14))
+    _kernels.outline_ellipses(labels, stats, comps, out)
+    tilted = int(np.argmax(np.where(stats[1:, 0] < 120, stats[1:, 4], 0)))
+    nv, cx, cy, a, b, _ = out[tilted, :6]
+    assert math.dist((cx, cy), (60, 60)) > 3 or b < 20  # the moments are the arc's
+    vcx, vcy, va, vb, vangle = out[tilted, 6:11]
+    assert math.dist((vcx, vcy), (60, 60)) < 1.5 and abs(va - 31) < 1.5 and abs(vb - 23) < 1.5
+    assert abs((vangle - math.radians(20) + math.pi / 2) % math.pi - math.pi / 2) < 0.1
+    round_ = int(np.argmax(np.where(stats[1:, 0] > 120, stats[1:, 4], 0)))
+    ccx, ccy, cr = out[round_, 11:14]
+    assert math.dist((ccx, ccy), (170, 60)) < 1.0 and abs(cr - 27.5) < 1.0
+    assert math.dist(out[round_, 1:3], (170, 60)) > 3  # the moments are the arc's
 
 
 def test_outline_ellipses_are_the_moments_of_each_components_hull():
