@@ -1037,17 +1037,15 @@ def _solve_small(G, rhs, n):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _vertex_conic(hx, hy, nv, out, at):
-    """The ellipse through the hull's ``nv`` vertices by least squares on the conic
-    ``A u² + B uv + C v² + D u + E v + F = 0`` with ``A + C = 1`` (a normalisation that turning
-    and shifting the points leave as it is), in coordinates centred and scaled to the vertices;
-    into ``out[at:at + 5] = (cx, cy, a, b, angle)``, left 0 where the conic is no ellipse. A
-    disc's rim cut by a bright finger is an arc whose hull vertices all lie on its outer edge (the
-    hull bridges the gap), so this ellipse is the disc's where the hull's area moments are not."""
-    for k in range(5):
-        out[at + k] = 0.0
+def _vertex_least_squares(hx, hy, nv, n):
+    """The linear least squares through the hull's ``nv`` vertices of the conic (``n`` = 5:
+    ``A (u² - v²) + B uv + D u + E v + F = -v²``, that is ``A + C = 1``) or the circle (``n`` = 3:
+    ``D u + E v + F = -(u² + v²)``), in coordinates centred on the vertices and scaled by their rms
+    distance (which keeps the normal equations well conditioned): ``(solved, mx, my, scale, p)``
+    with ``p`` the ``n`` coefficients."""
+    p = np.zeros(n)
     if nv < 6:
-        return
+        return False, 0.0, 0.0, 0.0, p
     mx = 0.0
     my = 0.0
     for v in range(nv):
@@ -1060,25 +1058,45 @@ def _vertex_conic(hx, hy, nv, out, at):
         ss += (hx[v] - mx) ** 2 + (hy[v] - my) ** 2
     sc = math.sqrt(ss / nv)
     if sc <= 0.0:
-        return
-    G = np.zeros((5, 5))
-    rhs = np.zeros(5)
-    row = np.empty(5)
+        return False, mx, my, sc, p
+    G = np.zeros((n, n))
+    row = np.empty(n)
     for v in range(nv):
         u = (hx[v] - mx) / sc
         w = (hy[v] - my) / sc
-        row[0] = u * u - w * w
-        row[1] = u * w
-        row[2] = u
-        row[3] = w
-        row[4] = 1.0
-        for i in range(5):
-            rhs[i] -= row[i] * w * w
-            for k in range(5):
+        if n == 5:
+            row[0] = u * u - w * w
+            row[1] = u * w
+            row[2] = u
+            row[3] = w
+            row[4] = 1.0
+            y = -w * w
+        else:
+            row[0] = u
+            row[1] = w
+            row[2] = 1.0
+            y = -(u * u + w * w)
+        for i in range(n):
+            p[i] += row[i] * y
+            for k in range(n):
                 G[i, k] += row[i] * row[k]
-    if not _solve_small(G, rhs, 5):
+    return _solve_small(G, p, n), mx, my, sc, p
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _vertex_conic(hx, hy, nv, out, at):
+    """The ellipse through the hull's ``nv`` vertices by least squares on the conic
+    ``A u² + B uv + C v² + D u + E v + F = 0`` with ``A + C = 1`` (a normalisation that turning
+    and shifting the points leave as it is; :func:`_vertex_least_squares`), into
+    ``out[at:at + 5] = (cx, cy, a, b, angle)``, left 0 where the conic is no ellipse. A disc's rim
+    cut by a bright finger is an arc whose hull vertices all lie on its outer edge (the hull
+    bridges the gap), so this ellipse is the disc's where the hull's area moments are not."""
+    for k in range(5):
+        out[at + k] = 0.0
+    solved, mx, my, sc, p = _vertex_least_squares(hx, hy, nv, 5)
+    if not solved:
         return
-    A, B, D, E, F = rhs[0], rhs[1], rhs[2], rhs[3], rhs[4]
+    A, B, D, E, F = p[0], p[1], p[2], p[3], p[4]
     C = 1.0 - A
     det = 4.0 * A * C - B * B
     if det <= 0.0:
@@ -1100,44 +1118,17 @@ def _vertex_conic(hx, hy, nv, out, at):
 @njit(cache=True, fastmath=False, nogil=True)
 def _vertex_circle(hx, hy, nv, out, at):
     """The circle through the hull's ``nv`` vertices by least squares on ``u² + v² + D u + E v +
-    F = 0`` (Kåsa's fit), centred and scaled as :func:`_vertex_conic`: ``out[at:at + 3] = (cx, cy,
-    r)``, 0 where there is none. Two parameters fewer than the ellipse: on an arc of a little over
-    half the rim the ellipse's axes trade against its centre, the circle's do not."""
+    F = 0`` (Kåsa's fit, :func:`_vertex_least_squares`): ``out[at:at + 3] = (cx, cy, r)``, 0 where
+    there is none. Two parameters fewer than the ellipse: on an arc of a little over half the rim
+    the ellipse's axes trade against its centre, the circle's do not."""
     for k in range(3):
         out[at + k] = 0.0
-    if nv < 6:
+    solved, mx, my, sc, p = _vertex_least_squares(hx, hy, nv, 3)
+    if not solved:
         return
-    mx = 0.0
-    my = 0.0
-    for v in range(nv):
-        mx += hx[v]
-        my += hy[v]
-    mx /= nv
-    my /= nv
-    ss = 0.0
-    for v in range(nv):
-        ss += (hx[v] - mx) ** 2 + (hy[v] - my) ** 2
-    sc = math.sqrt(ss / nv)
-    if sc <= 0.0:
-        return
-    G = np.zeros((3, 3))
-    rhs = np.zeros(3)
-    row = np.empty(3)
-    for v in range(nv):
-        u = (hx[v] - mx) / sc
-        w = (hy[v] - my) / sc
-        row[0] = u
-        row[1] = w
-        row[2] = 1.0
-        for i in range(3):
-            rhs[i] -= row[i] * (u * u + w * w)
-            for k in range(3):
-                G[i, k] += row[i] * row[k]
-    if not _solve_small(G, rhs, 3):
-        return
-    u0 = -0.5 * rhs[0]
-    v0 = -0.5 * rhs[1]
-    r2 = u0 * u0 + v0 * v0 - rhs[2]
+    u0 = -0.5 * p[0]
+    v0 = -0.5 * p[1]
+    r2 = u0 * u0 + v0 * v0 - p[2]
     if r2 <= 0.0:
         return
     out[at] = mx + sc * u0
@@ -1441,17 +1432,25 @@ def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def _trimmed_scores(im, cx, cy, a, b, ang, rhos, n_sur, drop, cos_t, sin_t, rings, kept, dev):
-    """``(contrast, spread)`` of ``ring_scores`` for one ellipse, without the ``drop`` angles
-    whose samples lie farthest from their rings' medians (summed over the rings)."""
+def _stray_order(rings, dev):
+    """The angles (columns of ``rings``) from the nearest to their rings' medians to the
+    farthest, their distances summed over the rings (into ``dev``, one per angle)."""
     n_r, n_angles = rings.shape
-    _sample_rings(im, cx, cy, a, b, ang, rhos, cos_t, sin_t, rings)
     dev[:] = 0.0
     for r in range(n_r):
         med = np.median(rings[r])
         for k in range(n_angles):
             dev[k] += abs(rings[r, k] - med)
-    order = np.argsort(dev, kind="mergesort")
+    return np.argsort(dev, kind="mergesort")
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _trimmed_scores(im, cx, cy, a, b, ang, rhos, n_sur, drop, cos_t, sin_t, rings, kept, dev):
+    """``(contrast, spread)`` of ``ring_scores`` for one ellipse, without the ``drop`` angles
+    whose samples lie farthest from their rings' medians (summed over the rings)."""
+    n_r, n_angles = rings.shape
+    _sample_rings(im, cx, cy, a, b, ang, rhos, cos_t, sin_t, rings)
+    order = _stray_order(rings, dev)
     for j in range(n_angles - drop):
         for r in range(n_r):
             kept[r, j] = rings[r, order[j]]
@@ -1704,12 +1703,7 @@ def ring_spread_trimmed(im, E, rhos, n_angles, drop, spread):
     keep = n_angles - drop
     for c in range(E.shape[0]):
         _sample_rings(im, E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4], rhos, cos_t, sin_t, rings)
-        dev[:] = 0.0
-        for r in range(n_r):
-            med = np.median(rings[r])
-            for k in range(n_angles):
-                dev[k] += abs(rings[r, k] - med)
-        order = np.argsort(dev, kind="mergesort")
+        order = _stray_order(rings, dev)
         mean = 0.0
         for j in range(keep):
             for r in range(n_r):
