@@ -811,6 +811,8 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     check_full_fit_radius(full_fit_radius, owner="fit_tag: ")
     check_vouching(z_vouch, llr_vouch, noise_inflation, owner="fit_tag: ")
     check_number("faint_noise_ratio", faint_noise_ratio, inclusive=True, owner="fit_tag: ")
+    if not isinstance(require_occluder, bool):
+        raise ValueError(f"fit_tag: require_occluder must be True or False, got {require_occluder!r}")
     if frame_noise is not None:
         check_number("frame_noise", frame_noise, inclusive=True, owner="fit_tag: ", unit=" (or None)")
     if not all(math.isfinite(v) for v in (ell.cx, ell.cy, ell.a, ell.b, ell.angle, ell.k1, ell.k2)) or ell.a <= 0 \

@@ -710,7 +710,8 @@ class TagDetector:
         """Candidate ellipses of discs of radius ``r_lo..r_hi`` in ``im`` (pyramid ``level``) found
         by their outlines, ``[(ellipse, dark component)]``, and the context in which
         :meth:`_hole_candidates` searches the holes of the components that passed the lenient ring
-        test (None when there are none or ``hole_candidates`` is off)."""
+        test (None when there are none or ``hole_candidates`` is off), and the rims cut into arcs
+        (:meth:`_cut_rims`, at this level)."""
         o = self.options
         block = o.threshold_block
         # Black top-hat: how much darker a pixel is than the brightest of its neighbourhood's

@@ -29,7 +29,8 @@ from hri_sim.water.model import DEGRADATION_MAX
 from hri_sim.water.presets import water_preset
 
 __all__ = ["CAMERA_FOVY_RANGE_DEG", "CAMERA_PX_RANGE", "CARD_DIAMETER_RANGE_M", "SEABED_HALF_EXTENT", "CardShow",
-           "RobotState", "START_CLEARANCE", "TagMarker", "WorldConfig", "WORLD_TABLES", "ROBOT_CAMERA_OFFSET", "card_ahead_config"]
+           "RobotState", "START_CLEARANCE", "TagMarker", "WorldConfig", "WORLD_TABLES", "ROBOT_CAMERA_OFFSET",
+           "card_ahead_config"]
 
 #: Tables of a scenario file that belong to the world.
 WORLD_TABLES = ("world", "robot", "diver")

@@ -360,6 +360,8 @@ def test_fit_tag_reports_the_pixels_it_left_out_as_covered():
                    Ellipse(c, c, 24.0, 24.0, 0.0), require_occluder=True) is None
     again = fit_tag(F, img, Ellipse(c, c, 24.0, 24.0, 0.0), require_occluder=True)
     assert again.occluded == fit.occluded and again.bits == fit.bits and again.confidence == fit.confidence
+    with pytest.raises(ValueError, match=r"^fit_tag: require_occluder must be True or False, got 1$"):
+        fit_tag(F, img, Ellipse(c, c, 24.0, 24.0, 0.0), require_occluder=1)
 
 
 def test_grey_and_colour_uint8_and_float_agree():
