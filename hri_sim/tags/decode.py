@@ -802,7 +802,9 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
 
     With ``require_occluder``, ``None`` is returned as soon as it is clear that no occluder is
     left out (``occluded`` would be 0): for a candidate that only an occluded disc explains (the
-    detector's cut rims), the rest of the fit is not paid for.
+    detector's cut rims), the rest of the fit is not paid for. The look for one is then also
+    made after the first refinement of a disc of 12 px radius or more, before its perspective is
+    refined, and the fit stops where it finds none.
 
     Returns ``None`` where the window leaves the image or the model is degenerate there.
     """
@@ -879,6 +881,12 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     modes = []
     if refine_geometry:
         ell, sigma = refine(family, sx, sy, sv, ell, sigma)
+        if require_occluder and ell.a >= _PERSPECTIVE_RADIUS and not _suspect_occluder(
+                sx, sy, ell, _linear_fits(family, sx, sy, sv, ell, (sigma,), [resolvable(ell, sigma)])[0][1]):
+            # Looked for already here, before the perspective's refinement, where that would be
+            # paid for: a printed letter that passes for a cut rim shows no occluder at this
+            # geometry either (a cut rim's fingers show at both).
+            return None
         if ell.a >= _PERSPECTIVE_RADIUS:
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=True)
         if ell.a >= _SMALL_DISC:

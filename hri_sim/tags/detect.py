@@ -258,8 +258,8 @@ class DetectorOptions:
         narrow gaps in its rim with something over the surround beside them, and a quick fit that
         explains 0.45 of its window; it is reported only where the fit leaves something out as
         covered, at most 35 % of the window. Under two fingers it finds 0.70-0.77 of the
-        occlusion bench's 24-48 px cards instead of 0.30-0.43; it costs about 3 % of the tags
-        bench's median frame and 12 % of its mean, most of that on a page of print, whose
+        occlusion bench's 24-48 px cards instead of 0.30-0.43; it costs about 2-3 % of the tags
+        bench's median frame and 9 % of its mean, most of that on a page of print, whose
         letters are arcs (the README's *Occlusion*). ``False`` saves that time.
     max_hole_surround : float
         Largest spread of a disc's surround rings (1.2 and 1.35 radii, fitted ellipse), in units of
