@@ -1409,6 +1409,19 @@ def _angle_tables(n_angles):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def _ring_stats(rings, n_sur):
+    """``(contrast, spread)`` of one ellipse's ring samples (rows: the rim, ``n_sur`` surround
+    rings, then code-region rings): the surround's mean less the rim's, and the largest standard
+    deviation round a ring (each code ring, the rim, the surround's samples taken together)."""
+    rim_mean, worst = _mean_var(rings, 0, 1)
+    sur_mean, sur_var = _mean_var(rings, 1, 1 + n_sur)
+    worst = max(worst, sur_var)
+    for r in range(1 + n_sur, rings.shape[0]):
+        worst = max(worst, _mean_var(rings, r, r + 1)[1])
+    return sur_mean - rim_mean, math.sqrt(worst)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
     """Ring statistics of candidate ellipses ``E[c] = (cx, cy, a, b, angle)``.
 
@@ -1422,13 +1435,7 @@ def ring_scores(im, E, rhos, n_sur, n_angles, contrast, spread):
     cos_t, sin_t = _angle_tables(n_angles)
     for c in range(E.shape[0]):
         _sample_rings(im, E[c, 0], E[c, 1], E[c, 2], E[c, 3], E[c, 4], rhos, cos_t, sin_t, rings)
-        rim_mean, worst = _mean_var(rings, 0, 1)
-        sur_mean, sur_var = _mean_var(rings, 1, 1 + n_sur)
-        worst = max(worst, sur_var)
-        for r in range(1 + n_sur, n_r):
-            worst = max(worst, _mean_var(rings, r, r + 1)[1])
-        contrast[c] = sur_mean - rim_mean
-        spread[c] = math.sqrt(worst)
+        contrast[c], spread[c] = _ring_stats(rings, n_sur)
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -1454,12 +1461,7 @@ def _trimmed_scores(im, cx, cy, a, b, ang, rhos, n_sur, drop, cos_t, sin_t, ring
     for j in range(n_angles - drop):
         for r in range(n_r):
             kept[r, j] = rings[r, order[j]]
-    rim_mean, worst = _mean_var(kept, 0, 1)
-    sur_mean, sur_var = _mean_var(kept, 1, 1 + n_sur)
-    worst = max(worst, sur_var)
-    for r in range(1 + n_sur, n_r):
-        worst = max(worst, _mean_var(kept, r, r + 1)[1])
-    return sur_mean - rim_mean, math.sqrt(worst)
+    return _ring_stats(kept, n_sur)
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -1495,7 +1497,7 @@ def _rim_gap(im, cx, cy, a, b, ang, rhos, stray, cos_t, sin_t, rings):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def cut_rims(im, fits, min_vertices, r_min, r_hi, min_ratio, difference, shrink, rhos, n_sur, drop, noise,
+def cut_rims(im, fits, min_vertices, r_min, r_hi, min_ratio, difference, shrink, rhos, n_sur, drop, limits, noise,
              gap_rhos, n_gap_angles, max_gap, stray_k, min_covered, out, comps):
     """The rims cut into arcs among the outlines ``fits`` (``outline_ellipses``' 14 columns, raw):
     for each row, its hull vertices' ellipse and then their circle (shifted to pixel centres and
@@ -1503,8 +1505,9 @@ def cut_rims(im, fits, min_vertices, r_min, r_hi, min_ratio, difference, shrink,
     major axis in ``[0.9 r_min, 1.15 r_hi]``, a minor one at least ``min_ratio`` of it, and lies
     farther than ``difference`` of its radius (centre or an axis) from the area moments'
     ellipse; that then passes the ring test without the ``drop`` angles that stray most (the
-    rings ``rhos``, ``n_sur`` of them surround; a contrast over 6 and 3 ``noise``, a spread under
-    ``(0.45 + 2 / a)`` times it plus 1.5 ``noise``), and whose rim (``gap_rhos``: rim, surround;
+    rings ``rhos``, ``n_sur`` of them surround; a contrast over ``limits[0]`` and ``limits[1]``
+    ``noise``, a spread under ``(limits[2] + limits[3] / a)`` times it plus ``limits[4]`` ``noise``:
+    the detector's ring test), and whose rim (``gap_rhos``: rim, surround;
     ``n_gap_angles``) has no gap longer than ``max_gap`` angles and one at whose angles the
     surround strays (by 3 ``noise`` and ``stray_k`` of the contrast) at least ``min_covered`` of
     the time. Into ``out[m] = (cx, cy, a, b, angle)`` and ``comps[m]`` (its row); returns ``m``."""
@@ -1545,7 +1548,8 @@ def cut_rims(im, fits, min_vertices, r_min, r_hi, min_ratio, difference, shrink,
                 continue
             contrast, spread = _trimmed_scores(im, cx, cy, a, b, ang, rhos, n_sur, drop, cos_t, sin_t, rings, kept,
                                                dev)
-            if not (contrast > max(6.0, 3.0 * noise) and spread < (0.45 + 2.0 / a) * contrast + 1.5 * noise):
+            if not (contrast > max(limits[0], limits[1] * noise)
+                    and spread < (limits[2] + limits[3] / a) * contrast + limits[4] * noise):
                 continue
             gap, covered = _rim_gap(im, cx, cy, a, b, ang, gap_rhos, max(3.0 * noise, stray_k * contrast), g_cos,
                                     g_sin, g_rings)

@@ -833,6 +833,11 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         s_mid = sg / max(math.sqrt(e.a * e.b), 1e-6)
         return 4 + _n_resolvable(family, s_mid, min_response)
 
+    def free_fit(e: Ellipse, sg: float) -> tuple:
+        # The free fit on the refinement's pixels (whichever those are now) at one geometry and
+        # blur: (beta, resid, s2, rho).
+        return _linear_fits(family, sx, sy, sv, e, (sg,), [resolvable(e, sg)])[0]
+
     def linear(e: Ellipse, sgs: tuple[float, ...]) -> list[tuple]:
         # The free fit at each blur of sgs: (rss, sigma, beta, resid, s2, rho, ellipse).
         fits = _linear_fits(family, xs, ys, y, e, sgs, [resolvable(e, sg) for sg in sgs])
@@ -882,7 +887,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     if refine_geometry:
         ell, sigma = refine(family, sx, sy, sv, ell, sigma)
         if require_occluder and ell.a >= _PERSPECTIVE_RADIUS and not _suspect_occluder(
-                sx, sy, ell, _linear_fits(family, sx, sy, sv, ell, (sigma,), [resolvable(ell, sigma)])[0][1]):
+                sx, sy, ell, free_fit(ell, sigma)[1]):
             # Looked for already here, before the perspective's refinement, where that would be
             # paid for: a printed letter that passes for a cut rim shows no occluder at this
             # geometry either (a cut rim's fingers show at both).
@@ -907,7 +912,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS)
     # The free fit on the refinement's pixels at the refined geometry: the prescreen's, and the
     # cheap look for an occluder.
-    sub_fit = _linear_fits(family, sx, sy, sv, ell, (sigma,), [resolvable(ell, sigma)])[0]
+    sub_fit = free_fit(ell, sigma)
     unexplained = False  # an occluder seen but not left out (below)
 
     def screened(b) -> bool:
@@ -943,8 +948,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             xs, ys, y = seen[0][covering], seen[1][covering], seen[2][covering]
             sx, sy, sv = _refinement_pixels(xs, ys, y)
             ell, sigma = refine(family, sx, sy, sv, ell, sigma, perspective=ell.a >= _PERSPECTIVE_RADIUS)
-        if occluded[0] and not screened(_linear_fits(family, sx, sy, sv, ell, (sigma,),
-                                                     [resolvable(ell, sigma)])[0][0]):
+        if occluded[0] and not screened(free_fit(ell, sigma)[0]):
             return None
     if require_occluder and not occluded[0]:
         return None

@@ -132,6 +132,11 @@ _TILTED_CONTRAST = 3.0
 # The ring tests' normalised radii: rim, surround, code region (TagDetector._ring_scores); the
 # lenient test of the components' boxes has one surround and one code ring.
 _STRICT_RHOS = np.array((0.9, 1.2, 1.35, 0.3, 0.55, 0.75))
+# The ring test's pass (TagDetector._ring_scores, and the cut rims' in _kernels.cut_rims): a
+# rim-to-surround contrast over [0] grey levels and [1] times the pixel noise, and a spread round
+# every ring under ([2] + [3] / a) times the contrast plus [4] times the noise (sub-pixel errors of
+# a first ellipse shift a small disc's rings across steep gradients).
+_RING_LIMITS = np.array((6.0, 3.0, 0.45, 2.0, 1.5))
 _LENIENT_RHOS = np.array((0.9, 1.25, 0.55))
 
 
@@ -360,6 +365,12 @@ _RETRY_QUICK_R2 = 0.45
 # times its radius) is one of its payload rings (the same disc seen at two pyramid levels differs
 # by a few per cent).
 _INNER_RING = 0.9
+
+
+def _discs_at(level: int, results) -> list[tuple[float, float, float]]:
+    """``(cx, cy, a)`` at pyramid ``level`` of each disc read so far (``results``' full-resolution
+    ellipses): what a later search leaves alone."""
+    return [(d.cx, d.cy, d.a) for d in (e.to_level(level) for e, _ in results)]
 
 
 def _check_jpeg_steps(steps) -> np.ndarray | None:
@@ -818,7 +829,7 @@ class TagDetector:
         rows = np.empty(2 * len(fits), np.int64)
         m = _kernels.cut_rims(np.ascontiguousarray(im), fits, _ARC_MIN_VERTICES, max(r_lo, _ARC_MIN_RADIUS / 2.0 ** level),
                               float(r_hi), _MIN_AXIS_RATIO, _ARC_DIFFERENCE, _OUTLINE_SHRINK, _STRICT_RHOS, 2,
-                              _CUT_ANGLES, float(self._noise), _CUT_GAP_RHOS, _CUT_GAP_ANGLES, _CUT_MAX_GAP, _CUT_STRAY,
+                              _CUT_ANGLES, _RING_LIMITS, float(self._noise), _CUT_GAP_RHOS, _CUT_GAP_ANGLES, _CUT_MAX_GAP, _CUT_STRAY,
                               _CUT_MIN_COVERED, out, rows)
         return (out[:m], idx[rows[:m]]) if m else _NO_ARCS
 
@@ -828,7 +839,7 @@ class TagDetector:
         ``level``: not of a component whose outline read a disc (``read``), nor centred inside a
         disc already read."""
         E, comps = arcs
-        discs = [(d.cx, d.cy, d.a) for d in (e.to_level(level) for e, _ in results)]
+        discs = _discs_at(level, results)
         return [Ellipse(*e).from_level(level) for e, c in zip(E.tolist(), comps.tolist(), strict=True)
                 if c not in read and not any(math.hypot(e[0] - dx, e[1] - dy) < r for dx, dy, r in discs)]
 
@@ -870,7 +881,7 @@ class TagDetector:
             # disc already read (its rim or a dark ring of its payload; a box of clutter joining
             # the rim to another disc reaches beyond it), nor inside such a disc. Plain loops:
             # there are a few holes and discs, too few for array calls to pay.
-            discs = [(d.cx, d.cy, d.a) for d in (e.to_level(level) for e, _ in results)]
+            discs = _discs_at(level, results)
             for j in np.flatnonzero(good).tolist():
                 c = int(hs[j, 0])
                 x, y, bw, bh = stats[c + 1, :4].tolist()
@@ -960,8 +971,9 @@ class TagDetector:
                              contrast, spread)
         # Sub-pixel errors of the first ellipse shift small discs' rings across steep gradients,
         # so the allowed spread grows as the disc shrinks.
-        return ((contrast > max(6.0, 3.0 * self._noise))
-                & (spread < (0.45 + 2.0 / E[:, 2]) * contrast + 1.5 * self._noise)), contrast
+        lim = _RING_LIMITS
+        return ((contrast > max(lim[0], lim[1] * self._noise))
+                & (spread < (lim[2] + lim[3] / E[:, 2]) * contrast + lim[4] * self._noise)), contrast
 
     def _merge(self, results: list[tuple[Ellipse, FitResult]]) -> list[TagDetection]:
         # A disc centred in a larger one and smaller than its code region is one of the larger
