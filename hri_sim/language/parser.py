@@ -261,8 +261,8 @@ class _Reader:
         value = self.number()
         param = PARAMETERS[name]
         if not param.minimum <= value <= param.maximum:
-            raise ParseError(f"token {start}: {name} must be in [{param.minimum:g}, {param.maximum:g}] "
-                             f"{param.spoken_unit}, got {value:g}", position=start)
+            raise ParseError(f"token {start}: {name} must be in {param.spoken_range}, got {value:g}",
+                             position=start)
         return value
 
     def number(self) -> float:

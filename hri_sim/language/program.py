@@ -68,11 +68,17 @@ class Parameter:
     verbs: tuple[str, ...]
     description: str
 
+    @property
+    def spoken_range(self) -> str:
+        """The allowed range of the spoken number, with its unit: ``"[0, 2] m/s"``, ``"[0.1, 5]"``
+        for a plain factor (whose unit ``"1"`` is not written)."""
+        unit = "" if self.spoken_unit == "1" else f" {self.spoken_unit}"
+        return f"[{self.minimum:g}, {self.maximum:g}]{unit}"
+
     def check(self, spoken: float) -> float:
         """Value in SI of the spoken number ``spoken``; ValueError naming the range if outside it."""
         if not self.minimum <= spoken <= self.maximum:
-            raise ValueError(f"{self.name} must be in [{self.minimum:g}, {self.maximum:g}] "
-                             f"{self.spoken_unit}, got {spoken:g}")
+            raise ValueError(f"{self.name} must be in {self.spoken_range}, got {spoken:g}")
         return spoken * self.to_si
 
     def clip(self, value: float) -> float:

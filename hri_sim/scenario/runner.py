@@ -74,7 +74,9 @@ class TokenRecord:
     """A value perception accepted, and what became of it.
 
     ``token`` is the token's name, or ``None`` if the value maps to no token; ``used`` says whether
-    it went to the language stage (``False``: no token, or not the attended card).
+    it went to the language stage (``False``: no token, or not the attended card). ``note`` says
+    why a token was not used, or why the language ignored one that was (a ``go`` outside a
+    sentence); it is empty otherwise.
     """
 
     t: float
@@ -259,14 +261,16 @@ def run_episode(scenario: Scenario, *, seed: int | None = None, out_dir: str | P
                 if not used and (adopted := attention.start_on(frame.tracks, acc.track_id, tok, t,
                                                                in_sentence=interp.in_sentence, yaw=yaw)) is not None:
                     target, attended_id, used = adopted, acc.track_id, True
-                note = "" if used else ("no token has this value" if tok is None
-                                        else "not the card the robot attends to")
+                events = interp.feed(tok, t) if used else []
+                ignored = next((ev.reason for ev in events if isinstance(ev, TokenIgnored)), None)
+                note = (("no token has this value" if tok is None else "not the card the robot attends to")
+                        if not used else f"ignored by the language: {ignored}" if ignored else "")
                 log.tokens.append(TokenRecord(t=t, value=acc.value, token=tok.name if tok else None,
                                               track_id=acc.track_id, range_m=acc.range_m,
                                               bearing_rad=acc.bearing_rad, used=used, note=note))
                 if used:
                     ctl.acknowledge(t)
-                    handle(interp.feed(tok, t))
+                    handle(events)
                     log.last_reading = (image, tuple(dets), t)
             handle(interp.poll(t))
 

@@ -175,6 +175,11 @@ class _Lines:
                     return no
         if key is not None and "." in key:  # dotted key inside a table, e.g. parameters.velocity
             return self.find(table, key.split(".", 1)[0], instance)
+        if header is None and table and table not in _ARRAY_TABLES:
+            # A table written as a key of its parent: ``loops = { ... }`` under [controller], or
+            # ``world = 5`` at the top of the file (whose keys come before any header: instance 0).
+            parent, _, last = table.rpartition(".")
+            return self.find(parent, last, 1 if parent else 0)
         return header
 
 
@@ -285,7 +290,7 @@ def _check_label(src: _Source, label, i: int) -> str:
                         f"[{SCALE_RANGE[0]:g}, {SCALE_RANGE[1]:g}], as the language scales")
     if head != "scale" and not param.minimum <= number <= param.maximum:
         raise src.error("expect", "commands", f"item {i} {label!r}: {param.name} must be in "
-                        f"[{param.minimum:g}, {param.maximum:g}] {param.spoken_unit} (the diver's units)")
+                        f"{param.spoken_range} (the diver's units)")
     return f"{head} {words[1]} {number:g}"
 
 
@@ -342,6 +347,12 @@ def _expectation(src: _Source, d, *, seabed_depth: float) -> Expectation:
                 raise src.error("expect", f"parameters.{name}",
                                 f"unknown parameter; valid: {', '.join(settable)}")
             _num(src, "expect", f"parameters.{name}", value)
+            param = PARAMETERS[name]
+            if not param.minimum <= value <= param.maximum:
+                # A final value is set or scaled within the range (and clipped to it): one outside
+                # it can never be met.
+                raise src.error("expect", f"parameters.{name}", f"{value!r} is outside {name}'s range "
+                                f"{param.spoken_range} (the diver's units): no episode can end with it")
         kw["parameters"] = {k: float(v) for k, v in p.items()}
     if "all_done" in d:
         if not isinstance(d["all_done"], bool):
@@ -433,6 +444,20 @@ def _check_overlap(src: _Source, cards: list[dict], origin: list[tuple[str, int]
                             f"[{a0:g}, {a1:g}) s; the diver holds one card at a time", instance=ib)
 
 
+def _check_within(src: _Source, cards: list[dict], origin: list[tuple[str, int]], duration: float) -> None:
+    """A card that the diver would begin to show only at or after the episode's end is never
+    seen: name the first such card, with its line (a show the end cuts short is allowed)."""
+    for k, c in enumerate(cards):
+        t = c.get("t_start")
+        if isinstance(t, (int, float)) and not isinstance(t, bool) and t >= duration:
+            table, inst = origin[k]
+            what = "card" if table == "diver.cards" else \
+                f"card #{sum(1 for o in origin[:k + 1] if o == (table, inst))} ({c.get('token')})"
+            raise src.error(table, "t_start", f"{what} would be shown from {t:g} s, at or after the episode's "
+                            f"end ([scenario] duration = {duration:g} s): the robot would never see it",
+                            instance=inst)
+
+
 _CARD_ERROR = re.compile(r"^\[\[diver\.cards\]\] #(\d+):? ?")
 _ARRAY_ERROR = re.compile(r"^\[\[([\w.]+)\]\] #(\d+):? ?")
 _TABLE_ERROR = re.compile(r"^\[([\w.]+)\]:? ?")
@@ -480,7 +505,7 @@ def _strip_source(exc: Exception) -> str:
     return msg[2:] if msg.startswith(": ") else msg
 
 
-def _world(src: _Source, data: dict) -> WorldConfig:
+def _world(src: _Source, data: dict, duration: float) -> WorldConfig:
     diver = data.get("diver", {})
     if not isinstance(diver, dict):
         raise src.error("diver", None, f"must be a table, got {diver!r}")
@@ -488,6 +513,7 @@ def _world(src: _Source, data: dict) -> WorldConfig:
     # ([[diver.sentence]]) must be named among the keys it could have meant.
     _keys(src, "diver", diver, DIVER_KEYS)
     cards, origin = _cards(src, diver)
+    _check_within(src, cards, origin, duration)
     d = {k: data[k] for k in ("world", "robot") if k in data}
     if isinstance(d.get("world"), dict) and "markers" in d["world"]:
         d["world"] = {**d["world"], "markers": _markers(src, d["world"])}
@@ -535,7 +561,7 @@ def parse_scenario(text: str, *, path: str = "<scenario>") -> Scenario:
         raise src.error("scenario", "seed", f"must be an integer >= 0, got {seed!r}")
     rate = _num(src, "scenario", "frame_rate", sc.get("frame_rate", 10.0), lo=1.0, hi=60.0)
     timeout = _num(src, "scenario", "sentence_timeout", sc.get("sentence_timeout", 20.0), positive=True)
-    world = _world(src, data)
+    world = _world(src, data, duration)
     steps = (1.0 / rate) / world.timestep
     if abs(steps - round(steps)) > 1e-6:
         raise src.error("scenario", "frame_rate", f"its period 1/{rate:g} s must be a whole number of physics "

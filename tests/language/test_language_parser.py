@@ -72,6 +72,8 @@ def test_every_imperative_is_a_sentence():
     ("start set velocity 2 point 5 go", r"velocity must be in \[0, 2\] m/s, got 2.5"),
     ("start set heading 3 6 1 go", "heading must be in"),
     ("start goto depth 4 1 go", "depth must be in"),
+    # A plain factor's unit ("1") is not written after its range.
+    ("start set gains 0 go", r"gains must be in \[0.1, 5\], got 0$"),
     ("start set velocity point 5 go", "expected a digit"),
     ("start set velocity 0 point go", "expected a digit"),
     ("start increase gains 1 0 go", "expected 'percent'"),

@@ -26,3 +26,10 @@ def test_scenario_meets_its_expected_outcome(path, tmp_path):
     accepted = [c for e in result.report["events"] if e["type"] == "accepted" for c in e["commands"]]
     executed = [e["command"] for e in result.report["executed"]]
     assert executed == accepted[:len(executed)]
+    # A token the language ignored ('go' after a rejected sentence) says so in its own record.
+    events = result.report["events"]
+    ignored = [(e["t"], e["token"], f"ignored by the language: {e['reason']}") for e in events if e["type"] == "ignored"]
+    noted = [(k["t"], k["token"], k["note"]) for k in result.report["tokens"]
+             if k.get("note", "").startswith("ignored")]
+    assert noted == ignored
+    assert all(k["used"] for k in result.report["tokens"] if k.get("note", "").startswith("ignored"))

@@ -147,6 +147,12 @@ def test_marker_errors_are_located_in_their_entry(old, new, needle, message):
     ("depth = [50, 60]", "depth", "[expect] depth: [50.0, 60.0] lies below the seabed, [world] seabed_depth = 10 m"),
     ("min_range = 1.0\nrange = [0.2, 0.5]", "range = [", "[expect] range: [0.2, 0.5] ends below min_range = 1 m"),
     ("depth = [-5, -4]", "depth", "[expect] depth: must be [low, high] with 0 <= low <= high"),
+    # A final value outside the parameter's range: set and scaled values stay within it.
+    ("parameters = { velocity = 9.0 }", "parameters", "[expect] parameters.velocity: 9.0 is outside velocity's "
+     "range [0, 2] m/s (the diver's units): no episode can end with it"),
+    ("parameters = { heading = 400 }", "parameters", "[expect] parameters.heading: 400 is outside heading's "
+     "range [0, 360] deg"),
+    ("parameters = { gains = 0 }", "parameters", "[expect] parameters.gains: 0 is outside gains's range [0.1, 5] ("),
 ])
 def test_expect_errors(expect, needle, message):
     text = BASE + "\n[expect]\n" + expect + "\n"
@@ -185,6 +191,33 @@ def test_controller_errors_are_located():
     text = BASE + "\n[controller]\nstation_distance = 1.0\nsafety_distance = 1.2\n"
     msg = error(text)
     assert msg.startswith(f"envs/x.toml:{line_of(text, 'safety_distance')}: [controller] safety_distance must be <")
+
+
+@pytest.mark.parametrize("text, needle, message", [
+    # An inline table under its parent, and a table given as a plain value at the top of the file.
+    ("[scenario]\nduration = 1.0\n[controller]\nloops = 3\n", "loops", "[controller.loops] must be a table, got 3"),
+    ('[scenario]\nduration = 1.0\n[controller]\nloops = { yaw_kp = "a" }\n', "loops",
+     "[controller.loops] yaw_kp must be a finite number >= 0, got 'a'"),
+    ("world = 5\n[scenario]\nduration = 1.0\n", "world", "[world] must be a table, got 5"),
+    ('scenario = "x"\n', "scenario", "[scenario]: must be a table, got 'x'"),
+])
+def test_a_table_written_as_a_value_is_located_on_its_line(text, needle, message):
+    msg = error(text)
+    assert msg.startswith(f"envs/x.toml:{line_of(text, needle)}: {message}"), msg
+
+
+def test_a_card_shown_only_after_the_episode_ends_is_refused():
+    text = "[scenario]\nduration = 5.0\n[[diver.cards]]\nvalue = 8\nt_start = 7.0\nt_end = 8.0\n"
+    assert error(text).startswith("envs/x.toml:5: [[diver.cards]] #1 t_start: card would be shown from 7 s, at or "
+                                  "after the episode's end ([scenario] duration = 5 s): the robot would never see it")
+    # A sentence's third card begins at 1 + 2 * 2.7 = 6.4 s.
+    text = '[scenario]\nduration = 5.0\n[[diver.sentences]]\ntokens = ["start", "forward", "velocity", "go"]\n' \
+           "t_start = 1.0\n"
+    assert error(text).startswith("envs/x.toml:5: [[diver.sentences]] #1 t_start: card #3 (velocity) would be "
+                                  "shown from 6.4 s")
+    # A show that the end cuts short is allowed: the robot sees its beginning.
+    sc = parse_scenario("[scenario]\nduration = 5.0\n[[diver.cards]]\nvalue = 8\nt_start = 4.0\nt_end = 8.0\n")
+    assert sc.world.cards[0].t_end == 8.0
 
 
 def test_missing_file():
