@@ -145,12 +145,13 @@ def _env_table(n: int, seed: int, cpu) -> str:
 def _renderer_name() -> str:
     """The OpenGL renderer string (``llvmpipe`` means software rasterisation on the CPU)."""
     try:
-        from hri_sim.world import gl  # noqa: F401, PLC0415  (backend chosen before mujoco loads)
+        from hri_sim.world import gl  # noqa: PLC0415  (backend chosen before mujoco loads)
 
         import mujoco  # noqa: PLC0415
         from OpenGL import GL  # noqa: PLC0415
 
         ctx = mujoco.GLContext(32, 32)
+        gl.note_context()
         ctx.make_current()
         name = GL.glGetString(GL.GL_RENDERER)
         ctx.free()

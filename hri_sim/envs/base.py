@@ -147,7 +147,7 @@ class UnderwaterEnv(gym.Env):
             raise ValueError(f"options: this environment takes no reset options (its arguments set the "
                              f"episodes), got {', '.join(map(repr, options))}")
         from hri_sim.envs.sensing import RobotSenses  # noqa: PLC0415
-        from hri_sim.envs.vector import check_not_forked_after_render, note_render  # noqa: PLC0415
+        from hri_sim.envs.vector import check_not_forked_after_render  # noqa: PLC0415
         from hri_sim.world import UnderwaterWorld  # noqa: PLC0415  (MuJoCo loads on first reset)
 
         check_not_forked_after_render()
@@ -174,7 +174,6 @@ class UnderwaterEnv(gym.Env):
         self.senses = RobotSenses(self.world, detector=self._detector)
         self._frame = self.senses.sense()
         self._terminated = False
-        note_render()
         self._after_reset(self._frame)
         # The same keys as a step's info (a vector env's info then needs no masks for them).
         return self._observation(self._frame), {**self._info(self._frame), **self._start_info(self._frame)}

@@ -3,8 +3,10 @@
 An OpenGL context cannot be inherited: a process forked after it rendered (Mesa's EGL holds
 threads and locks that do not survive ``fork``) hangs when it makes its own context. The
 environments create nothing of MuJoCo or OpenGL before their first ``reset``, so forked workers
-are safe as long as the parent has not rendered; :func:`check_not_forked_after_render` turns the
-unsafe case into a clear error instead of a hang. The ids' ``vector_entry_point`` builds an
+are safe as long as the parent has not rendered; every context hri_sim makes is recorded
+(:func:`hri_sim.world.gl.note_context`: an env's reset, a world's first render through its own
+API, the bench), and :func:`check_not_forked_after_render` turns the unsafe case into a clear
+error instead of a hang. The ids' ``vector_entry_point`` builds an
 :class:`gymnasium.vector.AsyncVectorEnv` whose workers are spawned, so ``gym.make_vec(id,
 num_envs=4)`` is safe whatever the parent did; with ``vectorization_mode="async"`` pass
 ``vector_kwargs={"context": "spawn"}``.
@@ -13,18 +15,16 @@ from __future__ import annotations
 
 import os
 
+from hri_sim.world import gl  # no MuJoCo: the record of the OpenGL contexts made
+
 __all__ = ["make_async_spawn", "make_tag_approach_vec", "make_diver_command_vec", "note_render",
            "check_not_forked_after_render"]
 
-# Process id of the process in which an hri_sim environment first rendered (None: none yet).
-_RENDERED_IN: int | None = None
-
 
 def note_render() -> None:
-    """Record that this process has an OpenGL context (called by the envs after their first frame)."""
-    global _RENDERED_IN
-    if _RENDERED_IN is None:
-        _RENDERED_IN = os.getpid()
+    """Record that this process has an OpenGL context (the world's renderer does so when it is
+    made: :func:`hri_sim.world.gl.note_context`)."""
+    gl.note_context()
 
 
 def check_not_forked_after_render() -> None:
@@ -35,9 +35,10 @@ def check_not_forked_after_render() -> None:
     RuntimeError
         Naming the fix: start workers with ``spawn`` (``vector_kwargs={"context": "spawn"}``).
     """
-    if _RENDERED_IN is not None and _RENDERED_IN != os.getpid():
+    parent = gl.context_made_in()
+    if parent is not None and parent != os.getpid():
         raise RuntimeError(
-            f"this process (pid {os.getpid()}) was forked from pid {_RENDERED_IN} after that process had "
+            f"this process (pid {os.getpid()}) was forked from pid {parent} after that process had "
             "rendered with OpenGL, and a new OpenGL context would hang here; start vector env workers "
             "with spawn: gym.make_vec(id, num_envs=N) (spawns by default) or "
             "gym.make_vec(id, num_envs=N, vectorization_mode='async', vector_kwargs={'context': 'spawn'})")

@@ -93,6 +93,7 @@ class OffscreenCamera(mujoco.Renderer):
             raise
         except Exception as exc:  # the GL backends raise ImportError, OSError, FatalError, …
             raise gl.gl_error(exc) from None
+        gl.note_context()  # a process forked from this one can no longer make its own (hri_sim.envs.vector)
         for attr in ("_rect", "_mjr_context", "_gl_context", "_scene"):
             if not hasattr(self, attr):  # mujoco.Renderer's internals this class relies on
                 raise RuntimeError(f"mujoco {mujoco.__version__}: mujoco.Renderer has no {attr}; "

@@ -13,8 +13,8 @@ import ctypes.util
 import os
 import sys
 
-__all__ = ["GL_BACKENDS", "OS_PACKAGES", "OffscreenGLError", "configure_gl", "gl_backend", "gl_error",
-           "import_mujoco"]
+__all__ = ["GL_BACKENDS", "OS_PACKAGES", "OffscreenGLError", "configure_gl", "context_made_in", "gl_backend",
+           "gl_error", "import_mujoco", "note_context"]
 
 #: Backends hri_sim documents for headless rendering (MuJoCo also accepts glfw/glx with a display).
 GL_BACKENDS = ("egl", "osmesa")
@@ -26,8 +26,32 @@ OS_PACKAGES = {
 }
 
 
+# Process id of the process in which hri_sim first made an OpenGL context (None: none yet). A
+# process forked after that inherits the value with another pid of its own.
+_CONTEXT_IN: int | None = None
+
+
 class OffscreenGLError(RuntimeError):
     """No offscreen OpenGL context can be made; the message names the OS packages to install."""
+
+
+def note_context() -> None:
+    """Record that this process has made an OpenGL context (called wherever hri_sim makes one:
+    the world's renderer, the bench's probe).
+
+    A process forked after this hangs when it makes a context of its own (Mesa's EGL holds threads
+    and locks that do not survive ``fork``); :func:`context_made_in` lets it find out first.
+    """
+    global _CONTEXT_IN
+    if _CONTEXT_IN is None:
+        _CONTEXT_IN = os.getpid()
+
+
+def context_made_in() -> int | None:
+    """The pid of the process that first made an OpenGL context here or in a process this one was
+    forked from (None: none has); a pid other than :func:`os.getpid` means this process was forked
+    after its parent had a context."""
+    return _CONTEXT_IN
 
 
 def _default_backend() -> str:

@@ -1,6 +1,7 @@
 """Vector envs, video recording, policy files, a short training run and the shipped policy."""
 import json
 import os
+import signal
 import subprocess
 import sys
 
@@ -43,9 +44,40 @@ def test_vector_entry_point_spawns_and_forked_workers_of_a_rendering_parent_are_
     assert gym.spec(ID).vector_entry_point == "hri_sim.envs.vector:make_tag_approach_vec"
     with pytest.raises(ValueError, match="num_envs"):
         vector.make_async_spawn(ID, num_envs=0)
-    monkeypatch.setattr(vector, "_RENDERED_IN", os.getpid() + 1)
+    from hri_sim.world import gl
+
+    monkeypatch.setattr(gl, "_CONTEXT_IN", os.getpid() + 1)
     with pytest.raises(RuntimeError, match="spawn"):
         vector.check_not_forked_after_render()
+
+
+def test_forked_workers_of_a_parent_that_rendered_through_the_world_are_refused_not_hung():
+    """The parent rendered with a world of its own, never with an env: its renderer's context is
+    recorded all the same, and the forked workers' reset raises instead of hanging in EGL (a
+    subprocess with a timeout, so a hang fails this test instead of stalling the suite)."""
+    code = ("import gymnasium as gym, hri_sim\n"
+            "from hri_sim.world import UnderwaterWorld, WorldConfig\n"
+            "w = UnderwaterWorld(WorldConfig(camera_width=64, camera_height=48)); w.render('robot')\n"
+            "v = gym.make_vec('hri_sim/TagApproach-v0', num_envs=2, vectorization_mode='async',\n"
+            "                 vector_kwargs={'context': 'fork'}, camera_size=(96, 96))\n"
+            "try:\n"
+            "    v.reset(seed=0)\n"
+            "except RuntimeError as exc:\n"
+            "    print('refused:', exc)\n"
+            "v.close(terminate=True)\n")
+    # In a session of its own, so that a hang ends with its forked workers too.
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True,
+                            env=dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl")))
+    try:
+        stdout, stderr = proc.communicate(timeout=90)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail("the forked workers hung making their OpenGL context")
+    assert proc.returncode == 0, stderr[-2000:]
+    assert "refused: this process (pid " in stdout and "after that process had rendered" in stdout
+    assert "vector_kwargs={'context': 'spawn'}" in stdout
 
 
 def test_record_video_writes_an_episode(tmp_path):
