@@ -123,14 +123,17 @@ def shipped_file(path: Path, folder: str, root: Path, suffixes: tuple[str, ...] 
     """The shipped file a relative ``path`` names in ``root`` (the installed copy of the
     repository's ``folder``), from any working directory: ``path`` below ``root``, without its
     leading ``folder/`` as the repository spells it, and with each of ``suffixes`` appended in
-    turn; None for an absolute path or where no such file is shipped."""
+    turn; None for an absolute path, one whose ``..`` lead out of ``root`` (``../README.md`` names
+    no shipped file) or where no such file is shipped."""
     if path.is_absolute():
         return None
     parts = path.parts
     rest = Path(*parts[1:]) if len(parts) > 1 and parts[0] == folder else path
+    inside = os.path.normpath(root)
     for suffix in suffixes:
-        candidate = root / f"{rest}{suffix}"
-        if candidate.is_file():
+        # Judged on the spelling, as a user reads it: a shipped file's own links are not followed.
+        candidate = Path(os.path.normpath(root / f"{rest}{suffix}"))
+        if os.path.commonpath([inside, candidate]) == inside and candidate.is_file():
             return candidate
     return None
 

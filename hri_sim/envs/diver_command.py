@@ -112,7 +112,7 @@ class DiverCommandEnv(UnderwaterEnv):
 
     | Argument | Default | Meaning |
     |----------|---------|---------|
-    | scenario | "imperative_close" | scenario file (path or name in ``envs/``); needs ``[expect] commands`` |
+    | scenario | "imperative_close" | scenario file (a path, or a shipped scenario's name in ``envs/``); needs ``[expect] commands``; a Path is recorded in the spec as its string |
     | obs_mode | "features" | "features", "image" or "both" |
     | render_mode | None | "rgb_array": chase view beside robot view, 2x enlarged |
     | camera_size | None | robot camera (width, height), px; None: the scenario's |
@@ -120,11 +120,28 @@ class DiverCommandEnv(UnderwaterEnv):
     | command_reward, wrong_penalty | 5.0, 5.0 | |
     | tracking_weight, ctrl_cost_weight | 0.05, 0.01 | |
     | collision_penalty | 10.0 | |
-    | diver_clearance, card_clearance | 0.7, 0.45 | m |
+    | diver_clearance, card_clearance | 0.7, 0.45 | m, each below the robot's start distance to the diver's torso, or to the card, less √2 · start_noise |
 
     ## Version History
     - v0: initial version.
     """
+
+    # gymnasium.make records the arguments as they were given: a Path scenario is kept as its
+    # string, so that the spec serialises (EnvSpec.to_json) and makes the same env again.
+    _spec = None
+
+    @property
+    def spec(self):
+        """The :class:`gymnasium.envs.registration.EnvSpec` this env was made from (None if
+        constructed directly), its ``scenario`` argument a string."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, spec) -> None:
+        scenario = None if spec is None else spec.kwargs.get("scenario")
+        if isinstance(scenario, os.PathLike):
+            spec = dataclasses.replace(spec, kwargs={**spec.kwargs, "scenario": os.fspath(scenario)})
+        self._spec = spec
 
     def __init__(self, *, scenario: str | Path = DEFAULT_SCENARIO, obs_mode: str = "features",
                  render_mode: str | None = None, camera_size: tuple[int, int] | None = None,
@@ -132,12 +149,18 @@ class DiverCommandEnv(UnderwaterEnv):
                  tracking_weight: float = 0.05, ctrl_cost_weight: float = 0.01,
                  collision_penalty: float = 10.0, diver_clearance: float = 0.7,
                  card_clearance: float = 0.45) -> None:
-        from hri_sim.scenario.spec import load_scenario  # noqa: PLC0415  (pure TOML, no MuJoCo)
+        from hri_sim.scenario.spec import load_scenario, shipped_scenarios  # noqa: PLC0415  (pure TOML, no MuJoCo)
 
         if not isinstance(scenario, (str, os.PathLike)):
             raise ValueError(f"scenario must be a scenario file's path or a shipped scenario's name (str or "
                              f"Path), got {scenario!r}")
-        self.scenario = load_scenario(scenario_path(scenario))
+        try:
+            path = scenario_path(scenario)
+        except IsADirectoryError:
+            raise ValueError(f"scenario must be a scenario .toml file's path or a shipped scenario's name (one "
+                             f"of: {', '.join(shipped_scenarios())}), got {os.fspath(scenario)!r}, a directory"
+                             ) from None
+        self.scenario = load_scenario(path)
         sc = self.scenario
         if sc.expect is None or not sc.expect.commands:
             raise ValueError(f"{sc.path}: DiverCommand needs the expected commands ([expect] commands = [...])")
@@ -164,8 +187,22 @@ class DiverCommandEnv(UnderwaterEnv):
             ("command_reward", command_reward), ("wrong_penalty", wrong_penalty),
             ("tracking_weight", tracking_weight), ("ctrl_cost_weight", ctrl_cost_weight),
             ("collision_penalty", collision_penalty))}
-        self.diver_clearance = _check_positive("diver_clearance", diver_clearance, allow_zero=True)
-        self.card_clearance = _check_positive("card_clearance", card_clearance, allow_zero=True)
+        # A clearance the robot's start is already within (start_noise included) ends every
+        # episode at its first step.
+        from hri_sim.world.diver import DiverScript  # no MuJoCo
+
+        start = DiverScript(sc.world).pose(0.0)
+        for name, value, target, what in (("diver_clearance", diver_clearance, start.position, "the diver's torso"),
+                                          ("card_clearance", card_clearance, start.card_position, "the card")):
+            clearance = _check_positive(name, value, allow_zero=True)
+            gap = math.dist(sc.world.robot_pose[:3], target)
+            nearest = gap - math.sqrt(2.0) * self.start_noise
+            if clearance >= nearest:
+                raise ValueError(f"{name} must be a finite number >= 0 and below {math.floor(nearest * 1e3) / 1e3:g} m "
+                                 f"with {sc.path}, whose robot starts {gap:.3g} m from {what}, nearer by up to "
+                                 f"{math.sqrt(2.0) * self.start_noise:.3g} m with start_noise={self.start_noise:g} "
+                                 f"(a start within it collides at the first step), got {value!r}")
+            setattr(self, name, clearance)
 
     # ------------------------------------------------------------------ episode
     def _episode_world(self, rng: np.random.Generator):

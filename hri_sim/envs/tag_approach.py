@@ -8,21 +8,50 @@ without touching the diver. See :class:`TagApproachEnv` for the specification.
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 
 import numpy as np
 
 from hri_sim._checks import is_finite_real
 from hri_sim.envs.base import Score, UnderwaterEnv, _check_between, _check_positive
 from hri_sim.envs.sensing import TAG_FEATURES, SensedFrame
-from hri_sim.world.config import CARD_DIAMETER_RANGE_M, WorldConfig
+from hri_sim.world.config import CARD_DIAMETER_RANGE_M, CardShow, WorldConfig
 
 # The reward's named terms, as a step's info reports them.
 _REWARD_TERMS = ("reward_bits", "reward_approach", "reward_time", "reward_control", "reward_success", "reward_wrong",
                  "reward_collision", "reward_lost")
 # Longest hold of one action, s (the episode is 200 of them).
 _MAX_CONTROL_PERIOD = 2.0
+# The start's draws about the robot's line of sight: the diver's azimuth and the turn of their
+# facing from straight at the robot (both uniform in ± this many degrees), their depth offset (m).
+_AZIMUTH_DEG = 20.0
+_FACING_DEG = 20.0
+_DEPTH_OFFSET = 0.15
 
 __all__ = ["TagApproachEnv"]
+
+
+def _nearest_card_start(distance: float) -> float:
+    """The least distance, m, from the robot's start to the card's centre over every start the
+    episodes draw with the diver's torso ``distance`` m away.
+
+    The card is held at the show's default offset in the diver's frame (ahead, a little right and
+    up); a facing turned from the robot by ``_FACING_DEG`` at most swings its horizontal part
+    ``r`` about the torso, so it comes nearest where it points at the robot the closest it can
+    (``psi`` off the line), at ``sqrt(d² + r² - 2 d r cos psi)``; the depth offset cancels its
+    height where it can.
+    """
+    ox, oy, oz = next(f.default for f in fields(CardShow) if f.name == "offset")
+    r = math.hypot(ox, oy)
+    psi = max(0.0, abs(math.atan2(oy, ox)) - math.radians(_FACING_DEG))
+    dz = max(0.0, abs(oz) - _DEPTH_OFFSET)
+    return math.sqrt(max(distance ** 2 + r ** 2 - 2.0 * distance * r * math.cos(psi), 0.0) + dz ** 2)
+
+
+def _below(bound: float) -> str:
+    """``bound`` rounded down to the millimetre, as the messages give it (a value below what they
+    print is always accepted)."""
+    return f"{math.floor(bound * 1000.0) / 1000.0:g}"
 
 
 def _correct_prefix(bits: str, value: int, n_bits: int) -> tuple[int, int]:
@@ -121,8 +150,8 @@ class TagApproachEnv(UnderwaterEnv):
     | water | "1C" | water preset (Jerlov type) |
     | control_period | 0.1 | seconds of physics per step: whole physics steps of 0.005 s, up to 2 s |
     | distance_range | (2.5, 4.0) | start distance robot-diver, m |
-    | standoff | 0.8 | distance robot-card the approach reward aims at, m |
-    | diver_clearance, card_clearance | 0.7, 0.45 | collision distances, m |
+    | standoff | 0.8 | distance robot-card the approach reward aims at, m; below the card's nearest start (2.034 m with the default distance_range: distance_range[0] less the 0.466 m the card is held ahead) |
+    | diver_clearance, card_clearance | 0.7, 0.45 | collision distances, m; below distance_range[0] and the card's nearest start |
     | bit_reward, success_reward | 1.0, 10.0 | |
     | approach_weight, time_cost, ctrl_cost_weight | 1.0, 0.05, 0.01 | |
     | wrong_penalty, collision_penalty, lost_penalty | 10.0, 10.0, 10.0 | |
@@ -165,9 +194,24 @@ class TagApproachEnv(UnderwaterEnv):
             raise ValueError(f"distance_range must be (min, max) metres with 1.5 <= min <= max <= 9, "
                              f"got {distance_range!r}")
         self.distance_range = (lo, hi)
+        # The distances the task is scored by must lie inside every start: a clearance the start
+        # already crosses ends each episode at its first step, and a standoff beyond the card's
+        # start leaves no approach to reward (its term would be 0 throughout).
+        card_start = _nearest_card_start(lo)
+        where = (f"with distance_range {self.distance_range}, whose nearest start puts the robot {lo:g} m from "
+                 f"the diver's torso and {_below(card_start)} m from the card the diver holds out")
         self.standoff = _check_positive("standoff", standoff)
+        if self.standoff >= card_start:
+            raise ValueError(f"standoff must be a finite number > 0 and below {_below(card_start)} m {where} "
+                             f"(beyond it there is no approach to reward), got {standoff!r}")
         self.diver_clearance = _check_positive("diver_clearance", diver_clearance, allow_zero=True)
+        if self.diver_clearance >= lo:
+            raise ValueError(f"diver_clearance must be a finite number >= 0 and below {_below(lo)} m {where} "
+                             f"(a start within it collides at the first step), got {diver_clearance!r}")
         self.card_clearance = _check_positive("card_clearance", card_clearance, allow_zero=True)
+        if self.card_clearance >= card_start:
+            raise ValueError(f"card_clearance must be a finite number >= 0 and below {_below(card_start)} m {where} "
+                             f"(a start within it collides at the first step), got {card_clearance!r}")
         self.weights = {name: _check_positive(name, v, allow_zero=True) for name, v in (
             ("bit_reward", bit_reward), ("success_reward", success_reward),
             ("approach_weight", approach_weight), ("time_cost", time_cost),
@@ -185,9 +229,9 @@ class TagApproachEnv(UnderwaterEnv):
         self._n_bits = DEFAULT_FAMILY.payload_bits
         self._value = int(rng.integers(2 ** self._n_bits))
         dist = float(rng.uniform(*self.distance_range))
-        azimuth = math.radians(float(rng.uniform(-20.0, 20.0)))
-        dz = float(rng.uniform(-0.15, 0.15))
-        facing = math.degrees(azimuth) + 180.0 + float(rng.uniform(-20.0, 20.0))
+        azimuth = math.radians(float(rng.uniform(-_AZIMUTH_DEG, _AZIMUTH_DEG)))
+        dz = float(rng.uniform(-_DEPTH_OFFSET, _DEPTH_OFFSET))
+        facing = math.degrees(azimuth) + 180.0 + float(rng.uniform(-_FACING_DEG, _FACING_DEG))
         w, h = self.camera_size
         self._robot_z = -3.0
         return WorldConfig(

@@ -23,7 +23,7 @@ from hri_sim.language.program import SCALE_RANGE
 from hri_sim.world.config import WorldConfig
 
 __all__ = ["Scenario", "Expectation", "load_scenario", "parse_scenario", "scenario_path", "scenarios_dir",
-           "SCENARIO_TABLES", "EXPECT_KEYS", "COMMAND_VERBS"]
+           "shipped_scenarios", "SCENARIO_TABLES", "EXPECT_KEYS", "COMMAND_VERBS"]
 
 #: Top-level tables of a scenario file.
 SCENARIO_TABLES = ("scenario", "world", "robot", "diver", "controller", "expect")
@@ -611,7 +611,8 @@ def scenarios_dir() -> Path:
 
 def scenario_path(name: str | Path) -> Path:
     """A scenario file: ``name`` itself where it is a file, else the shipped scenario it names, from
-    any directory (``envs/NAME.toml`` as the repository spells it, ``NAME.toml`` or ``NAME``).
+    any directory (``envs/NAME.toml`` as the repository spells it, ``NAME.toml`` or ``NAME``; a
+    relative path whose ``..`` lead out of the shipped folder is looked up nowhere else).
 
     Raises
     ------
@@ -629,9 +630,14 @@ def scenario_path(name: str | Path) -> Path:
         return p
     if p.is_dir():
         raise IsADirectoryError(f"scenario {str(name)!r} is a directory, expected a scenario .toml file")
-    envs = scenarios_dir()
-    shipped = shipped_file(p, "envs", envs, ("", ".toml"))
+    shipped = shipped_file(p, "envs", scenarios_dir(), ("", ".toml"))
     if shipped is not None:
         return shipped
-    known = sorted(q.stem for q in envs.glob("*.toml")) if envs.is_dir() else []
-    raise FileNotFoundError(f"scenario {str(name)!r} not found (a path, or one of: {', '.join(known)})")
+    raise FileNotFoundError(f"scenario {str(name)!r} not found (a path, or one of: "
+                            f"{', '.join(shipped_scenarios())})")
+
+
+def shipped_scenarios() -> list[str]:
+    """The names of the shipped scenarios (the stems of :func:`scenarios_dir`'s ``.toml`` files), sorted."""
+    envs = scenarios_dir()
+    return sorted(q.stem for q in envs.glob("*.toml")) if envs.is_dir() else []

@@ -106,3 +106,55 @@ def test_reset_reports_the_keys_a_step_reports():
     assert start["is_success"] is False and start["outcome"] is None and start["commands"] == []
     assert all(start[k] == 0.0 for k in start if k.startswith("reward_"))
     env.close()
+
+
+def test_clearances_the_start_is_within_are_refused_with_the_bound():
+    # imperative_close: the robot starts 2 m from the diver's torso and 1.754 m from the card,
+    # and start_noise 0.2 may bring it 0.283 m nearer.
+    with pytest.raises(ValueError, match=r"^card_clearance must be a finite number >= 0 and below 1.47 m with "
+                                         r".*imperative_close.toml, whose robot starts 1.75 m from the card, nearer "
+                                         r"by up to 0.283 m with start_noise=0.2 \(a start within it collides at "
+                                         r"the first step\), got 100$"):
+        DiverCommandEnv(card_clearance=100)
+    with pytest.raises(ValueError, match=r"^diver_clearance must be .* below 1.717 m with .*imperative_close.toml, "
+                                         r"whose robot starts 2 m from the diver's torso, .* got 1.8$"):
+        DiverCommandEnv(diver_clearance=1.8)
+    with pytest.raises(ValueError, match=r"^card_clearance must be a finite number >= 0, got -1$"):
+        DiverCommandEnv(card_clearance=-1)
+    env = DiverCommandEnv(start_noise=0.0, diver_clearance=1.99, card_clearance=1.75)
+    assert (env.diver_clearance, env.card_clearance) == (1.99, 1.75)
+
+
+def test_a_scenario_path_is_looked_up_in_envs_only_while_it_stays_there(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    # A relative path that leads out of envs/ is not looked for there, whatever lies beyond it
+    # (in a checkout, envs/../README.md is the repository's README: read as a scenario before).
+    assert not (tmp_path / ".." / "README.md").exists()
+    with pytest.raises(FileNotFoundError, match=r"^scenario '\.\./README\.md' not found \(a path, or one of: .*"
+                                                r"imperative_close, macro"):
+        DiverCommandEnv(scenario="../README.md")
+    # One that stays inside is the shipped scenario it names.
+    assert DiverCommandEnv(scenario="envs/../envs/macro.toml").scenario.name == DiverCommandEnv(
+        scenario="macro").scenario.name
+    (tmp_path / "folder").mkdir()
+    for folder in ("folder", tmp_path / "folder"):
+        with pytest.raises(ValueError, match=r"^scenario must be a scenario \.toml file's path or a shipped "
+                                             r"scenario's name \(one of: .*imperative_close.*\), got '.*folder', "
+                                             r"a directory$"):
+            DiverCommandEnv(scenario=folder)
+
+
+def test_a_path_scenario_is_kept_in_the_spec_as_its_string(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from gymnasium.envs.registration import EnvSpec
+
+    from hri_sim.envs.diver_command import scenarios_dir
+
+    monkeypatch.chdir(scenarios_dir())
+    env = gym.make(ID, scenario=Path("macro.toml"))
+    assert env.spec.kwargs["scenario"] == "macro.toml" and env.unwrapped.spec.kwargs["scenario"] == "macro.toml"
+    again = gym.make(EnvSpec.from_json(env.spec.to_json()))  # used to fail: PosixPath not JSON serializable
+    assert again.unwrapped.scenario.path == env.unwrapped.scenario.path
+    assert DiverCommandEnv(scenario=Path("macro.toml")).spec is None  # made directly: no spec
+

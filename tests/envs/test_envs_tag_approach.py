@@ -111,6 +111,18 @@ def test_a_collision_terminates_with_its_penalty():
     # One action is held for whole physics steps: refused when made, not at the first step.
     ({"control_period": 0.1234}, r"control_period must be a whole number of physics steps of 0.005 s, from 0.005 to 2 s"),
     ({"control_period": 1000.0}, "control_period"),
+    # Distances no start leaves room for: a clearance the start is within collides at the first
+    # step of every episode, a standoff beyond the card's start leaves no approach to reward.
+    ({"card_clearance": 50}, (r"^card_clearance must be a finite number >= 0 and below 2.034 m with distance_range "
+                              r"\(2.5, 4.0\), whose nearest start puts the robot 2.5 m from the diver's torso and "
+                              r"2.034 m from the card the diver holds out \(a start within it collides at the first "
+                              r"step\), got 50$")),
+    ({"standoff": 100}, (r"^standoff must be a finite number > 0 and below 2.034 m with distance_range \(2.5, 4.0\), "
+                         r".*\(beyond it there is no approach to reward\), got 100$")),
+    ({"diver_clearance": 2.5}, (r"^diver_clearance must be a finite number >= 0 and below 2.5 m with distance_range "
+                                r"\(2.5, 4.0\), .* got 2.5$")),
+    ({"card_clearance": 5.6, "distance_range": (6.0, 6.0)}, (r"^card_clearance must be .* below 5.534 m with "
+                                                               r"distance_range \(6.0, 6.0\)")),
 ])
 def test_bad_arguments_name_the_parameter(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -144,10 +156,27 @@ def test_bad_actions_are_refused_and_step_before_reset_says_so():
     env.close()
 
 
+def test_the_distances_refused_are_those_no_start_leaves_room_for():
+    """The bound is the nearest start itself: no drawn start comes nearer the card, one comes
+    within a millimetre of it, and a clearance just below it is taken."""
+    from hri_sim.envs.tag_approach import _nearest_card_start
+    from hri_sim.world.diver import DiverScript
+
+    env = TagApproachEnv(distance_range=(2.5, 2.5), card_clearance=2.03, standoff=2.03, diver_clearance=2.49)
+    rng = np.random.default_rng(0)
+    nearest = min(float(np.linalg.norm(DiverScript(cfg).pose(0.0).card_position - np.array(cfg.robot_pose[:3])))
+                  for cfg in (env._episode_world(rng) for _ in range(3000)))
+    bound = _nearest_card_start(2.5)
+    assert bound - 1e-9 <= nearest < bound + 1e-3
+    assert TagApproachEnv(distance_range=(6.0, 6.0), card_clearance=5.5, standoff=5.5).card_clearance == 5.5
+
+
 def test_a_collision_decides_the_outcome_as_it_decides_is_success():
-    # A clearance larger than the start distance: the first step collides; from 1.5 m the card
-    # is also read in full at once, and the outcome was "success" beside is_success False.
-    env = TagApproachEnv(diver_clearance=5.0, distance_range=(1.5, 1.6))
+    # A clearance larger than the start distance (set past the constructor, which refuses it):
+    # the first step collides; from 1.5 m the card is also read in full at once, and the outcome
+    # was "success" beside is_success False.
+    env = TagApproachEnv(distance_range=(1.5, 1.6))
+    env.diver_clearance = 5.0
     env.reset(seed=1)
     _, _, term, _, info = env.step(np.zeros(4, np.float32))
     assert info["reward_success"] > 0 and info["reward_collision"] < 0  # both on this step

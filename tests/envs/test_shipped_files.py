@@ -23,6 +23,12 @@ def test_names_resolve_from_any_working_directory(tmp_path, monkeypatch):
     assert load_policy("tag_approach_cem.json").name == "linear"  # found among the shipped policies
     with pytest.raises(FileNotFoundError, match="not found"):
         scenario_path("no_such_scenario")
+    # Only paths that stay inside the shipped folders are looked up there.
+    assert scenario_path("envs/../envs/macro.toml") == scenarios_dir() / "macro.toml"
+    with pytest.raises(FileNotFoundError, match=r"^scenario '\.\./README\.md' not found"):
+        scenario_path("../README.md")
+    with pytest.raises(FileNotFoundError, match=r"^policy file not found: \.\./README\.md"):
+        load_policy("../README.md")
     # A path that exists is taken as it is, before any shipped file of that name.
     own = tmp_path / "macro.toml"
     own.write_text((scenarios_dir() / "macro.toml").read_text())
