@@ -15,12 +15,13 @@ from __future__ import annotations
 
 __all__ = ["ENV_IDS", "register_envs", "TagApproachEnv", "DiverCommandEnv"]
 
-#: Registered ids: entry point, vector entry point (spawned workers) and step limit.
+#: Registered ids: entry point, vector entry point (spawned workers) and step limit (None:
+#: DiverCommand truncates its episodes itself where its scenario ends, whatever its length).
 ENV_IDS = {
     "hri_sim/TagApproach-v0": ("hri_sim.envs.tag_approach:TagApproachEnv",
                                "hri_sim.envs.vector:make_tag_approach_vec", 200),
     "hri_sim/DiverCommand-v0": ("hri_sim.envs.diver_command:DiverCommandEnv",
-                                "hri_sim.envs.vector:make_diver_command_vec", 240),
+                                "hri_sim.envs.vector:make_diver_command_vec", None),
 }
 
 

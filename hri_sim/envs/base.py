@@ -138,6 +138,11 @@ class UnderwaterEnv(gym.Env):
         """The feature vector of the observation (default: the senses' features)."""
         return frame.features
 
+    def _truncated(self) -> bool:
+        """Whether the episode is cut off after this step by a limit of the task itself (default:
+        never; the registration's ``max_episode_steps`` is the limit)."""
+        return False
+
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -220,7 +225,7 @@ class UnderwaterEnv(gym.Env):
         info.update(score.terms)
         info.update(score.info)
         self._terminated = bool(score.terminated)
-        return self._observation(self._frame), reward, self._terminated, False, info
+        return self._observation(self._frame), reward, self._terminated, self._truncated(), info
 
     def render(self):
         if self.render_mode is None:

@@ -104,8 +104,10 @@ class DiverCommandEnv(UnderwaterEnv):
 
     ## Episode End
     Terminated when every expected command has been judged and the controller is idle, or on a
-    collision. Truncated by ``max_episode_steps`` (240 = the 24 s of the default scenario at
-    10 Hz; pass ``max_episode_steps`` to ``gymnasium.make`` for another scenario).
+    collision. Truncated where the scenario ends, after ``round(duration * frame_rate)`` steps
+    (:attr:`scenario_steps`: 240 for the 24 s of the default scenario at 10 Hz, 440 for
+    ``macro``), as the scenario runner plays it; the registration sets no step limit of its own,
+    and a ``max_episode_steps`` given to ``gymnasium.make`` cuts episodes shorter.
     ``info["is_success"]``: every expected command was judged correct.
 
     ## Arguments
@@ -203,6 +205,10 @@ class DiverCommandEnv(UnderwaterEnv):
                                  f"{math.sqrt(2.0) * self.start_noise:.3g} m with start_noise={self.start_noise:g} "
                                  f"(a start within it collides at the first step), got {value!r}")
             setattr(self, name, clearance)
+        # The scenario's own length, as the scenario runner plays it: the episode is truncated
+        # there (the diver's script is over), not by a registered step limit.
+        self.scenario_steps = round(sc.duration / sc.dt)
+        self._steps = 0
 
     # ------------------------------------------------------------------ episode
     def _episode_world(self, rng: np.random.Generator):
@@ -231,6 +237,7 @@ class DiverCommandEnv(UnderwaterEnv):
         self._pictures = 0
         self._positions: list[tuple[float, np.ndarray]] = []
         self._light = False
+        self._steps = 0
         self._update_language_and_controller(frame)
 
     def _update_language_and_controller(self, frame: SensedFrame) -> None:
@@ -302,7 +309,11 @@ class DiverCommandEnv(UnderwaterEnv):
                 "tokens": list(self._tokens), "pictures": self._pictures,
                 "distance_to_diver": d_diver, "distance_to_card": d_card}
 
+    def _truncated(self) -> bool:
+        return self._steps >= self.scenario_steps
+
     def _score(self, frame: SensedFrame, action: np.ndarray) -> Score:
+        self._steps += 1
         w = self.weights
         prev = self._setpoint
         self._update_language_and_controller(frame)

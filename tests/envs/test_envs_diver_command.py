@@ -158,3 +158,24 @@ def test_a_path_scenario_is_kept_in_the_spec_as_its_string(tmp_path, monkeypatch
     assert again.unwrapped.scenario.path == env.unwrapped.scenario.path
     assert DiverCommandEnv(scenario=Path("macro.toml")).spec is None  # made directly: no spec
 
+
+def test_an_episode_is_truncated_where_its_scenario_ends():
+    """The registration sets no step limit: each scenario's episodes last its own duration (macro's
+    44 s were cut at the 24 s of the default scenario's 240 steps)."""
+    assert gym.spec(ID).max_episode_steps is None
+    default, macro = gym.make(ID, camera_size=(96, 72)), gym.make(ID, scenario="macro", camera_size=(96, 72))
+    assert default.spec.max_episode_steps is None and macro.spec.max_episode_steps is None
+    assert not any(isinstance(e, gym.wrappers.TimeLimit) for e in (default, macro))
+    assert (default.unwrapped.scenario_steps, macro.unwrapped.scenario_steps) == (240, 440)
+    # Truncation comes from the env itself after scenario_steps steps (3 here, to be quick).
+    env = default.unwrapped
+    env.scenario_steps = 3
+    env.reset(seed=0)
+    flags = [env.step(np.zeros(4, np.float32))[3] for _ in range(3)]
+    assert flags == [False, False, True]
+    env.reset(seed=0)  # a reset starts the count again
+    assert env.step(np.zeros(4, np.float32))[3] is False
+    # A shorter max_episode_steps still cuts episodes shorter.
+    assert gym.make(ID, max_episode_steps=5).spec.max_episode_steps == 5
+    default.close()
+    macro.close()
