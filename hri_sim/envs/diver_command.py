@@ -193,9 +193,9 @@ class DiverCommandEnv(UnderwaterEnv):
         # episode at its first step.
         from hri_sim.world.diver import DiverScript  # no MuJoCo
 
-        start = DiverScript(sc.world).pose(0.0)
-        for name, value, target, what in (("diver_clearance", diver_clearance, start.position, "the diver's torso"),
-                                          ("card_clearance", card_clearance, start.card_position, "the card")):
+        script = DiverScript(sc.world)
+        for name, value, target, what in (("diver_clearance", diver_clearance, script.place(0.0)[0], "the diver's torso"),
+                                          ("card_clearance", card_clearance, script.card_place(0.0), "the card")):
             clearance = _check_positive(name, value, allow_zero=True)
             gap = math.dist(sc.world.robot_pose[:3], target)
             nearest = gap - math.sqrt(2.0) * self.start_noise

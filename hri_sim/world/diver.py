@@ -28,6 +28,8 @@ _GRIP_Y = -0.45
 _GRIP_Z = -0.11
 # The elbow bends down and out, as a diver's does when holding a slate in front of the chest.
 _ELBOW_HINT_R = np.array([0.0, -0.5, -1.0])
+# Where the card's centre sits while no show is in progress (stowed at the chest), torso frame, m.
+_STOWED_OFFSET = (0.25, -0.1, -0.05)
 _KICK_HIP_DEG = 18.0
 #: How fast the diver swims and turns between the places the script names (m/s, rad/s), and
 #: the shortest move (s). A move starts as late as it can to arrive by the show's start, but
@@ -137,6 +139,13 @@ class DiverScript:
                 return p0 + s * (p1 - p0), y0 + s * dyaw
         return keys[-1][1].copy(), keys[-1][2]
 
+    def card_place(self, t: float) -> np.ndarray:
+        """The card's centre (3,) m at ``t``, as :meth:`pose` gives it, without the limbs' pose
+        (which needs MuJoCo): for checks made before any world is built."""
+        pos, yaw = self.place(t)
+        show = self.show_at(t)
+        return pos + rot_z(yaw) @ np.array(show.offset if show is not None else _STOWED_OFFSET)
+
     def pose(self, t: float) -> DiverPose:
         """Everything about the diver at time ``t``."""
         pos, yaw = self.place(t)
@@ -159,7 +168,7 @@ class DiverScript:
                 offset = np.array(show.offset)
                 turn, tilt = math.radians(show.turn_deg), math.radians(show.tilt_deg)
             else:
-                offset, turn, tilt = np.array([0.25, -0.1, -0.05]), 0.0, 0.0
+                offset, turn, tilt = np.array(_STOWED_OFFSET), 0.0, 0.0
             # Card frame in the diver's frame: face normal along the diver's +x, up along +z, then
             # turned about the diver's z and tipped about the card's own x (top edge away: -tilt).
             base = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # columns: y_d, z_d, x_d

@@ -123,6 +123,12 @@ def test_clearances_the_start_is_within_are_refused_with_the_bound():
         DiverCommandEnv(card_clearance=-1)
     env = DiverCommandEnv(start_noise=0.0, diver_clearance=1.99, card_clearance=1.75)
     assert (env.diver_clearance, env.card_clearance) == (1.99, 1.75)
+    # The card's start as the world poses it (the check itself needs no MuJoCo).
+    from hri_sim.world.diver import DiverScript
+
+    script = DiverScript(env.scenario.world)
+    for t in (0.0, 3.0, 10.0):
+        np.testing.assert_allclose(script.card_place(t), script.pose(t).card_position, atol=1e-12)
 
 
 def test_a_scenario_path_is_looked_up_in_envs_only_while_it_stays_there(tmp_path, monkeypatch):
