@@ -3,7 +3,8 @@
 ``train`` runs the cross-entropy method (:mod:`hri_sim.envs.train`) with a progress bar and writes
 the weights (JSON), a model card (Markdown) and the learning curve (PNG) side by side, by default
 in ``policies/``. ``eval`` prints mean ± std return and success rate of a policy beside the
-scripted controller and a random policy, all on the same fixed seeds.
+scripted controller and a random policy, all on the same fixed seeds and on the env the policy
+file records (its ``env_kwargs``).
 """
 from __future__ import annotations
 
@@ -23,8 +24,12 @@ def register(sub) -> None:
                     "--overwrite, checked before training starts.",
         examples=("hri-sim train hri_sim/TagApproach-v0 -o out/tag_approach_cem.json",
                   "hri-sim train hri_sim/DiverCommand-v0 --iterations 20 --population 16 --seed 1 -o out/dc.json",
+                  """hri-sim train hri_sim/TagApproach-v0 --env-kwargs '{"distance_range": [6, 6]}' -o out/far.json""",
                   "hri-sim train hri_sim/TagApproach-v0 --overwrite   # retrain the shipped policy"))
     p.add_argument("env_id", metavar="ENV_ID", help="e.g. hri_sim/TagApproach-v0")
+    p.add_argument("--env-kwargs", default=None, metavar="JSON",
+                   help="arguments for gymnasium.make as a JSON object, e.g. '{\"camera_size\": [96, 96]}' "
+                        "(recorded in the policy file, which eval then runs on; obs_mode is always features)")
     p.add_argument("--iterations", type=int_at_least(1), default=10, metavar="N",
                    help="CEM generations (default 10)")
     p.add_argument("--population", type=int_at_least(1), default=12, metavar="N",
@@ -58,7 +63,9 @@ def register(sub) -> None:
         sub, "eval", help="score a policy beside the scripted and a random one",
         description="Run a policy for N episodes on fixed seeds and print its mean ± std return and "
                     "success rate beside those of the scripted controller and of a random policy on "
-                    "the same seeds.",
+                    "the same seeds. A learned policy's file records the arguments its env was made "
+                    "with (env_kwargs): every policy runs on an env made with them, and the output "
+                    "says which.",
         examples=("hri-sim eval policies/tag_approach_cem.json --env hri_sim/TagApproach-v0",
                   "hri-sim eval scripted --env hri_sim/DiverCommand-v0 --episodes 5 --seed 0"))
     p.add_argument("policy", metavar="POLICY", help="policy file (.json/.toml, in policies/ or a path), "
@@ -88,6 +95,7 @@ def _train(args) -> int:
     from hri_sim.envs.train import CemConfig, baselines, compare, save_artifacts, train_cem  # noqa: PLC0415
 
     _check_env_id(args.env_id)
+    env_kwargs = _env_kwargs_option(args.env_kwargs)
     if not is_finite_real(args.init_std) or args.init_std <= 0:  # named as the option, not the config field
         raise ValueError(f"--init-std must be a finite number > 0, got {args.init_std!r}")
     if args.elite > args.population:  # named as the options are, before the config's own check
@@ -112,23 +120,56 @@ def _train(args) -> int:
                              "_curve.png) can be written")
         if p.exists() and not os.access(p, os.W_OK):
             raise ValueError(f"--out: {p} exists and is not writable")
-    result = train_cem(args.env_id, config, progress=not args.quiet)
+    result = train_cem(args.env_id, config, env_kwargs=env_kwargs, progress=not args.quiet)
     scores = None
     if args.eval_episodes:
         scores = compare(args.env_id, {"learned": result.policy, **baselines(args.env_id, args.eval_seed)},
-                         episodes=args.eval_episodes, seed=args.eval_seed, progress=not args.quiet)
+                         episodes=args.eval_episodes, seed=args.eval_seed, env_kwargs=result.env_kwargs,
+                         progress=not args.quiet)
     paths = save_artifacts(result, out, scores=scores, eval_seed=args.eval_seed)
     if scores:
-        print(_table(args.env_id, scores, args.eval_seed))
+        print(_table(args.env_id, scores, args.eval_seed, env_kwargs=result.env_kwargs, source="--env-kwargs"))
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     return 0
 
 
-def _table(env_id: str, scores: dict, seed: int) -> str:
+def _env_kwargs_option(text: str | None) -> dict:
+    """``--env-kwargs``: a JSON object (an empty dict when the option is not given)."""
+    import json
+
+    if text is None:
+        return {}
+    try:
+        value, why = json.loads(text), ""
+    except json.JSONDecodeError as exc:
+        value, why = None, f" ({exc})"
+    if isinstance(value, dict):
+        return value
+    raise ValueError(f"--env-kwargs must be a JSON object of env arguments, e.g. '{{\"camera_size\": [96, 96]}}'"
+                     f"{why}, got {text!r}")
+
+
+def _recorded_env_kwargs(policy, spec: str) -> dict:
+    """The arguments a policy file records for its env (``env_kwargs``; none for the built-in
+    policies and the scripted files)."""
+    env_kwargs = getattr(policy, "meta", {}).get("env_kwargs", {})
+    if isinstance(env_kwargs, dict):
+        return env_kwargs
+    raise ValueError(f"{spec}: env_kwargs must be an object of the env's arguments, got {type(env_kwargs).__name__}")
+
+
+def _table(env_id: str, scores: dict, seed: int, *, env_kwargs: dict | None = None, source: str = "") -> str:
+    """The scores as a Markdown table, after a line naming the env's arguments beyond obs_mode
+    (``env_kwargs``) and where they come from (``source``), when there are any."""
+    from hri_sim.envs.train import env_kwargs_text
+
     n = next(iter(scores.values()))["episodes"]
-    rows = [f"{env_id}: {n} episodes per policy, seeds {seed}..{seed + n - 1}", "",
-            "| policy | return (mean ± std) | success rate | mean length |", "|---|---|---|---|"]
+    rows = [f"{env_id}: {n} episodes per policy, seeds {seed}..{seed + n - 1}"]
+    extra = {k: v for k, v in (env_kwargs or {}).items() if k != "obs_mode"}
+    if extra:
+        rows.append(f"every policy on {env_id} made with {env_kwargs_text(extra)} ({source})")
+    rows += ["", "| policy | return (mean ± std) | success rate | mean length |", "|---|---|---|---|"]
     for name, s in scores.items():
         rows.append(f"| {name} | {s['mean_return']:.2f} ± {s['std_return']:.2f} | {s['success_rate']:.2f} | "
                     f"{s['mean_length']:.0f} |")
@@ -153,7 +194,11 @@ def _eval(args) -> int:
     name = args.policy if args.policy in ("scripted", "random") else Path(args.policy).stem
     if name != args.policy and name in ("scripted", "random"):  # a file named like a baseline keeps its suffix
         name = Path(args.policy).name
+    # The env the policy was trained on: every row runs on it, so that they compare alike.
+    env_kwargs = _recorded_env_kwargs(policy, args.policy)
     others = {k: v for k, v in baselines(args.env_id, args.seed).items() if k != name}
-    scores = compare(args.env_id, {name: policy, **others}, episodes=args.episodes, seed=args.seed)
-    print(_table(args.env_id, scores, args.seed))
+    scores = compare(args.env_id, {name: policy, **others}, episodes=args.episodes, seed=args.seed,
+                     env_kwargs=env_kwargs)
+    print(_table(args.env_id, scores, args.seed, env_kwargs=env_kwargs,
+                 source=f"the env_kwargs recorded in {args.policy}"))
     return 0

@@ -16,6 +16,8 @@ can lead the refit astray, and the mean of a few elites need not be as good as a
 """
 from __future__ import annotations
 
+import json
+import shlex
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +28,7 @@ from hri_sim._checks import check_count, check_number
 from hri_sim.envs.policies import LinearPolicy, RandomPolicy, ScriptedPolicy, evaluate, run_episode
 
 __all__ = ["CemConfig", "TrainResult", "train_cem", "imitation_start", "save_artifacts", "summarise",
-           "INIT_MODES"]
+           "INIT_MODES", "env_kwargs_text"]
 
 #: How the search starts: from a behaviour-cloned policy or from zeros.
 INIT_MODES = ("imitation", "zeros")
@@ -146,6 +148,12 @@ def _recordable(name: str, value):
         return value
     raise ValueError(f"{name} must be a number, string, bool, path or list of them (the policy file records "
                      f"it), got {type(value).__name__}")
+
+
+def env_kwargs_text(env_kwargs: dict) -> str:
+    """``env_kwargs`` as ``name=value`` pairs, each value as the policy file's JSON holds it
+    (``camera_size=[96, 96], obs_mode="features"``)."""
+    return ", ".join(f"{k}={json.dumps(v)}" for k, v in env_kwargs.items())
 
 
 def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict | None = None,
@@ -361,15 +369,20 @@ def save_artifacts(result: TrainResult, out: str | Path, *, scores: dict | None 
     target = "--overwrite" if out.resolve() == shipped.resolve() else f"-o {out}"
     held_out = (f"--eval-episodes {next(iter(scores.values()))['episodes']} --eval-seed {eval_seed}"
                 if scores and eval_seed is not None else "--eval-episodes 0")
+    # The env's arguments beyond the features train always uses, as the command takes them.
+    extra = {k: v for k, v in result.env_kwargs.items() if k != "obs_mode"}
+    given = f"--env-kwargs {shlex.quote(json.dumps(extra))} " if extra else ""
     lines = [f"# {out.stem}: linear policy for `{result.env_id}`", "",
              "Cross-entropy method over `tanh(W x + b)`, `x` the feature observation scaled to [-1, 1] "
              "by its bounds (weights in the JSON beside this card). Produced by:", "",
-             f"    hri-sim train {result.env_id} --iterations {cfg.iterations} --population {cfg.population} "
+             f"    hri-sim train {result.env_id} {given}--iterations {cfg.iterations} --population {cfg.population} "
              f"--elite {cfg.elite} --episodes {cfg.episodes} --init {cfg.init} "
              f"--imitation-episodes {cfg.imitation_episodes} --init-std {cfg.init_std:g} "
              f"--select-episodes {cfg.select_episodes} --seed {cfg.seed} {held_out} {target}", "",
              "| item | value |", "|---|---|",
-             f"| env id | `{result.env_id}` (obs_mode features) |",
+             f"| env id | `{result.env_id}` |",
+             "| env kwargs | " + ", ".join(f"`{k}={json.dumps(v)}`" for k, v in
+                                          {"obs_mode": "features", **result.env_kwargs}.items()) + " |",
              f"| training seed | {cfg.seed} (episode seeds drawn from it) |",
              "| start | " + (f"least-squares fit to the scripted policy's actions on {cfg.imitation_episodes} "
                             "episodes (behaviour cloning), then CEM" if cfg.init == "imitation" else "zeros") + " |",

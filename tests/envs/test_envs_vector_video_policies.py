@@ -305,3 +305,46 @@ def test_cli_train_refuses_an_empty_output_name_and_names_init_std(capsys):
     assert capsys.readouterr().err.strip() == "hri-sim train: error: --out must name a .json file, got an empty name"
     assert main(["train", ID, "--init-std", "nan"]) == 2
     assert capsys.readouterr().err.strip() == "hri-sim train: error: --init-std must be a finite number > 0, got nan"
+
+
+def test_eval_runs_every_policy_on_the_env_the_policy_file_records_and_the_card_lists_it(tmp_path, capsys):
+    """A policy trained with env_kwargs is evaluated on that env (it used to be the default env,
+    silently), beside the scripted and random policies on the same one; the model card lists the
+    arguments and its command gives them again."""
+    import shlex
+
+    from hri_sim.cli import build_parser, main
+
+    kwargs = {"distance_range": (6.0, 6.0), "camera_size": (96, 96), "max_episode_steps": 3}
+    result = train_cem(ID, CemConfig(iterations=1, population=2, elite=1, imitation_episodes=1, seed=3,
+                                     select_episodes=0), env_kwargs=kwargs, progress=False)
+    paths = save_artifacts(result, tmp_path / "far.json")
+    recorded = json.loads(paths["policy"].read_text())["env_kwargs"]
+    assert recorded == {"distance_range": [6.0, 6.0], "camera_size": [96, 96], "max_episode_steps": 3,
+                        "obs_mode": "features"}
+    card = paths["card"].read_text()
+    assert ('| env kwargs | `obs_mode="features"`, `distance_range=[6.0, 6.0]`, `camera_size=[96, 96]`, '
+            '`max_episode_steps=3` |') in card
+    (line,) = [ln.strip() for ln in card.splitlines() if ln.strip().startswith("hri-sim train")]
+    again = build_parser().parse_args(shlex.split(line)[1:])
+    assert {**json.loads(again.env_kwargs), "obs_mode": "features"} == recorded, line
+
+    assert main(["eval", str(paths["policy"]), "--env", ID, "--episodes", "1"]) == 0
+    out = capsys.readouterr().out
+    assert (f"every policy on {ID} made with distance_range=[6.0, 6.0], camera_size=[96, 96], max_episode_steps=3 "
+            f"(the env_kwargs recorded in {paths['policy']})") in out
+    rows = {ln.split("|")[1].strip(): ln.split("|")[4].strip() for ln in out.splitlines()
+            if ln.startswith("| ") and not ln.startswith("| policy")}
+    assert rows == {"far": "3", "scripted": "3", "random": "3"}, out  # every row on the 3-step env
+
+
+def test_cli_train_takes_env_kwargs_as_a_json_object(tmp_path, capsys):
+    from hri_sim.cli import main
+
+    out = tmp_path / "not_made" / "never.json"
+    for text in ("[96, 96]", "{camera_size: 96}"):
+        assert main(["train", ID, "--env-kwargs", text, "-o", str(out)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("hri-sim train: error: --env-kwargs must be a JSON object of env arguments, "
+                              "e.g. '{\"camera_size\": [96, 96]}'") and err.endswith(f"got {text!r}"), err
+    assert not out.parent.exists()  # refused before anything was made
