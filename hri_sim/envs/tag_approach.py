@@ -72,11 +72,14 @@ class TagApproachEnv(UnderwaterEnv):
     random value towards the robot. Only the camera tells the robot where the card is and what it
     says: every step the robot camera's frame (after the underwater image model) goes through the
     tag detector and the tracker, which fuses bits over frames. A distant card yields its most
-    significant bits only: held at rest for the first second, the default camera fused 4-5 of
-    the 8 bits from cards 2.5-3.5 m away and 7 from 2.4-2.5 m, and read all 8 from under about
-    2.4 m (7 of 40 seeds, which then succeed at once). The episode succeeds when the tracker's
-    fused value is the card's full value. Coming closer than a safe distance to the diver or the
-    card ends it with a penalty.
+    significant bits only. Held at rest for the first second (seeds 0-39 reset with the default
+    arguments, then 10 steps of zero action; the most bits fused at any step counted), the
+    tracker fused 4-6 of the 8 bits from 27 of the 28 cards 2.55-3.52 m away (the other, at
+    3.49 m, was not yet detected), 5-8 from the 9 at 2.36-2.51 m and all 8 from the 3 at
+    2.13-2.33 m: all 8 on 5 of the 40 seeds, which then succeed within that second (at steps 1
+    to 7). The episode succeeds
+    when the tracker's fused value is the card's full value. Coming closer than a safe distance
+    to the diver or the card ends it with a penalty.
 
     ## Action Space
     ``Box(-1, 1, (4,), float32)``: normalised body-frame efforts, held for ``control_period``

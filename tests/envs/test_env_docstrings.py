@@ -84,3 +84,23 @@ def test_the_observation_table_is_the_space(cls, first):
     for i, (lo, hi) in rows.items():
         got = (float(space.low[i]), float(space.high[i]))
         assert math.isclose(got[0], lo, rel_tol=1e-6) and math.isclose(got[1], hi, rel_tol=1e-6), (i, (lo, hi), got)
+
+
+def test_the_first_second_read_is_the_one_the_description_states():
+    """TagApproach's description counts the seeds whose card is read in full while the robot
+    holds still for the first second; the count is measured here as the text says it was."""
+    import numpy as np
+
+    doc = inspect.getdoc(TagApproachEnv)
+    stated = int(re.search(r"all 8 on (\d+) of\s+the 40 seeds", doc).group(1))
+    env = TagApproachEnv()
+    read = 0
+    for seed in range(40):
+        env.reset(seed=seed)
+        for _ in range(10):
+            _, _, term, _, info = env.step(np.zeros(4, np.float32))
+            if term:
+                break
+        read += bool(info["is_success"])
+    env.close()
+    assert read == stated
