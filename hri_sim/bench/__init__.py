@@ -10,6 +10,8 @@
   error of the pose each marker gives.
 * :mod:`hri_sim.bench.haze` (``python -m hri_sim.bench.haze``): markers seen through hazy water,
   as the veiling light takes their contrast away.
+* :mod:`hri_sim.bench.blur` (``python -m hri_sim.bench.blur``): markers seen through a growing
+  blur (defocus, a misted lens), from a focused lens to many pixels.
 * :mod:`hri_sim.bench.occlusion` (``python -m hri_sim.bench.occlusion``): markers partly covered
   by fingers lying on the card, from a thin one at the edge to two reaching in.
 * :mod:`hri_sim.bench.occluders` (``python -m hri_sim.bench.occluders``): the Fourier tag under

@@ -32,24 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hri_sim._checks import check_count
 from hri_sim.bench import photos, run_main
-from hri_sim.bench.tags import (
-    _SCENE_HALF_EXTENT,
-    MARKERS,
-    BenchFrame,
-    PlanarMarker,
-    _check_footprints,
-    _Detectors,
-    _marker_values,
-    _scene_rng,
-    _value_rng,
-    make_free_frames,
-    score_fourier,
-    score_square,
-)
-from hri_sim.tags import DEFAULT_FAMILY
-from hri_sim.tags.printing import card_half_side
+from hri_sim.bench.sweep import format_sweep_table, measure_sweep
 
 __all__ = ["VEIL", "HazeRow", "format_haze_table", "haze_scene", "measure_haze"]
 
@@ -102,79 +86,20 @@ def measure_haze(*, footprints: Sequence[float] = FOOTPRINTS, transmissions: Seq
                  trials: int = DEFAULT_TRIALS, seed: int = 0, free_photos: bool = True) -> list[HazeRow]:
     """The rows of the haze table (see the module docstring), footprint-major; with
     ``free_photos=False`` the tag-free photos are not read (their columns are 0)."""
-    fps = _check_footprints(footprints)
     ts = _check_transmissions(transmissions)
-    trials = check_count("trials", trials)
-    seed = check_count("seed", seed, at_least=0)
-    det = _Detectors(DEFAULT_FAMILY)
-    reach = max(_SCENE_HALF_EXTENT, card_half_side(DEFAULT_FAMILY) / 2.0)  # as the tags bench
-    free = {t: (0, 0) for t in ts}
-    n_free = 0
-    if free_photos:
-        frames = make_free_frames(seed=seed)
-        n_free = len(frames)
-        for t in ts:
-            found = with_bits = 0
-            for fr in frames:
-                scene = haze_scene(fr.scene, t)
-                dets = det.fourier.detect(photos.degrade(photos.render_scene(scene, None), scene))
-                found += len(dets)
-                with_bits += sum(1 for d in dets if d.bits)
-            free[t] = (found, with_bits)
-    rows = []
-    for fp in fps:
-        tally = {t: {"found": 0, "bits": 0, "wrong": 0, "apriltag": 0, "aruco": 0} for t in ts}
-        for j in range(trials):
-            scene = photos.random_scene(_scene_rng(seed, fp, j), fp, half_extent=reach)
-            for kind in MARKERS:
-                value = int(_value_rng(seed, kind, fp, j).integers(_marker_values(kind, DEFAULT_FAMILY)))
-                m = PlanarMarker(kind, value)
-                clean = photos.render_scene(scene, m.intensity, m.half_extent)
-                for t in ts:
-                    hazed = haze_scene(scene, t)
-                    frame = BenchFrame(image=photos.degrade(clean, hazed), marker=kind, value=value,
-                                       center=scene.center, footprint=fp, scene=hazed)
-                    dets, _ = det.run(kind, frame.image)
-                    cell = tally[t]
-                    if kind == "fourier":
-                        s = score_fourier(dets, frame)
-                        cell["found"] += s.found
-                        cell["bits"] += s.bits
-                        cell["wrong"] += s.wrong_bits
-                    else:
-                        cell[kind] += score_square(dets, frame)[0]
-        for t in ts:
-            c = tally[t]
-            rows.append(HazeRow(footprint=fp, transmission=t, trials=trials, fourier_found=c["found"],
-                                fourier_bits=c["bits"] / trials, fourier_wrong_bits=c["wrong"],
-                                apriltag_decoded=c["apriltag"], aruco_decoded=c["aruco"], free_photos=n_free,
-                                false_detections=free[t][0], false_with_bits=free[t][1]))
-    return rows
+
+    def image_of(clean: np.ndarray, scene: photos.Scene, t: float) -> tuple[np.ndarray, photos.Scene]:
+        hazed = haze_scene(scene, t)
+        return photos.degrade(clean, hazed), hazed
+
+    cells = measure_sweep(ts, image_of, footprints=footprints, trials=trials, seed=seed, free_photos=free_photos)
+    return [HazeRow(transmission=c.condition, **{f.name: getattr(c, f.name) for f in dataclasses.fields(c)
+                                                 if f.name != "condition"}) for c in cells]
 
 
 def format_haze_table(rows: Sequence[HazeRow]) -> str:
     """Markdown tables: the markers by footprint and transmission, then the false detections."""
-    ts = sorted({r.transmission for r in rows}, reverse=True)
-    fps = sorted({r.footprint for r in rows})
-    at = {(r.footprint, r.transmission): r for r in rows}
-    head = "| footprint px | marker | " + " | ".join(f"t = {t:g}" for t in ts) + " |"
-    lines = [head, "|---|---|" + "---:|" * len(ts)]
-    for fp in fps:
-        cells = [at[fp, t] for t in ts]
-        bits = [f"{r.fourier_bits:.2f}" + (f" ({r.fourier_wrong_bits} wrong)" if r.fourier_wrong_bits else "")
-                for r in cells]
-        lines.append(f"| {fp:g} | Fourier: found | " + " | ".join(f"{r.fourier_found / r.trials:.2f}" for r in cells) + " |")
-        lines.append(f"| {fp:g} | Fourier: mean bits vouched | " + " | ".join(bits) + " |")
-        lines.append(f"| {fp:g} | AprilTag 36h11 decoded | "
-                     + " | ".join(f"{r.apriltag_decoded / r.trials:.2f}" for r in cells) + " |")
-        lines.append(f"| {fp:g} | ArUco 4x4_50 decoded | " + " | ".join(f"{r.aruco_decoded / r.trials:.2f}" for r in cells)
-                     + " |")
-    first = [at[fps[0], t] for t in ts]
-    if first[0].free_photos:
-        lines += ["", "| tag-free photos | " + " | ".join(f"t = {t:g}" for t in ts) + " |", "|---|" + "---:|" * len(ts),
-                  "| Fourier false detections per photo (with >= 1 bit) | "
-                  + " | ".join(f"{r.false_detections / r.free_photos:.3f} ({r.false_with_bits})" for r in first) + " |"]
-    return "\n".join(lines)
+    return format_sweep_table(rows, "transmission", lambda t: f"t = {t:g}", descending=True)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -91,6 +91,13 @@ _WILD_Z = 5.0
 _THIN_RIM = 0.75
 # Starts (radius factor, blur factor) from which small discs are also refined.
 _SMALL_DISC_STARTS = ((1.1, 0.5), (0.9, 0.5))
+# A disc of _SMALL_DISC px radius or more blurred by more than this fraction of it, and by more
+# than _BLURRED_MIN_SIGMA px (the detector's max_sigma, beyond which it reports only such discs
+# as pass its stricter tests), reads only the harmonics that _BLURRED_DISC_MARGIN times its
+# fitted blur leaves (see fit_tag).
+_BLURRED_DISC = 0.12
+_BLURRED_MIN_SIGMA = 2.0
+_BLURRED_DISC_MARGIN = 1.25
 # How far (px) inside a sharp disc's rim the candidate's ellipse lies: the detector's contour
 # runs through the dark pixels, shrunk by what a blur of about 0.8 px darkens beyond the rim, so
 # on a sharp disc it falls short by that shrink (0.5 px measured on render_tag's discs of 12-24
@@ -110,6 +117,15 @@ _FULL_READING_BITS = 4
 _CHI2_999 = (10.83, 13.82, 16.27, 18.47)
 # Residual increase (in units of the noise variance) beyond which a blur is ruled out.
 _BLUR_MARGIN = 9.0
+# The coarse search's blurs beyond fit_tag's sigmas: each this factor times the last, up to this
+# fraction of the disc's radius (BLUR_START_MAX: beyond it no harmonic is read).
+_BLUR_START_STEP = 1.8
+# The model's error in the imaged profile, as a share of the contrast (see fit_tag's assess).
+_MODEL_ERROR = 0.02
+# The blurs (px) a refinement may reach: up to a quarter of the largest radius the detector
+# decodes at (its decode_radius, 36 px) and more.
+_LOG_SIGMA_RANGE = (math.log(0.2), math.log(12.0))
+_BLUR_START_MAX = 0.25
 # A vouched bit's free amplitude may lie on the other side of one half by at most this many of
 # its standard errors.
 _AGREE_Z = 1.0
@@ -412,7 +428,7 @@ def refine(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, *, iteratio
     d_rho, d_logs = _derivative_tables(family)
     _kernels.refine_geometry(basis_table(family), d_rho, d_logs, np.ascontiguousarray(xs, float),
                              np.ascontiguousarray(ys, float), np.ascontiguousarray(y, float), p,
-                             8 if perspective else 6, int(iterations), *_TABLE_AXES, math.log(0.2), math.log(6.0),
+                             8 if perspective else 6, int(iterations), *_TABLE_AXES, *_LOG_SIGMA_RANGE,
                              0.5, bool(project))
     return _from_params(p)
 
@@ -514,7 +530,7 @@ def _reading_refit(family: TagFamily, xs, ys, y, code: int, n_read: int, ell: El
     xs, ys, y = (np.ascontiguousarray(v, float) for v in (xs, ys, y))
     p = _params(ell, sigma)
     cost, contrast = _kernels.refine_geometry(table, d_rho, d_logs, xs, ys, y, p, 8 if perspective else 6,
-                                              _REFIT_ITERATIONS, *_TABLE_AXES, math.log(0.2), math.log(6.0), 0.5,
+                                              _REFIT_ITERATIONS, *_TABLE_AXES, *_LOG_SIGMA_RANGE, 0.5,
                                               True)
     if cost >= 0 and contrast > 0:
         return float(cost)
@@ -734,11 +750,24 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     not vouched whose free amplitude lies more than one standard error on the other side of the
     midpoint: the readings then disagree with the pixels' own estimate of that harmonic.
 
+    A blurred disc's blur is searched from ``sigmas`` and, on a disc large enough, from heavier
+    blurs too (each 1.8 times the last, up to a quarter of its radius; the refinement reaches
+    12 px). Along the valley where radius trades against blur, a disc blurred by more than 0.12
+    of its radius (9 px or more) can fit best as a sharper, larger one whose blur leaves a
+    harmonic that the truth's has erased (where the blur carries the scene's light onto the rim),
+    so such a disc, where its blur is also over 2 px, reads only the harmonics that 1.25 times its
+    fitted blur leaves.
+
     The amplitudes (in units of an "on" bit) and their standard errors, from the joint covariance
     with the geometry free, are reported for the best fit: the plausible minimum of least residual,
     or, where its amplitudes fail the consistency tests below and another plausible minimum's pass,
     the least of those (the pixels cannot tell them apart; every plausible minimum still scores
     the readings).
+
+    The tests of the amplitudes below (near 0 or 1, within [0, 1]) allow each one, beside its
+    standard error, the model's own error: 2 % of the contrast in the imaged profile, so 0.02 over
+    its harmonic's transfer (on a disc of high contrast blurred by 3 px a standard error of 0.01
+    made an MSB of 1.07 an excursion of 7 and condemned a reading the pixels held).
 
     Where the model explains less than ``min_r2`` of the window's variance, something it does not
     describe is in the pixels (an occluder, a wrong minimum of a tiny disc, not a tag) and no bit
@@ -869,7 +898,13 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # The contour-based radius is good to about a pixel: search scale and blur coarsely first.
     # Geometry needs far fewer pixels than the bits: refine on a regular subsample of large discs.
     sx, sy, sv = _refinement_pixels(xs, ys, y)
-    starts = [(k, sigmas if k == 1.0 else sigmas[1:2]) for k in (0.96, 1.0, 1.04)]  # radius factor, blurs
+    # Heavier blurs too, on a disc large enough to show something through them: started from the
+    # sharp end alone, a disc blurred by a tenth of its radius or more settles in a larger, sharper
+    # minimum with amplitudes no payload has.
+    heavier = []
+    while (heavier[-1] if heavier else sigmas[-1]) * _BLUR_START_STEP <= _BLUR_START_MAX * math.sqrt(ell.a * ell.b):
+        heavier.append((heavier[-1] if heavier else sigmas[-1]) * _BLUR_START_STEP)
+    starts = [(k, (*sigmas, *heavier) if k == 1.0 else sigmas[1:2]) for k in (0.96, 1.0, 1.04)]  # radius factor, blurs
     k_sharp = 1.0 + _SHARP_RIM_OFFSET / max(ell.a, 1e-6)
     if k_sharp > 1.04:  # beyond the grid's own step: a sharp disc, its rim just outside the contour
         starts.append((k_sharp, sigmas[:1]))
@@ -952,20 +987,19 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
             return None
     if require_occluder and not occluded[0]:
         return None
-    if refine_geometry:
-        if ell.a < _SMALL_DISC:
-            # A small disc's likelihood has more than one minimum in radius and blur (a larger,
-            # sharper disc can explain its pixels about as well and move the low harmonics): the
-            # refinement also starts from either side, and every minimum the pixels cannot rule
-            # out takes part in the vote below.
-            modes = [refine(family, sx, sy, sv, ell.resized(kr), sigma * ks) for kr, ks in _SMALL_DISC_STARTS]
-            if other is not None:
-                # The sharp start can lead a small disc that is not sharp to a larger, sharper
-                # minimum from whose sides the truth's is not reached (a 14 px card 6 m away in
-                # the world's water III): the best other start is refined too, with its sides.
-                e2, sg2 = refine(family, sx, sy, sv, contour.resized(other[2]), other[1])
-                modes += [(e2, sg2), *(refine(family, sx, sy, sv, e2.resized(kr), sg2 * ks)
-                                       for kr, ks in _SMALL_DISC_STARTS)]
+    if refine_geometry and ell.a < _SMALL_DISC:
+        # A small disc's likelihood has more than one minimum in radius and blur (a larger,
+        # sharper disc can explain its pixels about as well and move the low harmonics): the
+        # refinement also starts from either side, and every minimum the pixels cannot rule
+        # out takes part in the vote below.
+        modes = [refine(family, sx, sy, sv, ell.resized(kr), sigma * ks) for kr, ks in _SMALL_DISC_STARTS]
+        if other is not None:
+            # The sharp start can lead a small disc that is not sharp to a larger, sharper
+            # minimum from whose sides the truth's is not reached (a 14 px card 6 m away in
+            # the world's water III): the best other start is refined too, with its sides.
+            e2, sg2 = refine(family, sx, sy, sv, contour.resized(other[2]), other[1])
+            modes += [(e2, sg2), *(refine(family, sx, sy, sv, e2.resized(kr), sg2 * ks)
+                                   for kr, ks in _SMALL_DISC_STARTS)]
     # Blurs around each fitted geometry; those the pixels cannot rule out must all agree on a bit.
     # One is ruled out when it raises the residual by more than a chi-square(1) margin of the noise.
     fits = [f for e, sg in [(ell, sigma), *modes] for f in linear(e, tuple(sg * k for k in (0.85, 1.0, 1.18)))]
@@ -978,6 +1012,14 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     r2 = 1.0 - rss_min / ss_tot if ss_tot > 0 else 0.0  # of the best residual, whichever fit is chosen
     # The bits a reading can decide: those every plausible fit resolves (the blur leaves them).
     n_resolved = min(len(f[2]) for f in plausible) - 4
+    blurred = ell.a >= _SMALL_DISC and sigma > max(_BLURRED_DISC * math.sqrt(ell.a * ell.b), _BLURRED_MIN_SIGMA)
+    if blurred:
+        # Along the valley of a heavily blurred disc the pixels can prefer a sharper, larger disc
+        # than the truth (the card's surround too narrow for the blur: the scene's light reaches
+        # the rim), and a harmonic that minimum resolves the truth's blur can have erased. Such a
+        # disc reads only the harmonics a blur _BLURRED_DISC_MARGIN times the fitted one leaves.
+        n_resolved = min(n_resolved, _n_resolvable(family, _BLURRED_DISC_MARGIN * sigma / math.sqrt(ell.a * ell.b),
+                                                   min_response))
 
     def assess(f):
         """What the free fit ``f`` says of the disc: its amplitudes and their standard errors,
@@ -1009,7 +1051,12 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         # one_late below).
         resolved = np.isfinite(amps)
         off = np.abs(amps[resolved] - np.clip(np.round(amps[resolved]), 0, 1))
+        # The model's own error (the blur's shape, the surround's light) is a share of the
+        # contrast in the imaged profile, so a fraction of an amplitude over that harmonic's transfer.
+        freqs = np.asarray(_code_frequencies(family)[:int(resolved.sum())])
+        transfer = np.exp(-2.0 * math.pi ** 2 * (sigma / math.sqrt(e.a * e.b)) ** 2 * freqs ** 2)
         sd = amp_std[resolved]
+        sd_model = np.hypot(sd, _MODEL_ERROR / transfer)
         outside = np.maximum(np.abs(amps[resolved] - 0.5) - 0.5, 0.0)  # beyond [0, 1]
         # On small discs the low harmonics trade against the radius and blur, so there any clear
         # excursion beyond [0, 1] condemns the reading; on larger ones only a well-determined one.
@@ -1018,7 +1065,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         bad = (off > _CONSISTENCY + 2.5 * sd) | impossible
         n_read = n_resolved
         # The largest excursion beyond [0, 1] of a free amplitude, in its standard errors.
-        worst_z = float(np.max(outside / np.maximum(sd, 1e-12))) if resolved.any() else 0.0
+        worst_z = float(np.max(outside / np.maximum(sd_model, 1e-12))) if resolved.any() else 0.0
         # Where a single later harmonic is off, and by a few standard errors (the last resolvable
         # ones are the least determined, and model error at high frequencies is largest relative
         # to their transfer), the reading is taken up to it: that harmonic and those after it are

@@ -216,8 +216,18 @@ class DetectorOptions:
         pixels for "the residual is only noise" to tell a disc from a faint ring of clutter: in
         hazy frames of the bench's text photo, letters of 6.6-10 px radius passed as faint discs.
     max_sigma : float
-        Largest fitted blur (Gaussian sigma, px) of a disc that is reported. Natural blobs that
-        happen to fit a tag's profile usually do so only as a heavily blurred one.
+        Largest fitted blur (Gaussian sigma, px, at the pyramid level the disc is decoded at) of
+        a disc that is reported whatever else it shows. Natural blobs and printed letters that
+        happen to fit a tag's profile often do so only as a blurred one.
+    max_blur_ratio : float
+        Beyond ``max_sigma``, the largest blur reported as a fraction of the disc's radius (the
+        geometric mean of its axes): a blurred tag still gives its high-order bits, and what a
+        blur leaves depends on its ratio to the radius. Such a disc is reported only where it
+        vouches a bit, its model explains 0.95 of its window and its rim's black lies within the
+        image's range (letters of print fit as blurred discs with a rim darker than black, or
+        explain less). ``0`` reports no disc blurred beyond ``max_sigma``: at 0 a 64 px tag
+        under a 3 px blur was dropped whole, where ArUco still decoded the square marker of
+        that size (``python -m hri_sim.bench.blur``).
     max_excursion_z : float
         Largest excursion of a fitted amplitude beyond [0, 1], in its standard errors (counted
         where it exceeds half a bit), of a disc that vouches no bit and is reported
@@ -300,6 +310,7 @@ class DetectorOptions:
     faint_min_radius: float = 12.0
     decode_radius: float = 36.0
     max_sigma: float = 2.0
+    max_blur_ratio: float = 0.3
     max_excursion_z: float = 5.0
     min_quick_r2: float = 0.65
     quick_retry_radii: tuple[float, ...] = (0.94,)
@@ -324,6 +335,7 @@ class DetectorOptions:
         for name in ("threshold_offset", "min_contrast_snr", "decode_radius", "max_sigma", "faint_contrast_snr",
                      "faint_min_radius"):
             check_number(name, getattr(self, name), owner="TagDetector: ")
+        check_number("max_blur_ratio", self.max_blur_ratio, inclusive=True, owner="TagDetector: ")
         check_vouching(self.z_vouch, self.llr_vouch, self.noise_inflation, owner="TagDetector: ")
         for name, what in (("max_excursion_z", "standard errors"), ("max_hole_surround", "times the pixel noise")):
             z = getattr(self, name)
@@ -358,6 +370,10 @@ class DetectorOptions:
                 "faint_noise_ratio": self.faint_noise_ratio}
 
 
+# A disc blurred beyond DetectorOptions.max_sigma is reported only where its model explains this
+# much of its window and its rim's black (image units) is at least this (_accept).
+_BLURRED_MIN_R2 = 0.95
+_BLURRED_MIN_BLACK = -0.05
 # A candidate whose quick fit explains at least this much of its window, though less than
 # min_quick_r2, is screened again at smaller radii (DetectorOptions.quick_retry_radii).
 _RETRY_QUICK_R2 = 0.45
@@ -601,7 +617,12 @@ class TagDetector:
         if q is None or q[0] < (_RETRY_QUICK_R2 if cut else o.min_quick_r2) or q[2] <= 0.02:
             return None
         noise = self._level_noise(levels, dl)
-        fit = fit_tag(self.family, levels[dl], e_dl, **o.fit_options(), prescreen=self._prescreen,
+        limit = self._blur_limit(e_dl)
+
+        def prescreen(black: float, contrast: float, sigma: float, clipped: tuple[int, int] = (0, 0)) -> bool:
+            return self._prescreen(black, contrast, sigma, clipped, limit=limit)
+
+        fit = fit_tag(self.family, levels[dl], e_dl, **o.fit_options(), prescreen=prescreen,
                       frame_noise=noise / 255.0 if o.faint_noise_ratio > 0 else None, require_occluder=cut)
         if fit is None or not self._accept(fit, noise):
             return None
@@ -686,10 +707,17 @@ class TagDetector:
     def _plausible(black: float, contrast: float, clipped: tuple[int, int] = (0, 0)) -> bool:
         return TagDetector._levels_in_range(black, contrast, clipped, min_contrast=0.02, floor=-0.2, ceiling=1.1)
 
-    def _prescreen(self, black: float, contrast: float, sigma: float, clipped: tuple[int, int] = (0, 0)) -> bool:
+    def _blur_limit(self, ell: Ellipse) -> float:
+        """The largest blur (px) reported of a disc of ``ell``'s size (:attr:`DetectorOptions.max_sigma`,
+        :attr:`DetectorOptions.max_blur_ratio`)."""
+        o = self.options
+        return max(o.max_sigma, o.max_blur_ratio * math.sqrt(ell.a * ell.b))
+
+    def _prescreen(self, black: float, contrast: float, sigma: float, clipped: tuple[int, int] = (0, 0), *,
+                   limit: float) -> bool:
         # What _accept will ask of the blur and the levels, asked before the decoder's costlier
         # checks (on a tag-free photo most fits fail here), with room for their small changes.
-        return sigma <= 1.2 * self.options.max_sigma and self._levels_in_range(
+        return sigma <= 1.2 * limit and self._levels_in_range(
             black, contrast, clipped, min_contrast=0.0, floor=-0.25, ceiling=1.15)
 
     def _level_noise(self, levels: list[np.ndarray], level: int) -> float:
@@ -712,7 +740,13 @@ class TagDetector:
                  and fit.contrast_snr >= o.faint_contrast_snr and 255.0 * fit.surround_resid * fit.contrast <= limit)
         shape_ok = faint or (fit.contrast_snr >= o.min_contrast_snr and fit.r2 >= o.min_r2
                              and fit.surround_resid <= o.max_surround_resid)
-        return (shape_ok and fit.ellipse.b >= _MIN_AXIS_RATIO * fit.ellipse.a and fit.sigma <= o.max_sigma
+        # Blurred beyond max_sigma (within max_blur_ratio of its radius), a disc is reported only
+        # where it vouches a bit, its model explains the window well and its rim's black lies
+        # within the image's range: a printed letter fits as such a disc too.
+        blurred_ok = fit.sigma <= o.max_sigma or (bool(fit.bits) and fit.r2 >= _BLURRED_MIN_R2
+                                                   and fit.black >= _BLURRED_MIN_BLACK)
+        return (shape_ok and blurred_ok and fit.ellipse.b >= _MIN_AXIS_RATIO * fit.ellipse.a
+                and fit.sigma <= self._blur_limit(fit.ellipse)
                 and self._plausible(fit.black, fit.contrast, fit.clipped)
                 # A reading that vouches bits has passed a stricter test than this one.
                 and (bool(fit.bits) or excursion_z(fit.amplitudes, fit.amplitude_std) <= o.max_excursion_z))

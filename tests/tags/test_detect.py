@@ -89,6 +89,39 @@ def test_graceful_order_prefix_shrinks_and_stays_correct():
         assert all(b <= a + 1 for a, b in zip(counts, counts[1:])), counts
 
 
+def test_a_blurred_disc_gives_its_high_order_bits_as_the_blur_grows():
+    """Blur takes the high harmonics first: as it grows the vouched prefix shrinks and stays
+    correct, and the disc is still read where the blur is several pixels (it was dropped whole
+    beyond max_sigma's 2 px, where ArUco still decoded a square marker of the same size)."""
+    rng = np.random.default_rng(3)
+    for v in (210, 99):
+        for size, blurs in ((48, (1.0, 2.0, 3.0)), (96, (2.0, 4.0, 5.0))):
+            img = render_tag(v, size, margin=size // 2)
+            counts = []
+            for s in blurs:
+                found = DET.detect(_degrade(img, rng, sigma=s, noise=1.0))
+                bits = found[0].bits if found else ""
+                assert _truth(v).startswith(bits), f"value {v}, {size} px, blur {s}: vouched {bits!r}"
+                counts.append(len(bits))
+            assert all(b <= a for a, b in zip(counts, counts[1:])), (v, size, counts)
+            # The blurriest still gives its MSB and more: a tenth of the radius or more in blur.
+            assert counts[-1] >= 2, (v, size, counts)
+            assert counts[0] == F.payload_bits, (v, size, counts)
+
+
+@pytest.mark.parametrize("ratio", [-0.1, float("nan"), "0.3", True])
+def test_max_blur_ratio_is_refused_by_name(ratio):
+    with pytest.raises(ValueError, match="max_blur_ratio"):
+        TagDetector(max_blur_ratio=ratio)
+
+
+def test_without_the_relative_blur_limit_a_blurred_disc_is_not_reported():
+    img = _degrade(render_tag(210, 96, margin=48), np.random.default_rng(1), sigma=5.0, noise=1.0)
+    assert TagDetector(max_blur_ratio=0.0).detect(img) == []
+    (d,) = DET.detect(img)
+    assert _truth(210).startswith(d.bits) and len(d.bits) >= 2
+
+
 def test_stricter_vouching_reads_a_prefix_of_the_default_reading():
     """Raising either vouching threshold can only shorten the reading, never change a bit."""
     rng = np.random.default_rng(5)

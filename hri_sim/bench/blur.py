@@ -1,0 +1,103 @@
+"""Blurred markers: how each detector fares as the optics' blur grows, on the same frames.
+
+Imaging is a low-pass filter, and a Fourier tag keys its payload's most significant bit at the
+lowest frequency so that a blurred tag still gives its high-order bits (Sattar et al., CRV 2007,
+section 3); a square marker's modules merge instead, and its id is read whole or not at all. Here
+the tags bench's camera chain (:mod:`hri_sim.bench.photos`: a real photo behind the card, tilt
+up to 30°, sensor noise σ 3, JPEG 85, random gain and offset) images each marker through a
+Gaussian blur of σ from the bench's 0.8 px (a focused lens) to many pixels (defocus, a lens
+misted over, motion), and trial *j* at footprint *f* has the same scene as in
+``hri-sim bench tags`` for every marker and blur; only the blur changes.
+
+For each footprint and blur:
+
+* the Fourier tag: the share of frames where the detector finds the disc (with or without bits),
+  the mean bits vouched and any wrong;
+* AprilTag 36h11 and ArUco 4x4_50: the share decoded with the right id at the true centre;
+* false detections of the Fourier detector per tag-free photo (the bench's tag-free frames,
+  blurred alike), and how many vouched a bit.
+
+Run ``python -m hri_sim.bench.blur`` (``--trials``, ``--seed``, ``--footprints``, ``--blurs``).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from hri_sim.bench import photos, run_main
+from hri_sim.bench.sweep import format_sweep_table, measure_sweep
+
+__all__ = ["BlurRow", "format_blur_table", "measure_blur"]
+
+FOOTPRINTS = (32, 64, 128)
+BLURS = (0.8, 1.5, 3.0, 5.0, 8.0, 12.0)
+DEFAULT_TRIALS = 20
+#: The largest blur the bench takes, px: beyond it a 640x480 frame holds little but its mean.
+MAX_BLUR = 50.0
+
+
+@dataclass(frozen=True)
+class BlurRow:
+    """One footprint and blur (σ, px): what each detector read over ``trials`` frames."""
+
+    footprint: float
+    blur: float
+    trials: int
+    fourier_found: int
+    fourier_bits: float          # mean bits vouched per trial
+    fourier_wrong_bits: int
+    apriltag_decoded: int
+    aruco_decoded: int
+    free_photos: int
+    false_detections: int        # Fourier detections on the tag-free photos
+    false_with_bits: int
+
+
+def _check_blurs(blurs) -> tuple[float, ...]:
+    bs = tuple(blurs)
+    if not bs:
+        raise ValueError(f"blurs must list at least one blur σ in (0, {MAX_BLUR:g}] px, got an empty sequence")
+    for b in bs:
+        if isinstance(b, bool) or not isinstance(b, (int, float, np.integer, np.floating)) or not 0 < b <= MAX_BLUR:
+            raise ValueError(f"blurs must be Gaussian σ in (0, {MAX_BLUR:g}] px, got {b!r}")
+    return tuple(float(b) for b in bs)
+
+
+def measure_blur(*, footprints: Sequence[float] = FOOTPRINTS, blurs: Sequence[float] = BLURS,
+                 trials: int = DEFAULT_TRIALS, seed: int = 0, free_photos: bool = True) -> list[BlurRow]:
+    """The rows of the blur table (see the module docstring), footprint-major; with
+    ``free_photos=False`` the tag-free photos are not read (their columns are 0)."""
+    bs = _check_blurs(blurs)
+
+    def image_of(clean: np.ndarray, scene: photos.Scene, sigma: float) -> tuple[np.ndarray, photos.Scene]:
+        return photos.degrade(clean, scene, blur_sigma=sigma), scene
+
+    cells = measure_sweep(bs, image_of, footprints=footprints, trials=trials, seed=seed, free_photos=free_photos)
+    return [BlurRow(blur=c.condition, **{f.name: getattr(c, f.name) for f in dataclasses.fields(c)
+                                         if f.name != "condition"}) for c in cells]
+
+
+def format_blur_table(rows: Sequence[BlurRow]) -> str:
+    """Markdown tables: the markers by footprint and blur, then the false detections."""
+    return format_sweep_table(rows, "blur", lambda b: f"σ {b:g} px")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m hri_sim.bench.blur", description=__doc__.split("\n\n")[0])
+    p.add_argument("--trials", type=int, default=DEFAULT_TRIALS)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--footprints", type=float, nargs="+", default=list(FOOTPRINTS))
+    p.add_argument("--blurs", type=float, nargs="+", default=list(BLURS))
+    args = p.parse_args(argv)
+    return run_main(p, lambda: measure_blur(footprints=args.footprints, blurs=args.blurs, trials=args.trials,
+                                            seed=args.seed),
+                    lambda rows: f"Markers through a blur of σ px (Gaussian), {args.trials} trials per cell, seed "
+                                 f"{args.seed}:\n\n{format_blur_table(rows)}")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

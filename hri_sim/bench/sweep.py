@@ -1,0 +1,135 @@
+"""One degradation swept over the tags bench's scenes: the machinery the haze and blur benches share.
+
+Trial *j* at footprint *f* has the tags bench's scene (:func:`hri_sim.bench.tags.iter_bench_frames`:
+photo, pose, exposure, noise, marker values) for every marker and every condition of the sweep;
+only the condition changes. Each condition also degrades the bench's tag-free frames alike, and
+every Fourier detection on them is a false one.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from hri_sim._checks import check_count
+from hri_sim.bench import photos
+from hri_sim.bench.tags import (
+    _SCENE_HALF_EXTENT,
+    MARKERS,
+    BenchFrame,
+    PlanarMarker,
+    _check_footprints,
+    _Detectors,
+    _marker_values,
+    _scene_rng,
+    _value_rng,
+    make_free_frames,
+    score_fourier,
+    score_square,
+)
+from hri_sim.tags import DEFAULT_FAMILY
+from hri_sim.tags.printing import card_half_side
+
+__all__ = ["SweepCell", "format_sweep_table", "measure_sweep"]
+
+#: ``image_of(clean, scene, condition) -> (frame, scene as seen)``: the degraded frame of the
+#: noise-free render ``clean`` of ``scene`` under ``condition``.
+ImageOf = Callable[[np.ndarray, photos.Scene, float], tuple[np.ndarray, photos.Scene]]
+
+
+@dataclass(frozen=True)
+class SweepCell:
+    """One footprint and condition: what each detector read over ``trials`` frames."""
+
+    footprint: float
+    condition: float
+    trials: int
+    fourier_found: int
+    fourier_bits: float          # mean bits vouched per trial
+    fourier_wrong_bits: int
+    apriltag_decoded: int
+    aruco_decoded: int
+    free_photos: int
+    false_detections: int        # Fourier detections on the tag-free photos
+    false_with_bits: int
+
+
+def measure_sweep(conditions: Sequence[float], image_of: ImageOf, *, footprints: Sequence[float], trials: int,
+                  seed: int = 0, free_photos: bool = True) -> list[SweepCell]:
+    """Every marker at every footprint under every condition, footprint-major (see the module
+    docstring); with ``free_photos=False`` the tag-free photos are not read (their columns are 0)."""
+    fps = _check_footprints(footprints)
+    trials = check_count("trials", trials)
+    seed = check_count("seed", seed, at_least=0)
+    det = _Detectors(DEFAULT_FAMILY)
+    reach = max(_SCENE_HALF_EXTENT, card_half_side(DEFAULT_FAMILY) / 2.0)  # as the tags bench
+    free = {c: (0, 0) for c in conditions}
+    n_free = 0
+    if free_photos:
+        frames = make_free_frames(seed=seed)
+        n_free = len(frames)
+        for c in conditions:
+            found = with_bits = 0
+            for fr in frames:
+                image, _ = image_of(photos.render_scene(fr.scene, None), fr.scene, c)
+                dets = det.fourier.detect(image)
+                found += len(dets)
+                with_bits += sum(1 for d in dets if d.bits)
+            free[c] = (found, with_bits)
+    cells = []
+    for fp in fps:
+        tally = {c: {"found": 0, "bits": 0, "wrong": 0, "apriltag": 0, "aruco": 0} for c in conditions}
+        for j in range(trials):
+            scene = photos.random_scene(_scene_rng(seed, fp, j), fp, half_extent=reach)
+            for kind in MARKERS:
+                value = int(_value_rng(seed, kind, fp, j).integers(_marker_values(kind, DEFAULT_FAMILY)))
+                m = PlanarMarker(kind, value)
+                clean = photos.render_scene(scene, m.intensity, m.half_extent)
+                for c in conditions:
+                    image, seen = image_of(clean, scene, c)
+                    frame = BenchFrame(image=image, marker=kind, value=value, center=scene.center, footprint=fp,
+                                       scene=seen)
+                    dets, _ = det.run(kind, frame.image)
+                    cell = tally[c]
+                    if kind == "fourier":
+                        s = score_fourier(dets, frame)
+                        cell["found"] += s.found
+                        cell["bits"] += s.bits
+                        cell["wrong"] += s.wrong_bits
+                    else:
+                        cell[kind] += score_square(dets, frame)[0]
+        for c in conditions:
+            t = tally[c]
+            cells.append(SweepCell(footprint=fp, condition=c, trials=trials, fourier_found=t["found"],
+                                   fourier_bits=t["bits"] / trials, fourier_wrong_bits=t["wrong"],
+                                   apriltag_decoded=t["apriltag"], aruco_decoded=t["aruco"], free_photos=n_free,
+                                   false_detections=free[c][0], false_with_bits=free[c][1]))
+    return cells
+
+
+def format_sweep_table(rows: Sequence, key: str, label: Callable[[float], str], *, descending: bool = False) -> str:
+    """Markdown tables of rows with :class:`SweepCell`'s fields, their condition in the field
+    ``key`` and headed ``label(condition)``: the markers by footprint and condition, then the
+    false detections."""
+    conds = sorted({getattr(r, key) for r in rows}, reverse=descending)
+    fps = sorted({r.footprint for r in rows})
+    at = {(r.footprint, getattr(r, key)): r for r in rows}
+    head = "| footprint px | marker | " + " | ".join(label(c) for c in conds) + " |"
+    lines = [head, "|---|---|" + "---:|" * len(conds)]
+    for fp in fps:
+        cells = [at[fp, c] for c in conds]
+        bits = [f"{r.fourier_bits:.2f}" + (f" ({r.fourier_wrong_bits} wrong)" if r.fourier_wrong_bits else "")
+                for r in cells]
+        lines.append(f"| {fp:g} | Fourier: found | " + " | ".join(f"{r.fourier_found / r.trials:.2f}" for r in cells) + " |")
+        lines.append(f"| {fp:g} | Fourier: mean bits vouched | " + " | ".join(bits) + " |")
+        lines.append(f"| {fp:g} | AprilTag 36h11 decoded | "
+                     + " | ".join(f"{r.apriltag_decoded / r.trials:.2f}" for r in cells) + " |")
+        lines.append(f"| {fp:g} | ArUco 4x4_50 decoded | " + " | ".join(f"{r.aruco_decoded / r.trials:.2f}" for r in cells)
+                     + " |")
+    first = [at[fps[0], c] for c in conds]
+    if first[0].free_photos:
+        lines += ["", "| tag-free photos | " + " | ".join(label(c) for c in conds) + " |", "|---|" + "---:|" * len(conds),
+                  "| Fourier false detections per photo (with >= 1 bit) | "
+                  + " | ".join(f"{r.false_detections / r.free_photos:.3f} ({r.false_with_bits})" for r in first) + " |"]
+    return "\n".join(lines)
