@@ -16,6 +16,7 @@ pixels look like a tag at all; overlapping readings of the same disc are merged.
 from __future__ import annotations
 
 import math
+import numbers
 import threading
 from dataclasses import dataclass, replace
 
@@ -319,8 +320,11 @@ class DetectorOptions:
             bad("min_radius", self.min_radius, "a finite number >= 2 (px)")
         if self.max_radius is not None and not (is_finite_real(self.max_radius) and self.max_radius > self.min_radius):
             bad("max_radius", self.max_radius, f"None or a finite number > min_radius={self.min_radius}")
-        if not (isinstance(self.threshold_block, int) and self.threshold_block >= 3 and self.threshold_block % 2 == 1):
-            bad("threshold_block", self.threshold_block, "an odd int >= 3")
+        block = self.threshold_block
+        if not (isinstance(block, numbers.Integral) and not isinstance(block, (bool, np.bool_)) and block >= 3
+                and block % 2 == 1):
+            bad("threshold_block", block, "an odd int >= 3")
+        object.__setattr__(self, "threshold_block", int(block))  # a NumPy integer as Python's
         for name in ("threshold_offset", "min_contrast_snr", "decode_radius", "max_sigma", "faint_contrast_snr",
                      "faint_min_radius"):
             check_number(name, getattr(self, name), owner="TagDetector: ")
@@ -330,9 +334,9 @@ class DetectorOptions:
             if not (is_finite_real(z) or z == math.inf) or not z > 0:
                 bad(name, z, f"a number > 0 ({what}; math.inf reports every disc)")
         radii = self.quick_retry_radii
-        if not (isinstance(radii, tuple) and all(
-                isinstance(k, (int, float)) and not isinstance(k, bool) and 0.5 <= k <= 1.5 for k in radii)):
+        if not (isinstance(radii, tuple) and all(is_finite_real(k) and 0.5 <= k <= 1.5 for k in radii)):
             bad("quick_retry_radii", radii, "a tuple of numbers in [0.5, 1.5] (fractions of the radius), or ()")
+        object.__setattr__(self, "quick_retry_radii", tuple(float(k) for k in radii))
         check_full_fit_band(self.full_fit_band, owner="TagDetector: ")
         check_full_fit_radius(self.full_fit_radius, owner="TagDetector: ")
         if not isinstance(self.jpeg_guard, bool):
@@ -479,7 +483,9 @@ class TagDetector:
         elif image.ndim != 2:
             raise ValueError('Parameter "image" must be (H, W) grey, (H, W, 1), (H, W, 3) RGB or (H, W, 4) '
                              f"RGBA, got shape {image.shape}")
-        if image.dtype.kind == "f" and image.dtype.itemsize in (4, 8) and not image.dtype.isnative:
+        if image.dtype.kind == "f" and image.dtype.itemsize == 2:
+            image = image.astype(np.float32)  # float16: OpenCV's conversions take float32 and float64
+        elif image.dtype.kind == "f" and image.dtype.itemsize in (4, 8) and not image.dtype.isnative:
             image = image.astype(image.dtype.newbyteorder("="))  # a big-endian float is the same number
         if image.dtype == np.uint8:
             img = image
@@ -488,12 +494,13 @@ class TagDetector:
                 raise ValueError('Parameter "image" must be finite; it contains NaN or inf')
             lo, hi = float(image.min()), float(image.max())
             if lo < 0.0 or hi > 1.0:
+                outside = int(np.count_nonzero((image < 0.0) | (image > 1.0)))
                 raise ValueError('Parameter "image" of float dtype must lie in [0, 1], got values in '
-                                 f"[{lo:g}, {hi:g}]")
+                                 f"[{lo!r}, {hi!r}] ({outside} of {image.size} values outside)")
             img = image
         else:
-            raise ValueError('Parameter "image" must be uint8 or float32/float64 in [0, 1], got dtype '
-                             f"{image.dtype}")
+            raise ValueError('Parameter "image" must be uint8, or float16, float32 or float64 in [0, 1], got '
+                             f"dtype {image.dtype}")
         if img.ndim == 3:
             if img.shape[2] == 4:
                 img = img[:, :, :3]
@@ -513,8 +520,10 @@ class TagDetector:
         Parameters
         ----------
         image : (H, W), (H, W, 1), (H, W, 3) or (H, W, 4) array, uint8 or float in [0, 1]
-            Grey, RGB or RGBA frame (the alpha channel is ignored). Colour channels are taken as
-            RGB for the conversion to grey; convert OpenCV's BGR frames first
+            Grey, RGB or RGBA frame (the alpha channel is ignored): uint8 (0 black, 255 white), or
+            float16, float32 or float64 in [0, 1] (float16 is converted to float32); any other
+            dtype raises ValueError naming it. Colour channels are taken as RGB for the
+            conversion to grey; convert OpenCV's BGR frames first
             (``cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)``) for exactly the grey the detector expects.
         jpeg_steps : (8, 8) array or None, keyword-only
             The luminance quantisation steps the frame was JPEG-coded with, as its blocks from

@@ -49,8 +49,10 @@ def _as_uint8_image(image, name: str = "image") -> np.ndarray:
         return arr
     if np.issubdtype(arr.dtype, np.floating):
         if not np.isfinite(arr).all() or arr.min() < 0.0 or arr.max() > 1.0:
+            outside = int(np.count_nonzero(~((arr >= 0.0) & (arr <= 1.0))))
             raise ValueError(f'Parameter "{name}" as float must be in [0, 1], got range '
-                             f"[{np.nanmin(arr):g}, {np.nanmax(arr):g}]")
+                             f"[{float(np.nanmin(arr))!r}, {float(np.nanmax(arr))!r}] ({outside} of {arr.size} "
+                             "values outside it or not finite)")
         return np.round(arr * 255.0).astype(np.uint8)
     raise ValueError(f'Parameter "{name}" must be uint8 or float in [0, 1], got dtype {arr.dtype}')
 
@@ -264,7 +266,8 @@ def plot_reading(image, detections: Sequence[TagDetection], path: str | Path, *,
     path = check_plot_path(path)
     img = _as_uint8_image(image)
     dets = _check_detections(detections)
-    if index is not None and not (isinstance(index, (int, np.integer)) and 0 <= index < len(dets)):
+    if index is not None and not (isinstance(index, (int, np.integer)) and not isinstance(index, (bool, np.bool_))
+                                  and 0 <= index < len(dets)):
         raise ValueError(f"index must be an int in [0, {len(dets)}) for {len(dets)} detections, got {index!r}")
     if profile is not None:
         prho, pval = (np.asarray(p, float) for p in profile)

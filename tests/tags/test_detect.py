@@ -398,6 +398,27 @@ def test_a_float_image_of_either_byte_order_reads_the_same_tag():
     assert a.value == b.value == c.value == 210 and a.center == b.center
 
 
+def test_a_float16_image_is_read_as_float32():
+    # Refused before ("must be uint8 or float32/float64"), though a float image in [0, 1] is taken.
+    img = render_tag(210, 48, margin=12)
+    (d,) = TagDetector().detect(img.astype(np.float16) / 255)
+    (e,) = TagDetector().detect(img.astype(np.float16).astype(np.float32) / 255)
+    assert d.value == e.value == 210 and d.center == e.center
+    with pytest.raises(ValueError, match=r"must be uint8, or float16, float32 or float64 in \[0, 1\], got dtype int16"):
+        TagDetector().detect(img.astype(np.int16))
+
+
+def test_a_float_image_out_of_range_shows_the_offending_extremes():
+    # Before: "must lie in [0, 1], got values in [0, 1]" for a value 1e-9 above 1.
+    g = render_tag(210, 48, margin=12) / 255.0
+    g[0, 0] = 1 + 1e-9
+    with pytest.raises(ValueError, match=r"got values in \[0\.0, 1\.000000001\] \(1 of 5184 values outside\)$"):
+        DET.detect(g)
+    g[0, 0], g[1, 1], g[2, 2] = -2.5e-12, 1.5, 1.25
+    with pytest.raises(ValueError, match=r"got values in \[-2\.5e-12, 1\.5\] \(3 of 5184 values outside\)$"):
+        DET.detect(g)
+
+
 def test_grey_rgb_and_rgba_layouts_read_the_same_tag():
     grey = render_tag(37, 64, margin=16)
     rgb = np.repeat(grey[:, :, None], 3, axis=2)
@@ -457,6 +478,25 @@ def test_bad_options_are_named():
         with pytest.raises(ValueError, match=name):
             TagDetector(**{name: bad})
     assert TagDetector(faint_noise_ratio=0).options.faint_noise_ratio == 0
+
+
+def test_numpy_integers_are_ints_of_the_options_and_bools_are_not():
+    # threshold_block=np.int64(7) was refused: "must be an odd int >= 3, got np.int64(7)".
+    opts = TagDetector(threshold_block=np.int64(7)).options
+    assert opts.threshold_block == 7 and type(opts.threshold_block) is int
+    assert TagDetector(threshold_block=np.uint8(9)).options == TagDetector(threshold_block=9).options
+    for bad in (True, np.bool_(True), np.int64(6), 7.0, 1):
+        with pytest.raises(ValueError, match=r"^TagDetector: threshold_block must be an odd int >= 3, got "):
+            TagDetector(threshold_block=bad)
+    # The numbers of quick_retry_radii likewise (np.float32 is not a Python float), not bools.
+    radii = TagDetector(quick_retry_radii=(np.float32(0.75), np.int64(1))).options.quick_retry_radii
+    assert radii == (0.75, 1.0) and all(type(k) is float for k in radii)
+    with pytest.raises(ValueError, match="quick_retry_radii"):
+        TagDetector(quick_retry_radii=(True,))
+    # The same frame reads the same through a detector built either way.
+    img = render_tag(99, 64, margin=16)
+    (a,), (b,) = TagDetector(threshold_block=np.int32(7)).detect(img), DET.detect(img)
+    assert a.value == b.value == 99 and a.center == b.center
 
 
 def test_near_the_threshold_the_full_fit_of_the_readings_decides():

@@ -61,6 +61,13 @@ def test_draw_detections_rejects_bad_images(image, match):
         draw_detections(image, [])
 
 
+def test_a_float_frame_out_of_range_shows_the_offending_extremes():
+    g = np.full((4, 4), 0.5)
+    g[0, 0] = 1 + 1e-9
+    with pytest.raises(ValueError, match=r"got range \[0\.5, 1\.000000001\] \(1 of 16 values outside it or not finite\)"):
+        draw_detections(g, [])
+
+
 def test_draw_detections_rejects_non_detections():
     with pytest.raises(ValueError, match=r"detections\[0\]"):
         draw_detections(np.zeros((4, 4), np.uint8), [(1, 2)])
@@ -144,6 +151,14 @@ def test_plot_reading_bad_inputs(tmp_path, kwargs, match):
     path = tmp_path / kwargs.pop("path", "ok.png")
     with pytest.raises(ValueError, match=match):
         plot_reading(np.zeros((32, 32), np.uint8), [_det((16.0, 16.0), 8.0)], path, **kwargs)
+
+
+def test_plot_reading_takes_a_numpy_index_and_refuses_a_bool(tmp_path):
+    dets = [_det((10.0, 10.0), 6.0), _det((22.0, 22.0), 6.0)]
+    plot_reading(np.zeros((32, 32), np.uint8), dets, tmp_path / "a.png", index=np.int64(1))
+    assert (tmp_path / "a.png").stat().st_size > 0
+    with pytest.raises(ValueError, match=r"^index must be an int in \[0, 2\) for 2 detections, got True$"):
+        plot_reading(np.zeros((32, 32), np.uint8), dets, tmp_path / "b.png", index=True)  # taken as 1 before
 
 
 def test_outlined_text_keeps_its_outline_on_its_own_strokes():
