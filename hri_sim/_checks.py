@@ -65,7 +65,7 @@ def check_count(name: str, value, *, at_least: int = 1, owner: str = "", unit: s
     ``at_least``; otherwise a ValueError ``"{owner}{name} must be an int >= {at_least}{unit}, got
     {value!r}"``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < at_least:
-        raise ValueError(f"{owner}{name} must be an int >= {at_least}{unit}, got {value!r}")
+        raise ValueError(f"{owner}{name} must be an int >= {at_least}{unit}, got {shown(value)}")
     return int(value)
 
 

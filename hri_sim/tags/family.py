@@ -18,7 +18,7 @@ from functools import cached_property
 
 import numpy as np
 
-from hri_sim._checks import is_finite_real
+from hri_sim._checks import is_finite_real, shown
 
 __all__ = ["DEFAULT_FAMILY", "MAX_RENDER_SIDE", "MIN_RENDER_SIZE", "TagFamily", "render_tag"]
 
@@ -153,7 +153,7 @@ class TagFamily:
             raise ValueError("TagFamily: name must be a non-empty string of printable characters without "
                              f"'/' or '\\' (it is used in file names), got {self.name!r}")
         if not _is_int(self.payload_bits) or not 1 <= self.payload_bits <= 16:
-            raise ValueError(f"TagFamily: payload_bits must be an int in [1, 16], got {self.payload_bits!r}")
+            raise ValueError(f"TagFamily: payload_bits must be an int in [1, 16], got {shown(self.payload_bits)}")
         object.__setattr__(self, "payload_bits", int(self.payload_bits))
         if not is_finite_real(self.rim_inner) or not 0.5 < self.rim_inner < 0.95:
             raise ValueError(f"TagFamily: rim_inner must be a number in (0.5, 0.95), got {self.rim_inner!r}")
@@ -164,7 +164,7 @@ class TagFamily:
                              f"got {self.amplitude_exponent!r}")
         if not _is_int(self.check_bits) or self.check_bits != 0:
             raise ValueError("TagFamily: check_bits must be 0 (the decoder reads no parity bits: it vouches "
-                             f"for each payload bit from its noise model), got {self.check_bits!r}")
+                             f"for each payload bit from its noise model), got {shown(self.check_bits)}")
         if not is_finite_real(self.surround) or not self.surround > 0:
             raise ValueError(f"TagFamily: surround must be a finite number > 0 (disc radii of grey around "
                              f"the disc), got {self.surround!r}")
@@ -211,10 +211,10 @@ class TagFamily:
     def check_value(self, value) -> int:
         """Validate a payload, returning it as ``int``."""
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-            raise ValueError(f"value must be an int in [0, {self.max_value}), got {value!r}")
+            raise ValueError(f"value must be an int in [0, {self.max_value}), got {shown(value)}")
         if not 0 <= int(value) < self.max_value:
             raise ValueError(f"value must be in [0, {self.max_value}) for family {self.name!r} "
-                             f"({self.payload_bits} bits), got {value}")
+                             f"({self.payload_bits} bits), got {shown(int(value))}")
         return int(value)
 
     # ------------------------------------------------------------------ profile
@@ -339,15 +339,16 @@ def render_tag(value: int, size: int, *, family: TagFamily = DEFAULT_FAMILY,
         raise ValueError(f"family must be a TagFamily, got {type(family).__name__}")
     value = family.check_value(value)
     if not _is_int(size) or size < MIN_RENDER_SIZE:
-        raise ValueError(f"size must be an int >= {MIN_RENDER_SIZE} pixels (the disc diameter), got {size!r}")
+        raise ValueError(f"size must be an int >= {MIN_RENDER_SIZE} pixels (the disc diameter), got {shown(size)}")
     if not _is_int(margin) or margin < 0:
-        raise ValueError(f"margin must be an int >= 0, got {margin!r}")
+        raise ValueError(f"margin must be an int >= 0, got {shown(margin)}")
     if not _is_int(samples) or not 1 <= samples <= 16:
-        raise ValueError(f"samples must be an int in [1, 16], got {samples!r}")
+        raise ValueError(f"samples must be an int in [1, 16], got {shown(samples)}")
     n = int(size) + 2 * int(margin)
     if n > MAX_RENDER_SIDE:
         raise ValueError(f"size + 2 * margin, the image's side, must be at most {MAX_RENDER_SIDE} pixels "
-                         f"(MAX_RENDER_SIDE), got size={int(size)}, margin={int(margin)}: a side of {n}")
+                         f"(MAX_RENDER_SIDE), got size={shown(int(size))}, margin={shown(int(margin))}: a side of "
+                         f"{shown(n)}")
     radius = size / 2.0
     off = _stratified_offsets(int(samples))
     c = n / 2.0

@@ -56,6 +56,21 @@ def test_render_rejects_bad_value(value):
         render_tag(value, 64)
 
 
+def test_render_names_a_value_size_or_margin_of_thousands_of_digits():
+    # Before: Python's "Exceeds the limit (4300 digits) for integer string conversion".
+    with pytest.raises(ValueError, match=r"^value must be in \[0, 256\) for family 'ft8' \(8 bits\), got an integer "
+                                         r"of over 4000 digits$"):
+        render_tag(10 ** 5000, 16)
+    with pytest.raises(ValueError, match=r"got an integer of 31 digits$"):
+        DEFAULT_FAMILY.check_value(-10 ** 30)
+    with pytest.raises(ValueError, match=r"got size=an integer of over 4000 digits, margin=0"):
+        render_tag(3, 10 ** 5000)
+    with pytest.raises(ValueError, match=r"got size=16, margin=an integer of over 4000 digits"):
+        render_tag(3, 16, margin=10 ** 5000)
+    with pytest.raises(ValueError, match=r"^margin must be an int >= 0, got an integer of over 4000 digits$"):
+        render_tag(3, 16, margin=-10 ** 5000)
+
+
 @pytest.mark.parametrize("size", [0, 7, -5, 8.0, "64"])
 def test_render_rejects_bad_size(size):
     with pytest.raises(ValueError, match=rf"size must be an int >= {MIN_RENDER_SIZE}"):
