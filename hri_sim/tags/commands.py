@@ -8,6 +8,7 @@ or a PNG per frame in a folder).
 """
 from __future__ import annotations
 
+import argparse
 import contextlib
 import itertools
 import json
@@ -17,7 +18,7 @@ import re
 import sys
 from pathlib import Path
 
-from hri_sim._checks import opencv_name, output_file
+from hri_sim._checks import opencv_name, output_file, shown
 from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register"]
@@ -25,6 +26,31 @@ __all__ = ["register"]
 #: The largest camera index taken (OpenCV's device index is a C int).
 MAX_CAMERA_INDEX = 2 ** 31 - 1
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".webp")
+
+
+class _Typed(float):
+    """A number option's value that keeps the text it was typed as, for messages to echo
+    (``--diameter-mm 1e400`` is reported as 1e400, not as the ``inf`` it parses to)."""
+
+    text: str
+
+    def __new__(cls, text: str):
+        value = super().__new__(cls, text)
+        value.text = text
+        return value
+
+
+def _number(text: str) -> float:
+    """An argparse ``type``: a float that remembers how it was typed (:class:`_Typed`)."""
+    try:
+        return _Typed(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+
+
+def _as_typed(value) -> str:
+    """``value`` as the user typed it (a :class:`_Typed`), or as ``:g`` formats it."""
+    return value.text if isinstance(value, _Typed) else f"{value:g}"
 
 
 def register(sub) -> None:
@@ -44,7 +70,9 @@ def register(sub) -> None:
         examples=("hri-sim tag render 173 --size 240 -o tag173.png",
                   "hri-sim tag render 0 --size 64 --margin 0 -o tag0_tight.png"))
     r.add_argument("value", type=int, help="payload, 0 <= VALUE < 2**payload_bits")
-    r.add_argument("--size", type=int, required=True, metavar="PX", help="diameter of the coded disc, px")
+    r.add_argument("--size", type=int, required=True, metavar="PX",
+                   help="diameter of the coded disc, px, at least 8 (the image, --size + 2 * --margin px "
+                        "square, at most 8192)")
     r.add_argument("--margin", type=int, default=None, metavar="PX",
                    help="surround grey on each side, px (default: the family's surround)")
     r.add_argument("-o", "--output", required=True, metavar="FILE.png", help="output PNG")
@@ -61,7 +89,7 @@ def register(sub) -> None:
     p.add_argument("values", type=int, nargs="*", metavar="VALUE", help="payloads to print")
     p.add_argument("--token", nargs="+", default=[], metavar="NAME",
                    help="gesture-language tokens to print as a cue-card deck (see README)")
-    p.add_argument("--diameter-mm", type=float, required=True, metavar="MM",
+    p.add_argument("--diameter-mm", type=_number, required=True, metavar="MM",
                    help="diameter of each coded disc, mm")
     p.add_argument("--page", default="A4", metavar="SIZE",
                    help="page size, portrait: A5, A4, A3, A2, letter, legal or tabloid (default A4)")
@@ -78,13 +106,17 @@ def register(sub) -> None:
                     "the frame's source). A bit the pixels cannot resolve is left out, never "
                     "guessed, and in a JPEG file no bit its quantisation table (read from the "
                     "file's header) can have erased.\n\n"
-                    "Exit status 0 when every source was read; 2 for an unreadable or missing "
-                    "source (one line on stderr; every file named must exist before the first is "
-                    "read); 1 when --plot was asked but no frame had a tag to plot. A file that "
-                    "decodes only in part (a truncated JPEG or video) is read as far as it goes, "
-                    "with one warning line on stderr.",
+                    "Exit status 0 when every source was read; 2 for a missing source (one line "
+                    "on stderr, before any is read: every file named must exist first) or an "
+                    "unreadable one (one line on stderr naming it, e.g. a damaged or incomplete "
+                    "video file; every other source is still decoded, and the status is 2 at the "
+                    "end); 1 when --plot was asked but no frame had a tag to plot. A file that "
+                    "decodes only in part (a truncated JPEG, or a video cut short whose index is "
+                    "at its front) is read as far as it goes, with one warning line on stderr. "
+                    "Outputs are checked before any frame is read and made only once every input "
+                    "is there.",
         examples=("hri-sim tag decode frame.png",
-                  "hri-sim tag decode frames/*.png --json",
+                  "hri-sim tag decode frames/*.png --json   # an unreadable file is named, the rest decoded",
                   "hri-sim tag decode dive.mp4 --json --max-frames 300",
                   "hri-sim tag decode frame.png --plot decode.png",
                   "hri-sim tag decode dive.mp4 --annotate dive_tags.mp4",
@@ -98,14 +130,15 @@ def register(sub) -> None:
                    help="write the decode figure of the last frame with a detection")
     d.add_argument("--annotate", default=None, metavar="OUT",
                    help="write every frame with its detections drawn on it: OUT.mp4 (a video at the "
-                        "source's frame rate, frames of one size), or a folder of PNGs, one per frame "
-                        "(made if need be; a name with a suffix only if the folder exists)")
+                        "source's frame rate, frames of one size, its index at the front so that a "
+                        "copy cut short still plays), or a folder of PNGs, one per frame (made if "
+                        "need be; a name with a suffix only if the folder exists)")
     d.add_argument("--max-frames", type=int_at_least(1), default=None, metavar="N",
                    help="stop after this many frames (of all the sources)")
     d.add_argument("--intrinsics", default=None, metavar="FX,FY,CX,CY",
                    help="camera intrinsics, px (undistorted frames); with --diameter-m each detection "
                         "also gets its 3-D pose")
-    d.add_argument("--diameter-m", type=float, default=None, metavar="M",
+    d.add_argument("--diameter-m", type=_number, default=None, metavar="M",
                    help="diameter of the coded disc, metres, at most 1000 (for the pose)")
     d.set_defaults(func=_decode)
 
@@ -116,11 +149,18 @@ def _render(args) -> int:
     from hri_sim.tags import DEFAULT_FAMILY, render_tag
     from hri_sim.tags.family import MAX_RENDER_SIDE, MIN_RENDER_SIZE
 
-    # Every option is checked, by its name, before the (possibly long) render.
+    # Every option is checked, by its name, before the (possibly long) render; each on its own
+    # first, so that no arithmetic meets a number of hundreds of digits.
     if args.size < MIN_RENDER_SIZE:
         raise ValueError(f"--size must be an integer >= {MIN_RENDER_SIZE} px (the disc diameter), got {args.size}")
+    if args.size > MAX_RENDER_SIDE:
+        raise ValueError(f"--size must be at most {MAX_RENDER_SIDE} px (the disc diameter; --size + 2 * --margin "
+                         f"is the image's side, at most {MAX_RENDER_SIDE} px), got {shown(args.size)}")
     if args.margin is not None and args.margin < 0:
-        raise ValueError(f"--margin must be an integer >= 0 px, got {args.margin}")
+        raise ValueError(f"--margin must be an integer >= 0 px, got {shown(args.margin)}")
+    if args.margin is not None and args.margin > MAX_RENDER_SIDE:
+        raise ValueError(f"--margin must be at most {MAX_RENDER_SIDE} px (--size + 2 * --margin is the image's "
+                         f"side, at most {MAX_RENDER_SIDE} px), got {shown(args.margin)}")
     margin = args.margin if args.margin is not None else int(round(DEFAULT_FAMILY.surround * args.size / 2))
     side = args.size + 2 * margin
     if side > MAX_RENDER_SIDE:
@@ -184,11 +224,12 @@ def _print(args) -> int:
     if not (math.isfinite(d) and MIN_DIAMETER_MM <= d <= fits[largest]):
         raise ValueError(f"--diameter-mm must be in [{MIN_DIAMETER_MM:g}, {fits[largest]:g}] mm (below "
                          f"{MIN_DIAMETER_MM:g} mm a tag cannot be printed and read; {fits[largest]:g} mm is the "
-                         f"largest card that fits {largest}, the largest --page), got {d:g}")
+                         f"largest disc whose card fits {largest}, the largest --page), got {_as_typed(d)}")
     if d > fits[page]:
         bigger = [k for k in PAGE_SIZES_MM if fits[k] >= d]
-        raise ValueError(f"--diameter-mm {d:g} makes a card too large for --page {page}, which takes at most "
-                         f"{fits[page]:g} mm; use --page {' or '.join(bigger)}, or a smaller --diameter-mm")
+        raise ValueError(f"--diameter-mm {_as_typed(d)} makes a card too large for --page {page}, which takes at "
+                         f"most {fits[page]:g} mm; use --page {' or '.join(bigger)}, or a smaller --diameter-mm")
+    d = float(d)
     out = Path(args.output)
     if out.name.lower() in SHEET_SUFFIXES:
         raise ValueError(f"--output {args.output!r} has no file name before {out.name} (give one, e.g. sheet.pdf)")
@@ -208,9 +249,15 @@ def _print(args) -> int:
     return 0
 
 
+class _Unreadable(ValueError):
+    """A SOURCE file that exists but holds no image or video that can be decoded: said in one
+    line, and the other sources are still read."""
+
+
 def _open_sources(args):
-    """``[(name, frames)]``, lazily opened: the camera, or each file in turn. Every file must exist
-    before the first is read, so that a typo in the last of many names loses no work."""
+    """``([(name, frames)], camera)``, lazily opened: the camera (whose capture is ``camera``,
+    released when its frames have been read), or each file in turn (``camera`` None). Every file
+    must exist before the first is read, so that a typo in the last of many names loses no work."""
     import cv2
 
     if bool(args.sources) == (args.camera is not None):
@@ -221,7 +268,7 @@ def _open_sources(args):
             cap = cv2.VideoCapture(args.camera)
         if not cap.isOpened():
             raise ValueError(f"cannot open camera device {args.camera}")
-        return [(f"camera {args.camera}", _frames_from_capture(cap))]
+        return [(f"camera {args.camera}", _frames_from_capture(cap))], cap
     for source in args.sources:
         path = Path(source)
         if not path.exists():
@@ -229,13 +276,14 @@ def _open_sources(args):
         if path.is_dir():
             raise IsADirectoryError(f"{source} is a directory, expected an image or video file")
         opencv_name(path, what="SOURCE")
-    return [(str(source), _file_frames(source)) for source in args.sources]
+    return [(str(source), _file_frames(source)) for source in args.sources], None
 
 
 def _file_frames(source: str):
     """``(RGB frame, JPEG steps or None)`` of an image or video file, read when first asked for:
     a JPEG image's steps are its header's luminance table (:func:`hri_sim.tags.jpeg.file_steps`,
-    for the detector's guard against bits the compression erased)."""
+    for the detector's guard against bits the compression erased). A file that cannot be read
+    raises :class:`_Unreadable` before its first frame."""
     import cv2
 
     from hri_sim.tags.jpeg import file_steps
@@ -246,7 +294,7 @@ def _file_frames(source: str):
         with _native_stderr(said):
             img = cv2.imread(str(path), cv2.IMREAD_COLOR)  # turned by its EXIF orientation, as file_steps assumes
         if img is None:
-            raise ValueError(f"cannot read {source} as an image" + (f" ({said[-1]})" if said else ""))
+            raise _Unreadable(f"cannot read {source} as an image" + (f" ({said[-1]})" if said else ""))
         if said:  # e.g. libjpeg's "Premature end of JPEG file": what the file holds is read, and said so
             print(f"hri-sim tag decode: warning: {source}: {'; '.join(said)} (reading what it holds)", file=sys.stderr)
         yield cv2.cvtColor(img, cv2.COLOR_BGR2RGB), file_steps(path)
@@ -254,12 +302,77 @@ def _file_frames(source: str):
     with _opencv_quiet():
         cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
-        raise ValueError(f"cannot read {source}: not an image or video OpenCV can decode")
+        raise _Unreadable(f"cannot read {source}: {_undecodable(path)}")
     ok, first = cap.read()
     if not ok:
         cap.release()
-        raise ValueError(f"cannot read {source}: no frames")
+        raise _Unreadable(f"cannot read {source}: no frames")
     yield from _chain(first, _frames_from_capture(cap, str(source), read=1))
+
+
+# The boxes an MP4 or QuickTime file can open with (after its 4-byte size).
+_MP4_FIRST_BOXES = (b"ftyp", b"moov", b"mdat", b"free", b"skip", b"wide", b"pnot")
+_MP4_TOP_BOXES = 64  # top-level boxes walked in search of the index before giving up
+
+
+def _video_container(head: bytes) -> str | None:
+    """The video container a file's first bytes announce (``"MP4"``, ``"Matroska/WebM"``, …), or None."""
+    if head[4:8] in _MP4_FIRST_BOXES:
+        return "MP4"
+    if head[:4] == b"\x1a\x45\xdf\xa3":
+        return "Matroska/WebM"
+    if head[:4] == b"RIFF" and head[8:12] == b"AVI ":
+        return "AVI"
+    if head[:16] == bytes.fromhex("3026b2758e66cf11a6d900aa0062ce6c"):
+        return "ASF/WMV"
+    if head[:3] == b"FLV":
+        return "FLV"
+    if head[:4] == b"OggS":
+        return "Ogg"
+    if head[:4] == b"\x00\x00\x01\xba":
+        return "MPEG program stream"
+    if len(head) > 376 and head[0] == head[188] == head[376] == 0x47:
+        return "MPEG transport stream"
+    return None
+
+
+def _mp4_has_index(path: Path) -> bool:
+    """Whether an MP4 file's top-level boxes include its index (``moov``), walked by their sizes
+    up to the end of the file or a box the file is too short to hold."""
+    with open(path, "rb") as f:
+        size = path.stat().st_size
+        at = 0
+        for _ in range(_MP4_TOP_BOXES):
+            f.seek(at)
+            head = f.read(16)
+            if len(head) < 8:
+                return False
+            length, kind = int.from_bytes(head[:4], "big"), head[4:8]
+            if kind == b"moov":
+                return True
+            if length == 1 and len(head) == 16:  # a 64-bit size follows the type
+                length = int.from_bytes(head[8:16], "big")
+            if length == 0 or length < 8 or at + length >= size:  # to the end of the file, or cut short
+                return False
+            at += length
+    return False
+
+
+def _undecodable(path: Path) -> str:
+    """Why OpenCV could not open ``path``: a video file that is damaged or incomplete, where its
+    first bytes are a video container's, or not an image or video at all."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(512)
+    except OSError as exc:
+        return f"cannot open it ({exc.strerror or exc})"
+    kind = _video_container(head)
+    if kind is None:
+        return "not an image or video OpenCV can decode"
+    if kind == "MP4" and not _mp4_has_index(path):
+        return ("a damaged or incomplete MP4 video file: its index (the 'moov' box) is missing, as in a file "
+                "cut short whose index was at its end")
+    return f"a damaged or incomplete {kind} video file that OpenCV cannot decode"
 
 
 @contextlib.contextmanager
@@ -328,8 +441,9 @@ def _pose_options(args):
         check_card_diameter(args.diameter_m)
     except ValueError:  # the same test, its message naming the option
         raise ValueError(f"--diameter-m must be a length in metres in (0, {MAX_CARD_DIAMETER_M:g}], "
-                         f"got {args.diameter_m}") from None
-    return lambda d: estimate_pose(d, k, card_diameter=args.diameter_m)
+                         f"got {_as_typed(args.diameter_m)}") from None
+    diameter = float(args.diameter_m)
+    return lambda d: estimate_pose(d, k, card_diameter=diameter)
 
 
 def _pose_json(est) -> dict:
@@ -397,32 +511,40 @@ def _frame_rate(args) -> float:
 
 class _Annotations:
     """``--annotate OUT``: each decoded frame with its detections drawn (``draw_detections``),
-    into ``OUT.mp4`` or as ``OUT/<source>_<frame>.png``. The destination is checked when made,
-    before any frame is read."""
+    into ``OUT.mp4`` or as ``OUT/<source>_<frame>.png``. The destination is checked when made
+    (a video's file is tried and left as it was) and a folder is made by :meth:`make`, once the
+    sources are known to be there, before any frame is read. The video is written with its index
+    at the front (``-movflags +faststart``), so that a copy cut short is read as far as it goes."""
 
     def __init__(self, out: str, fps: float) -> None:
-        from hri_sim._checks import output_folder
-
         self.path = Path(out)
         self.video = self.path.suffix.lower() == ".mp4"
         if self.path.suffix and not self.video and not self.path.is_dir():  # an existing folder may hold a dot
             raise ValueError(f"--annotate must be a .mp4 file or a folder, got {out!r}")
         if self.video:  # a file: its folder must exist, as --plot's must
             output_file(self.path, option="--annotate")
-        else:  # the folder is the output: made if need be
-            output_folder(self.path, option="--annotate")
-            import tempfile  # a folder the permission bits allow can still refuse files (/proc, read-only)
-
-            try:
-                tempfile.TemporaryFile(dir=self.path).close()
-            except OSError as exc:
-                raise ValueError(f"--annotate: cannot write files in the folder {self.path}: "
-                                 f"{exc.strerror or exc}") from None
+        elif self.path.exists() and not self.path.is_dir():
+            raise ValueError(f"--annotate: {self.path} is a file, expected a .mp4 file name or a folder")
         self.fps = fps
         self.frames = 0
         self._writer = None
         self._size = None
         self._names: dict[str, str] = {}
+
+    def make(self) -> None:
+        """Make the folder of PNGs (and its parents) if need be, and check that it takes files."""
+        if self.video:
+            return
+        import tempfile
+
+        from hri_sim._checks import output_folder
+
+        output_folder(self.path, option="--annotate")
+        try:  # a folder the permission bits allow can still refuse files (/proc, read-only)
+            tempfile.TemporaryFile(dir=self.path).close()
+        except OSError as exc:
+            raise ValueError(f"--annotate: cannot write files in the folder {self.path}: "
+                             f"{exc.strerror or exc}") from None
 
     def add(self, source: str, index: int, frame, detections) -> None:
         import imageio.v2 as imageio
@@ -436,7 +558,8 @@ class _Annotations:
             if self._writer is None:
                 self._size = (h, w)
                 self._writer = imageio.get_writer(str(self.path), fps=self.fps, codec="libx264", quality=7,
-                                                  pixelformat="yuv420p", macro_block_size=1)
+                                                  pixelformat="yuv420p", macro_block_size=1,
+                                                  output_params=["-movflags", "+faststart"])
             elif (h, w) != self._size:
                 raise ValueError(f"--annotate {self.path}: frame {index} of {source} is {w}x{h}, the first "
                                  f"was {self._size[1]}x{self._size[0]}; a video needs one size (give a folder)")
@@ -465,25 +588,51 @@ class _Annotations:
             f"{self.frames} annotated frame(s) to {self.path}/"
 
 
+def _check_plot(path: str) -> None:
+    """Refuse a ``--plot`` file that cannot take the figure (a PNG), by the option's name, before
+    any frame is read."""
+    if not Path(path).is_dir() and Path(path).suffix.lower() != ".png":
+        raise ValueError(f"--plot must end in .png (the figure is a PNG), got {path!r}")
+    output_file(path, option="--plot")  # a folder, a folder that does not exist, one that takes no files
+
+
 def _decode(args) -> int:
     from hri_sim.tags import TagDetector
 
+    # Every option and output is checked first, then the inputs (every file exists, the camera
+    # opens), and only then is an output made (--annotate's folder).
     pose = _pose_options(args)
     if args.plot:
-        from hri_sim.tags.plot import check_plot_path
-
-        output_file(check_plot_path(args.plot), option="--plot")   # before the frames are read, not after
-    # Outputs first (a camera, once opened, is released only when its frames are read).
+        _check_plot(args.plot)
     annotate = _Annotations(args.annotate, _frame_rate(args)) if args.annotate else None
-    sources = _open_sources(args)
+    sources, camera = _open_sources(args)
+    if annotate is not None:
+        try:
+            annotate.make()
+        except BaseException:
+            if camera is not None:  # opened, its frames never read
+                camera.release()
+            raise
+    unreadable: list[str] = []
+
+    def frames():
+        """Every source's frames in turn, numbered within each; a file that cannot be read is
+        said in one line and the next one read."""
+        for name, fs in sources:
+            try:
+                for i, (frame, steps) in enumerate(fs):
+                    yield name, i, frame, steps
+            except _Unreadable as exc:
+                print(f"hri-sim tag decode: error: {exc}", file=sys.stderr, flush=True)
+                unreadable.append(name)
+
     try:
         several = len(sources) > 1
         det = TagDetector()
         last = None
-        # Every source's frames in turn, numbered within each; --max-frames counts them all (and
-        # a source after the last frame wanted is never opened).
-        frames = ((name, i, frame, steps) for name, fs in sources for i, (frame, steps) in enumerate(fs))
-        for name, i, frame, steps in itertools.islice(frames, args.max_frames):
+        # --max-frames counts the frames of all the sources (and a source after the last frame
+        # wanted is never opened).
+        for name, i, frame, steps in itertools.islice(frames(), args.max_frames):
             found = det.detect(frame, jpeg_steps=steps)
             if found:
                 last = (frame, found)
@@ -504,17 +653,16 @@ def _decode(args) -> int:
     finally:
         if annotate is not None:
             annotate.close()
+    status = 2 if unreadable else 0
     if annotate is not None and not args.json:
         print(f"wrote {annotate.describe()}")
     if args.plot:
         if last is None:
             print(f"hri-sim tag decode: no tag found, no plot written to {args.plot}", file=sys.stderr)
-            return 1
+            return status or 1
         from hri_sim.tags.plot import plot_reading
 
         plot_reading(last[0], last[1], args.plot)
         if not args.json:
             print(f"wrote {args.plot}")
-    return 0
-
-
+    return status

@@ -62,7 +62,8 @@ def test_decode_with_intrinsics_gives_each_detection_its_pose(tmp_path, capsys):
                          (["--intrinsics", "500,500,72,72", "--diameter-m", "-1"], "--diameter-m must be"),
                          # It gave NaN positions in the JSON (not JSON) and flipped normals.
                          (["--intrinsics", "500,500,72,72", "--diameter-m", "1e308"],
-                          "--diameter-m must be a length in metres in (0, 1000], got 1e+308"),
+                          "--diameter-m must be a length in metres in (0, 1000], got 1e308"),
+                         (["--intrinsics", "500,500,72,72", "--diameter-m", "1e400"], "got 1e400"),  # not inf
                          (["--diameter-m", "0.2"], "give both --intrinsics")]:
         if "--diameter-m" not in bad:
             bad = [*bad, "--diameter-m", "0.2"]
@@ -198,7 +199,8 @@ def test_a_broken_video_or_a_truncated_jpeg_says_so_in_one_line_of_its_own(tmp_p
     for extra in ((), ("--annotate", str(tmp_path / "ann.mp4"))):  # --annotate asks its frame rate first
         r = run("tag", "decode", str(clip), *extra)
         assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
-        assert r.stderr.startswith(f"hri-sim tag decode: error: cannot read {clip}: not an image or video"), r.stderr
+        assert r.stderr.startswith(f"hri-sim tag decode: error: cannot read {clip}: a damaged or incomplete MP4 "
+                                   "video file"), r.stderr
     frame = np.full((240, 320), 128, np.uint8)
     frame[:144, :144] = render_tag(210, 96, margin=24)  # in the first rows: decoded before the cut
     frame[160:] = np.random.default_rng(0).integers(0, 256, (80, 320))  # most of the file's bytes
@@ -280,10 +282,17 @@ def test_a_plot_that_cannot_be_written_fails_before_any_frame_is_read(tmp_path, 
     png = tmp_path / "t.png"
     assert main(["tag", "render", "210", "--size", "64", "-o", str(png)]) == 0
     capsys.readouterr()
-    for plot, fragment in ((tmp_path / "none" / "fig.png", "does not exist"), (tmp_path / "fig.jpg", "use .png")):
+    # Each message names the option (before: "directory 'nodir' for 'nodir/fig.png' does not
+    # exist", "path 'fig.txt': suffix '.txt' is not supported", "suffix '(none)'" for a folder).
+    missing = tmp_path / "none" / "fig.png"
+    cases = ((missing, f"--plot: the folder {missing.parent} of {missing} does not exist"),
+             (tmp_path / "fig.jpg", f"--plot must end in .png (the figure is a PNG), got '{tmp_path / 'fig.jpg'}'"),
+             (tmp_path / "fig", f"--plot must end in .png (the figure is a PNG), got '{tmp_path / 'fig'}'"),
+             (tmp_path, f"--plot: {tmp_path} is a directory, expected a file name"))
+    for plot, message in cases:
         assert main(["tag", "decode", str(png), "--plot", str(plot)]) == 2
-        out = capsys.readouterr()
-        assert out.out == "" and fragment in out.err and len(out.err.strip().splitlines()) == 1
+        assert _one_error_line(capsys, "decode") == f"hri-sim tag decode: error: {message}\n", plot
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.png"]
 
 
 def _one_error_line(capsys, command: str) -> str:
@@ -297,12 +306,27 @@ def _one_error_line(capsys, command: str) -> str:
 def test_render_refuses_an_image_too_large_before_rendering(tmp_path, capsys):
     # Before: a numpy _ArrayMemoryError traceback and exit status 1.
     out = tmp_path / "big.png"
-    for extra, fragment in ((["--size", "40000"], "the default --margin of 10000 px"),
-                            (["--size", "99999999"], "make an image 149999999 px square"),
-                            (["--size", "64", "--margin", "99999999"], "--margin 99999999 make an image")):
+    for extra, fragment in ((["--size", "6000"], "the default --margin of 1500 px"),
+                            (["--size", "8192"], "make an image 12288 px square"),
+                            (["--size", "64", "--margin", "5000"], "--margin 5000 make an image")):
         assert main(["tag", "render", "1", *extra, "-o", str(out)]) == 2, extra
         err = _one_error_line(capsys, "render")
         assert fragment in err and "--size + 2 * --margin must be at most 8192 px" in err, err
+    # Before, a --size of 401 digits was an OverflowError traceback (the default margin's float),
+    # one of 23 digits a default margin rounded through a float ("24999999999999997902848 px").
+    huge = "1" + "0" * 400
+    for extra, fragment in ((["--size", huge], ("--size must be at most 8192 px (the disc diameter; --size + 2 * "
+                                                "--margin is the image's side, at most 8192 px), got an integer of "
+                                                "401 digits")),
+                            (["--size", "99999999999999999999999"], "--size must be at most 8192 px"),
+                            (["--size", "99999999"], "--size must be at most 8192 px"),
+                            (["--size", "64", "--margin", huge], ("--margin must be at most 8192 px (--size + 2 * "
+                                                                  "--margin is the image's side, at most 8192 px), "
+                                                                  "got an integer of 401 digits")),
+                            (["--size", "64", "--margin", "99999999"], "--margin must be at most 8192 px")):
+        assert main(["tag", "render", "1", *extra, "-o", str(out)]) == 2, extra
+        err = _one_error_line(capsys, "render")
+        assert fragment in err and "default --margin" not in err and len(err) < 200, err
     for extra, fragment in ((["--size", "4"], "--size must be an integer >= 8 px"),
                             (["--size", "64", "--margin", "-1"], "--margin must be an integer >= 0 px")):
         assert main(["tag", "render", "1", *extra, "-o", str(out)]) == 2, extra
@@ -347,17 +371,24 @@ def test_annotate_and_plot_outputs_that_cannot_be_written_fail_before_any_frame(
 
 def test_print_names_diameter_mm_and_its_bounds(tmp_path, capsys):
     out = tmp_path / "tiny.svg"
-    for diameter in ("1e-5", "4.9", "1e300", "nan", "inf"):
-        # Before, 1e-5 wrote r="0" for every circle; 1e300 printed a 300-digit card size.
+    for diameter in ("1e-5", "4.9", "1e300", "nan", "inf", "1e400", "258.1"):
+        # Before, 1e-5 wrote r="0" for every circle; 1e300 printed a 300-digit card size; 1e400
+        # was echoed as "inf", and 258 mm was called "the largest card" (its card is 400 mm).
         assert main(["tag", "print", "3", "--diameter-mm", diameter, "-o", str(out)]) == 2, diameter
         err = _one_error_line(capsys, "print")
         assert "--diameter-mm must be in [5, 258] mm" in err and "diameter_mm" not in err, err
-        assert len(err) < 250, err
+        assert "258 mm is the largest disc whose card fits A2, the largest --page" in err, err
+        assert err.endswith(f"), got {diameter}\n") and len(err) < 250, err
     assert not out.exists()
     assert main(["tag", "print", "3", "--diameter-mm", "200", "-o", str(out)]) == 2
     err = _one_error_line(capsys, "print")
     assert "--diameter-mm 200 makes a card too large for --page A4, which takes at most 122.5 mm; use --page A2" \
         in err and "margin_mm" not in err, err
+    assert main(["tag", "print", "3", "--diameter-mm", "122.50001", "-o", str(out)]) == 2
+    assert "--diameter-mm 122.50001 makes a card too large" in _one_error_line(capsys, "print")  # not "122.5"
+    with pytest.raises(SystemExit):
+        main(["tag", "print", "3", "--diameter-mm", "wide", "-o", str(out)])
+    assert "argument --diameter-mm: must be a number, got 'wide'" in capsys.readouterr().err
     for extra, fragment in ((["999", "--diameter-mm", "50"], "VALUE #1: value must be in [0, 256)"),
                             (["3", "300", "--diameter-mm", "50"], "VALUE #2: value must be in [0, 256) for family 'ft8' (8 "
                                                                  "bits), got 300"),
@@ -432,3 +463,92 @@ def test_a_camera_index_beyond_a_c_int_and_an_existing_folder_with_a_dot(tmp_pat
     folder.mkdir()
     assert main(["tag", "decode", str(png), "--annotate", str(folder)]) == 0
     assert [p.suffix for p in folder.iterdir()] == [".png"]
+
+
+def test_an_unreadable_file_among_several_is_named_and_the_others_decoded(tmp_path, capsys):
+    # Before, a corrupt file in the middle ended the command: no file after it was decoded.
+    paths = [tmp_path / "t210.png", tmp_path / "garbage.png", tmp_path / "scene.png", tmp_path / "clip.mp4"]
+    assert main(["tag", "render", "210", "--size", "64", "-o", str(paths[0])]) == 0
+    paths[1].write_bytes(b"not a png at all")
+    assert main(["tag", "render", "17", "--size", "64", "-o", str(paths[2])]) == 0
+    paths[3].write_bytes(b"\x00\x00\x00\x18ftypmp42" + bytes(200))  # a video's header and no movie
+    capsys.readouterr()
+    annotated = tmp_path / "ann"
+    assert main(["tag", "decode", *map(str, paths), "--json", "--annotate", str(annotated)]) == 2
+    got = capsys.readouterr()
+    objs = [json.loads(line) for line in got.out.splitlines()]
+    assert [(o["source"], o["detections"][0]["value"]) for o in objs] == [(str(paths[0]), 210), (str(paths[2]), 17)]
+    assert got.err.splitlines() == [
+        f"hri-sim tag decode: error: cannot read {paths[1]} as an image",
+        (f"hri-sim tag decode: error: cannot read {paths[3]}: a damaged or incomplete MP4 video file: its index (the "
+         "'moov' box) is missing, as in a file cut short whose index was at its end")]
+    assert sorted(p.name for p in annotated.iterdir()) == ["scene_00000.png", "t210_00000.png"]
+    # The figure of the last frame with a tag is still written; the status stays 2.
+    plot = tmp_path / "fig.png"
+    assert main(["tag", "decode", *map(str, paths[:3]), "--plot", str(plot)]) == 2
+    assert plot.stat().st_size > 10_000 and capsys.readouterr().out.splitlines()[-1] == f"wrote {plot}"
+    # With no tag to plot too, the unreadable file's 2 wins over --plot's 1.
+    assert main(["tag", "decode", str(paths[1]), "--plot", str(tmp_path / "none.png")]) == 2
+    assert "no tag found" in capsys.readouterr().err
+
+
+def test_no_output_is_made_before_every_input_is_found(tmp_path, capsys, monkeypatch):
+    # Before, a decode that failed at once still made its --annotate folder.
+    monkeypatch.chdir(tmp_path)
+    assert main(["tag", "decode", "missing.png", "--annotate", "willnotexist"]) == 2
+    assert _one_error_line(capsys, "decode") == "hri-sim tag decode: error: no such file: missing.png\n"
+    assert main(["tag", "decode", "--camera", "63", "--annotate", "camfolder/frames"]) == 2  # no such device
+    assert _one_error_line(capsys, "decode") == "hri-sim tag decode: error: cannot open camera device 63\n"
+    assert main(["tag", "decode", "missing.png", "--annotate", "v.mp4", "--plot", "p.png"]) == 2
+    capsys.readouterr()
+    assert list(tmp_path.iterdir()) == []
+    # A file where the folder would go is refused by name, before any frame is read.
+    (tmp_path / "t").write_text("")
+    assert main(["tag", "render", "3", "--size", "32", "-o", "t.png"]) == 0
+    capsys.readouterr()
+    assert main(["tag", "decode", "t.png", "--annotate", "t"]) == 2
+    assert "--annotate: t is a file, expected a .mp4 file name or a folder" in _one_error_line(capsys, "decode")
+
+
+def test_a_video_cut_short_whose_index_was_at_its_end_is_said_to_be_incomplete(tmp_path):
+    """An MP4 whose index ('moov' box) follows its frames loses it when cut short: OpenCV cannot
+    open it, and the error says the file is damaged or incomplete, not that it is no video. The
+    tool's own annotated video has its index first, so that a copy cut short is read as far as
+    it goes."""
+    import imageio.v2 as imageio
+
+    from hri_sim.tags import render_tag
+
+    whole = tmp_path / "whole.mp4"
+    with imageio.get_writer(whole, fps=10, codec="libx264", quality=8, macro_block_size=16) as w:
+        noise = np.random.default_rng(1)
+        for _ in range(20):
+            f = noise.integers(0, 256, (160, 160)).astype(np.uint8)
+            f[8:152, 8:152] = render_tag(210, 96, margin=24)
+            w.append_data(np.repeat(f[:, :, None], 3, 2))
+    data = whole.read_bytes()
+    assert data.index(b"moov") > data.index(b"mdat")  # the writer's default: the index at the end
+    short = tmp_path / "short.mp4"
+    short.write_bytes(data[: len(data) // 2])
+    r = run("tag", "decode", str(short))
+    assert r.returncode == 2 and r.stdout == "" and r.stderr.count("\n") == 1, r.stderr
+    assert r.stderr == (f"hri-sim tag decode: error: cannot read {short}: a damaged or incomplete MP4 video file: "
+                        "its index (the 'moov' box) is missing, as in a file cut short whose index was at its end\n")
+    # The annotated video of the whole file: the index first; cut short, its frames are read.
+    ann = tmp_path / "ann.mp4"
+    r = run("tag", "decode", str(whole), "--annotate", str(ann))
+    assert r.returncode == 0, r.stderr
+    data = ann.read_bytes()
+    assert data.index(b"moov") < data.index(b"mdat")
+    cut = tmp_path / "ann_cut.mp4"
+    cut.write_bytes(data[: len(data) // 2])
+    r = run("tag", "decode", str(cut), "--json")
+    assert r.returncode == 0 and "its frames end at" in r.stderr, r.stderr
+    got = r.stdout.splitlines()
+    assert 0 < len(got) < 20 and got == run("tag", "decode", str(ann), "--json").stdout.splitlines()[:len(got)]
+    # Another container's signature is named too: a Matroska header and nothing it can decode.
+    mkv = tmp_path / "x.mkv"
+    mkv.write_bytes(b"\x1a\x45\xdf\xa3" + bytes(60))
+    r = run("tag", "decode", str(mkv))
+    assert r.returncode == 2 and r.stderr == (f"hri-sim tag decode: error: cannot read {mkv}: a damaged or incomplete "
+                                              "Matroska/WebM video file that OpenCV cannot decode\n"), r.stderr
