@@ -22,14 +22,18 @@ Run ``python -m hri_sim.bench.blur`` (``--trials``, ``--seed``, ``--footprints``
 from __future__ import annotations
 
 import argparse
-import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from hri_sim.bench import photos, run_main
-from hri_sim.bench.sweep import format_sweep_table, measure_sweep
+from hri_sim.bench.sweep import (
+    SweepCell,
+    check_conditions,
+    format_sweep_table,
+    measure_sweep,
+)
 
 __all__ = ["BlurRow", "format_blur_table", "measure_blur"]
 
@@ -41,49 +45,31 @@ MAX_BLUR = 50.0
 
 
 @dataclass(frozen=True)
-class BlurRow:
-    """One footprint and blur (σ, px): what each detector read over ``trials`` frames."""
+class BlurRow(SweepCell):
+    """One footprint and blur (``condition``: σ, px): what each detector read over ``trials``
+    frames."""
 
-    footprint: float
-    blur: float
-    trials: int
-    fourier_found: int
-    fourier_bits: float          # mean bits vouched per trial
-    fourier_wrong_bits: int
-    apriltag_decoded: int
-    aruco_decoded: int
-    free_photos: int
-    false_detections: int        # Fourier detections on the tag-free photos
-    false_with_bits: int
-
-
-def _check_blurs(blurs) -> tuple[float, ...]:
-    bs = tuple(blurs)
-    if not bs:
-        raise ValueError(f"blurs must list at least one blur σ in (0, {MAX_BLUR:g}] px, got an empty sequence")
-    for b in bs:
-        if isinstance(b, bool) or not isinstance(b, (int, float, np.integer, np.floating)) or not 0 < b <= MAX_BLUR:
-            raise ValueError(f"blurs must be Gaussian σ in (0, {MAX_BLUR:g}] px, got {b!r}")
-    return tuple(float(b) for b in bs)
+    @property
+    def blur(self) -> float:
+        return self.condition
 
 
 def measure_blur(*, footprints: Sequence[float] = FOOTPRINTS, blurs: Sequence[float] = BLURS,
                  trials: int = DEFAULT_TRIALS, seed: int = 0, free_photos: bool = True) -> list[BlurRow]:
     """The rows of the blur table (see the module docstring), footprint-major; with
     ``free_photos=False`` the tag-free photos are not read (their columns are 0)."""
-    bs = _check_blurs(blurs)
+    bs = check_conditions("blurs", blurs, MAX_BLUR, "Gaussian σ (px)")
 
     def image_of(clean: np.ndarray, scene: photos.Scene, sigma: float) -> tuple[np.ndarray, photos.Scene]:
         return photos.degrade(clean, scene, blur_sigma=sigma), scene
 
-    cells = measure_sweep(bs, image_of, footprints=footprints, trials=trials, seed=seed, free_photos=free_photos)
-    return [BlurRow(blur=c.condition, **{f.name: getattr(c, f.name) for f in dataclasses.fields(c)
-                                         if f.name != "condition"}) for c in cells]
+    return measure_sweep(bs, image_of, footprints=footprints, trials=trials, seed=seed, free_photos=free_photos,
+                         row=BlurRow)
 
 
 def format_blur_table(rows: Sequence[BlurRow]) -> str:
     """Markdown tables: the markers by footprint and blur, then the false detections."""
-    return format_sweep_table(rows, "blur", lambda b: f"σ {b:g} px")
+    return format_sweep_table(rows, lambda b: f"σ {b:g} px")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hri_sim.bench import photos, run_main
-from hri_sim.bench.sweep import format_sweep_table, measure_sweep
+from hri_sim.bench.sweep import SweepCell, check_conditions, format_sweep_table, measure_sweep
 
 __all__ = ["VEIL", "HazeRow", "format_haze_table", "haze_scene", "measure_haze"]
 
@@ -45,20 +45,13 @@ VEIL = 0.6
 
 
 @dataclass(frozen=True)
-class HazeRow:
-    """One footprint and transmission: what each detector read over ``trials`` frames."""
+class HazeRow(SweepCell):
+    """One footprint and transmission (``condition``): what each detector read over ``trials``
+    frames."""
 
-    footprint: float
-    transmission: float
-    trials: int
-    fourier_found: int
-    fourier_bits: float          # mean bits vouched per trial
-    fourier_wrong_bits: int
-    apriltag_decoded: int
-    aruco_decoded: int
-    free_photos: int
-    false_detections: int        # Fourier detections on the tag-free photos
-    false_with_bits: int
+    @property
+    def transmission(self) -> float:
+        return self.condition
 
 
 def haze_scene(scene: photos.Scene, transmission: float, *, veil: float = VEIL) -> photos.Scene:
@@ -72,34 +65,23 @@ def haze_scene(scene: photos.Scene, transmission: float, *, veil: float = VEIL) 
     return dataclasses.replace(scene, gain=scene.gain * t, offset=scene.offset * t + (1.0 - t) * veil * 255.0)
 
 
-def _check_transmissions(transmissions) -> tuple[float, ...]:
-    ts = tuple(transmissions)
-    if not ts:
-        raise ValueError("transmissions must list at least one transmission in (0, 1], got an empty sequence")
-    for t in ts:
-        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) or not 0 < t <= 1:
-            raise ValueError(f"transmissions must be numbers in (0, 1], got {t!r}")
-    return tuple(float(t) for t in ts)
-
-
 def measure_haze(*, footprints: Sequence[float] = FOOTPRINTS, transmissions: Sequence[float] = TRANSMISSIONS,
                  trials: int = DEFAULT_TRIALS, seed: int = 0, free_photos: bool = True) -> list[HazeRow]:
     """The rows of the haze table (see the module docstring), footprint-major; with
     ``free_photos=False`` the tag-free photos are not read (their columns are 0)."""
-    ts = _check_transmissions(transmissions)
+    ts = check_conditions("transmissions", transmissions, 1.0, "numbers")
 
     def image_of(clean: np.ndarray, scene: photos.Scene, t: float) -> tuple[np.ndarray, photos.Scene]:
         hazed = haze_scene(scene, t)
         return photos.degrade(clean, hazed), hazed
 
-    cells = measure_sweep(ts, image_of, footprints=footprints, trials=trials, seed=seed, free_photos=free_photos)
-    return [HazeRow(transmission=c.condition, **{f.name: getattr(c, f.name) for f in dataclasses.fields(c)
-                                                 if f.name != "condition"}) for c in cells]
+    return measure_sweep(ts, image_of, footprints=footprints, trials=trials, seed=seed, free_photos=free_photos,
+                         row=HazeRow)
 
 
 def format_haze_table(rows: Sequence[HazeRow]) -> str:
     """Markdown tables: the markers by footprint and transmission, then the false detections."""
-    return format_sweep_table(rows, "transmission", lambda t: f"t = {t:g}", descending=True)
+    return format_sweep_table(rows, lambda t: f"t = {t:g}", descending=True)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -31,7 +31,7 @@ from hri_sim.bench.tags import (
 from hri_sim.tags import DEFAULT_FAMILY
 from hri_sim.tags.printing import card_half_side
 
-__all__ = ["SweepCell", "format_sweep_table", "measure_sweep"]
+__all__ = ["SweepCell", "check_conditions", "format_sweep_table", "measure_sweep"]
 
 #: ``image_of(clean, scene, condition) -> (frame, scene as seen)``: the degraded frame of the
 #: noise-free render ``clean`` of ``scene`` under ``condition``.
@@ -55,10 +55,23 @@ class SweepCell:
     false_with_bits: int
 
 
+def check_conditions(name: str, values, high: float, what: str) -> tuple[float, ...]:
+    """``values`` as floats if they are one or more numbers in ``(0, high]``; otherwise a
+    ValueError naming ``name`` and ``what`` they are (``"transmissions"``, ``"numbers"``)."""
+    vs = tuple(values)
+    if not vs:
+        raise ValueError(f"{name} must list at least one of {what} in (0, {high:g}], got an empty sequence")
+    for v in vs:
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not 0 < v <= high:
+            raise ValueError(f"{name} must be {what} in (0, {high:g}], got {v!r}")
+    return tuple(float(v) for v in vs)
+
+
 def measure_sweep(conditions: Sequence[float], image_of: ImageOf, *, footprints: Sequence[float], trials: int,
-                  seed: int = 0, free_photos: bool = True) -> list[SweepCell]:
-    """Every marker at every footprint under every condition, footprint-major (see the module
-    docstring); with ``free_photos=False`` the tag-free photos are not read (their columns are 0)."""
+                  seed: int = 0, free_photos: bool = True, row: type[SweepCell] = SweepCell) -> list[SweepCell]:
+    """Every marker at every footprint under every condition, footprint-major, as ``row``s (a
+    :class:`SweepCell` or a subclass naming the condition; see the module docstring); with
+    ``free_photos=False`` the tag-free photos are not read (their columns are 0)."""
     fps = _check_footprints(footprints)
     trials = check_count("trials", trials)
     seed = check_count("seed", seed, at_least=0)
@@ -101,20 +114,19 @@ def measure_sweep(conditions: Sequence[float], image_of: ImageOf, *, footprints:
                         cell[kind] += score_square(dets, frame)[0]
         for c in conditions:
             t = tally[c]
-            cells.append(SweepCell(footprint=fp, condition=c, trials=trials, fourier_found=t["found"],
+            cells.append(row(footprint=fp, condition=c, trials=trials, fourier_found=t["found"],
                                    fourier_bits=t["bits"] / trials, fourier_wrong_bits=t["wrong"],
                                    apriltag_decoded=t["apriltag"], aruco_decoded=t["aruco"], free_photos=n_free,
                                    false_detections=free[c][0], false_with_bits=free[c][1]))
     return cells
 
 
-def format_sweep_table(rows: Sequence, key: str, label: Callable[[float], str], *, descending: bool = False) -> str:
-    """Markdown tables of rows with :class:`SweepCell`'s fields, their condition in the field
-    ``key`` and headed ``label(condition)``: the markers by footprint and condition, then the
-    false detections."""
-    conds = sorted({getattr(r, key) for r in rows}, reverse=descending)
+def format_sweep_table(rows: Sequence[SweepCell], label: Callable[[float], str], *, descending: bool = False) -> str:
+    """Markdown tables of ``rows``, each condition headed ``label(condition)``: the markers by
+    footprint and condition, then the false detections."""
+    conds = sorted({r.condition for r in rows}, reverse=descending)
     fps = sorted({r.footprint for r in rows})
-    at = {(r.footprint, getattr(r, key)): r for r in rows}
+    at = {(r.footprint, r.condition): r for r in rows}
     head = "| footprint px | marker | " + " | ".join(label(c) for c in conds) + " |"
     lines = [head, "|---|---|" + "---:|" * len(conds)]
     for fp in fps:
