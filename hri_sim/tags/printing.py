@@ -3,22 +3,36 @@
 A tag is only useful to a robot that knows its family, and a printed tag is only useful for
 ranging if it measures what it claims: :func:`print_sheet` draws each tag's coded disc with a
 diameter of exactly ``diameter_mm`` millimetres. The disc is drawn as vector shapes, never as a
-raster: a black disc for the rim, then the code region as concentric filled circles, largest
-first, each the grey of :meth:`TagFamily.profile` at its annulus' mid-radius. With
-:data:`ANNULI_PER_CYCLE` annuli per cycle of the highest payload frequency the staircase keeps
-every payload harmonic within 0.05 % of its amplitude (the zero-order hold's
-``sinc(f / n)`` response), and it is exact at any print size because the shapes scale with the
-page. Each disc sits on a square card of the family's surround grey (the paper, §3.3.1,
+raster, and is exact at any print size because the shapes scale with the page: a black disc for
+the rim, then the code region over it.
+
+* In a PDF sheet the code region is one radial shading (PDF shading type 3) of the family's
+  profile, clipped to the rim's inner edge: its grey is a sampled function of the radius
+  (:func:`code_profile_samples`: :data:`SHADING_SAMPLES_PER_CYCLE` samples, 16 bits deep, per
+  cycle of the highest payload frequency, linearly interpolated), which a renderer evaluates
+  pixel by pixel. The file is written by the small writer of :mod:`hri_sim.tags.pdf`; the type
+  is set in Helvetica (a standard font every reader has), so a label's characters beyond
+  WinAnsiEncoding (Windows-1252) print as ``?``.
+* SVG has no such shading; an SVG sheet draws the code region as concentric filled circles
+  (:func:`disc_annuli`), largest first, each the grey of :meth:`TagFamily.profile` at its
+  annulus' mid-radius. With :data:`ANNULI_PER_CYCLE` annuli per cycle of the highest payload
+  frequency the staircase keeps every payload harmonic within 0.05 % of its amplitude (the
+  zero-order hold's ``sinc(f / n)`` response). A renderer that anti-aliases each circle's edge
+  on its own may darken such a stack a little at screen resolution (PDFium darkened the same
+  stack drawn in a PDF by 1-2 grey levels, 3-4 at the centre).
+
+Each disc sits on a square card of the family's surround grey (the paper, §3.3.1,
 recommends a surround at the tag's mean grey against low-frequency leakage) that reaches the
 family's ``surround`` plus a little beyond the rim (:func:`card_half_side`; 1.55 disc radii from
 the centre for the default family), and is outlined by a thin cut line. The payload, its bits
 and an optional label (e.g. the token a tag stands for) are set in small type *below* the cut
 line, so that a card cut out along the line is nothing but disc and grey.
 
-Greys are written as 8-bit sRGB-coded values (0 black, 255 white), as a printer driver receives
-them; a printer's tone curve changes the printed amplitude of the harmonics uniformly, which the
-decoder absorbs as contrast, but a strongly non-linear one also moves the code region's mean away
-from the surround grey.
+Greys are written as sRGB-coded values (0 black, 1 or 255 white), as a printer driver receives
+them: 8-bit for the card, the rim and the SVG's circles, 16-bit for the PDF's shading. A
+printer's tone curve changes the printed amplitude of the harmonics uniformly, which the decoder
+absorbs as contrast, but a strongly non-linear one also moves the code region's mean away from
+the surround grey.
 
 PDF sheets have one page per sheet; SVG has no pages, so an SVG sheet is one file per page: the
 first page is ``path`` itself, page ``k >= 2`` is ``<stem>-<k>.svg`` beside it.
@@ -35,10 +49,12 @@ import numpy as np
 
 from hri_sim._checks import is_finite_real
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
+from hri_sim.tags.pdf import PT_PER_MM, Content, PdfDocument
 
 __all__ = [
-    "print_sheet", "sheet_layout", "disc_annuli", "page_paths", "stale_pages", "card_half_side", "max_diameter_mm",
-    "PAGE_SIZES_MM", "SHEET_SUFFIXES", "CARD_SURROUND", "ANNULI_PER_CYCLE", "MIN_CODE_ANNULI", "MIN_DIAMETER_MM",
+    "print_sheet", "sheet_layout", "disc_annuli", "code_profile_samples", "page_paths", "stale_pages",
+    "card_half_side", "max_diameter_mm", "PAGE_SIZES_MM", "SHEET_SUFFIXES", "CARD_SURROUND", "ANNULI_PER_CYCLE",
+    "MIN_CODE_ANNULI", "SHADING_SAMPLES_PER_CYCLE", "MIN_SHADING_SAMPLES", "MIN_DIAMETER_MM",
     "Annulus", "CardPlacement", "SheetLayout",
 ]
 
@@ -59,10 +75,14 @@ PAGE_SIZES_MM: dict[str, tuple[float, float]] = {
 SHEET_SUFFIXES = (".pdf", ".svg")
 #: Least half-side of the grey card in disc radii (the family may ask for more, see :func:`card_half_side`).
 CARD_SURROUND = 1.35
-#: Annuli per cycle of the highest payload frequency (the staircase's sampling rate).
+#: Annuli per cycle of the highest payload frequency (the SVG staircase's sampling rate).
 ANNULI_PER_CYCLE = 64
-#: Fewest annuli in the code region, whatever the family.
+#: Fewest annuli in an SVG disc's code region, whatever the family.
 MIN_CODE_ANNULI = 256
+#: Samples of a PDF sheet's code-region shading per cycle of the highest payload frequency.
+SHADING_SAMPLES_PER_CYCLE = 128
+#: Fewest samples of a PDF sheet's code-region shading, whatever the family.
+MIN_SHADING_SAMPLES = 513
 #: Smallest disc diameter, millimetres, that :func:`print_sheet` prints. At 5 mm the code region's
 #: radius is 2.15 mm and the highest payload frequency of ``ft8`` (4.1 cycles per code radius) has
 #: a cycle of 0.5 mm, a dozen dots of a 600 dpi printer; much smaller, the printer's dots blur the
@@ -170,7 +190,7 @@ def _grey8(x: float) -> int:
 
 
 def disc_annuli(value: int, diameter_mm: float, *, family: TagFamily = DEFAULT_FAMILY) -> list[Annulus]:
-    """The filled circles that draw tag ``value`` with a disc of ``diameter_mm``, largest first.
+    """The filled circles of an SVG sheet that draw tag ``value``'s disc of ``diameter_mm``, largest first.
 
     The first circle is the whole disc in black (the rim); the code region follows as
     ``n = max(MIN_CODE_ANNULI, ANNULI_PER_CYCLE * f_max)`` annuli of equal width (``f_max`` is
@@ -197,6 +217,28 @@ def disc_annuli(value: int, diameter_mm: float, *, family: TagFamily = DEFAULT_F
             out.append(Annulus(float(edges[k + 1] * radius), g))
             prev = g
     return out
+
+
+def code_profile_samples(value: int, *, family: TagFamily = DEFAULT_FAMILY) -> np.ndarray:
+    """The code region's grey profile as a PDF sheet's shading samples it.
+
+    ``n = max(MIN_SHADING_SAMPLES, SHADING_SAMPLES_PER_CYCLE * f_max + 1)`` samples of
+    :meth:`TagFamily.profile` at equal steps of radius from the centre (``u = 0``) to the rim's
+    inner edge (``u = 1``, the code region's own grey there, not the rim's black); ``f_max`` is
+    the highest payload frequency in cycles per code-region radius. Linear interpolation between
+    them, rounded to 16 bits, follows the profile within 0.01 of an 8-bit grey level for every
+    payload of ``ft4``, ``ft8`` and ``ft12``.
+
+    Returns
+    -------
+    (n,) float array
+        Greys in [0, 1] (0 black) at ``u = k / (n - 1)``.
+    """
+    value = family.check_value(value)
+    n = max(MIN_SHADING_SAMPLES, math.ceil(SHADING_SAMPLES_PER_CYCLE * float(family.frequencies.max())) + 1)
+    rho = np.linspace(0.0, 1.0, n) * family.rim_inner
+    rho[-1] = np.nextafter(family.rim_inner, 0.0)  # the code region's edge, not the rim
+    return family.profile(value, rho)
 
 
 def _check_inputs(values, diameter_mm, family, labels, page, margin_mm):
@@ -315,10 +357,12 @@ def print_sheet(values: Sequence[int], path: str | Path, *, diameter_mm: float,
     values : sequence of int
         Payloads, one tag each, in ``[0, 2 ** family.payload_bits)``; repeats are allowed.
     path : str or Path
-        Output file; its suffix chooses the format, ``.pdf`` (one multi-page file) or ``.svg``
-        (one file per page: ``path``, then ``<stem>-2.svg``, ``<stem>-3.svg``, …). Pages that an
-        earlier, longer SVG sheet of the same name left beyond this sheet's last (files of that
-        name that this function wrote) are removed, so that ``<stem>*.svg`` is this sheet.
+        Output file; its suffix chooses the format, ``.pdf`` (one multi-page file, each code
+        region one radial shading of the profile) or ``.svg`` (code regions as concentric
+        circles; one file per page: ``path``, then ``<stem>-2.svg``, ``<stem>-3.svg``, …). Pages
+        that an earlier, longer SVG sheet of the same name left beyond this sheet's last (files
+        of that name that this function wrote) are removed, so that ``<stem>*.svg`` is this
+        sheet.
     diameter_mm : float, keyword-only
         Diameter of each coded disc (outer edge of the black rim), millimetres, at least
         :data:`MIN_DIAMETER_MM`. Each card is ``2 * card_half_side(family)`` radii square, and
@@ -326,7 +370,9 @@ def print_sheet(values: Sequence[int], path: str | Path, *, diameter_mm: float,
     family : TagFamily, keyword-only
         The tag family.
     labels : sequence of str, optional, keyword-only
-        One label per value (e.g. the token a tag stands for), printed above the value line.
+        One label per value (e.g. the token a tag stands for), printed above the value line. A PDF
+        sets it in Helvetica, each character beyond Windows-1252 as ``?``; an SVG names a font
+        the viewer has, with no such limit.
     page : str, keyword-only
         Paper size, one of :data:`PAGE_SIZES_MM` (portrait).
     margin_mm : float, keyword-only
@@ -365,14 +411,14 @@ def print_sheet(values: Sequence[int], path: str | Path, *, diameter_mm: float,
         if out.is_dir():
             raise ValueError(f"page {outs.index(out) + 1} of the sheet would be written to {str(out)!r}, which is a "
                              f"directory")
-    discs = {v: disc_annuli(v, layout.diameter, family=family) for v in {c.value for c in layout.cards}}
     grey = _grey8(family.grey)
     if suffix == ".svg":
+        discs = {v: disc_annuli(v, layout.diameter, family=family) for v in {c.value for c in layout.cards}}
         for k, out in enumerate(outs):
             out.write_text(_svg_page(layout, k, discs, grey), encoding="utf-8")
         stale_pages(path, layout.pages, remove=True)
     else:
-        _write_pdf(path, layout, discs, grey)
+        _write_pdf(path, layout, family, grey)
     return layout.pages
 
 
@@ -434,39 +480,35 @@ def _fmt(x: float) -> str:
     return f"{x:.4f}".rstrip("0").rstrip(".")
 
 
-def _write_pdf(path: Path, layout: SheetLayout, discs: dict[int, list[Annulus]], grey: int) -> None:
-    import matplotlib
-    from matplotlib.backends.backend_pdf import PdfPages
-    from matplotlib.figure import Figure
-    from matplotlib.collections import PatchCollection
-    from matplotlib.patches import Circle, Rectangle
-
+def _write_pdf(path: Path, layout: SheetLayout, family: TagFamily, grey: int) -> None:
+    """Write the sheet's pages to one PDF: per card the cut line, the card, the black rim disc,
+    the code region as its value's shading (one per distinct value, shared by its cards) clipped
+    to the rim's inner edge, and the type. Coordinates are points from the page's foot."""
     w, h = layout.page_size
-    pt_per_mm = 72.0 / 25.4
-    # TrueType fonts keep the type searchable; no creation date keeps the file reproducible.
-    with matplotlib.rc_context({"pdf.fonttype": 42, "pdf.compression": 6}):
-        with PdfPages(path, metadata={"Creator": "hri_sim", "Producer": "hri_sim", "CreationDate": None}) as pdf:
-            for page in range(layout.pages):
-                fig = Figure(figsize=(w / 25.4, h / 25.4))
-                # One axes spanning the page, data units millimetres, y down as on the SVG page.
-                ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
-                ax.set_xlim(0.0, w)
-                ax.set_ylim(h, 0.0)
-                ax.set_axis_off()
-                for card in (c for c in layout.cards if c.page == page):
-                    cx, cy = card.center
-                    half = layout.card_side / 2.0
-                    x, y, side = _cut_rect(layout, cx, cy)
-                    ax.add_patch(Rectangle((x, y), side, side, fill=False, edgecolor=str(_CUT_GREY / 255),
-                                           linewidth=_CUT_LINE_MM * pt_per_mm))
-                    ax.add_patch(Rectangle((cx - half, cy - half), 2 * half, 2 * half, facecolor=str(grey / 255),
-                                           edgecolor="none", linewidth=0))
-                    # One collection per disc, painted in order: far cheaper than a patch per circle.
-                    ann = discs[card.value]
-                    ax.add_collection(PatchCollection(
-                        [Circle((cx, cy), a.radius_mm) for a in ann],
-                        facecolors=[(a.grey / 255,) * 3 for a in ann], edgecolors="none", linewidths=0))
-                    for y_text, text, size, bold in _text_lines(layout, card):
-                        ax.text(cx, y_text, text, fontsize=size * pt_per_mm, ha="center", va="baseline",
-                                fontweight="bold" if bold else "normal", color="black")
-                pdf.savefig(fig)
+    k = PT_PER_MM
+    doc = PdfDocument(creator="hri_sim")
+    radius = layout.diameter / 2.0
+    code_radius = family.rim_inner * radius
+    shadings = {}
+    for page in range(layout.pages):
+        c = Content()
+        for card in (cp for cp in layout.cards if cp.page == page):
+            cx, cy = card.center
+            px, py = cx * k, (h - cy) * k  # y up, from the page's foot
+            half = layout.card_side / 2.0
+            x, y, side = _cut_rect(layout, cx, cy)
+            c.stroke_grey(_CUT_GREY / 255).line_width(_CUT_LINE_MM * k)
+            c.rect(x * k, (h - y - side) * k, side * k, side * k).stroke()
+            c.fill_grey(grey / 255).rect((cx - half) * k, (h - cy - half) * k, 2 * half * k, 2 * half * k).fill()
+            c.fill_grey(0.0).circle(px, py, radius * k).fill()  # the rim
+            if card.value not in shadings:
+                shadings[card.value] = doc.radial_shading(code_profile_samples(card.value, family=family))
+            # The code region: one shading of the profile, clipped to the rim's inner edge.
+            c.save().circle(px, py, code_radius * k).clip()
+            c.transform(code_radius * k, 0, 0, code_radius * k, px, py).shade(shadings[card.value]).restore()
+            c.fill_grey(0.0)
+            for y_text, text, size, bold in _text_lines(layout, card):
+                c.text(px, (h - y_text) * k, text, size=size * k, font="Helvetica-Bold" if bold else "Helvetica",
+                       anchor="middle")
+        doc.add_page(w * k, h * k, c)
+    doc.write(path)

@@ -13,6 +13,7 @@ from hri_sim.tags import DEFAULT_FAMILY
 from hri_sim.tags.printing import (
     MIN_DIAMETER_MM,
     card_half_side,
+    code_profile_samples,
     disc_annuli,
     max_diameter_mm,
     page_paths,
@@ -101,15 +102,28 @@ def _pdf_pages(data: bytes) -> int:
     return len(re.findall(rb"/Type\s*/Page(?![s\w])", data))
 
 
-def _pdf_filled_paths(data: bytes):
-    """(fill grey, x-extent pt, y-extent pt) of every filled path in the PDF's content streams."""
+def _pdf_streams(data: bytes):
+    """(dictionary, inflated data) of every deflated stream in the PDF."""
     found = []
     for m in re.finditer(rb"stream\r?\n", data):
         end = data.find(b"endstream", m.end())
+        head = data[data.rfind(b"obj", 0, m.start()):m.start()]
         try:
-            content = zlib.decompress(data[m.end():end]).decode("latin-1")
+            found.append((head, zlib.decompress(data[m.end():end])))
         except zlib.error:
             continue
+    return found
+
+
+def _pdf_contents(data: bytes) -> list[str]:
+    """The page content streams of the PDF (its shadings' sampled functions left out)."""
+    return [body.decode("latin-1") for head, body in _pdf_streams(data) if b"/FunctionType" not in head]
+
+
+def _pdf_filled_paths(data: bytes):
+    """(fill grey, x-extent pt, y-extent pt) of every filled path in the PDF's content streams."""
+    found = []
+    for content in _pdf_contents(data):
         grey, pts = None, []
         for tok_line in content.splitlines():
             toks = tok_line.split()
@@ -130,6 +144,22 @@ def _pdf_filled_paths(data: bytes):
     return found
 
 
+def _pdf_clip_circles(content: str):
+    """(x-extent pt, y-extent pt) of every clip path (``W n``) in a content stream."""
+    found, pts = [], []
+    for line in content.splitlines():
+        toks = line.split()
+        if toks and toks[-1] in ("m", "l", "c"):
+            pts.extend(zip(map(float, toks[:-1:2]), map(float, toks[1:-1:2])))
+        elif toks[-2:] == ["W", "n"]:
+            p = np.array(pts)
+            found.append((np.ptp(p[:, 0]), np.ptp(p[:, 1])))
+            pts = []
+        elif toks and toks[-1] in ("f", "S"):
+            pts = []
+    return found
+
+
 def test_pdf_page_size_and_disc_size(tmp_path):
     out = tmp_path / "big.pdf"
     assert print_sheet([210], out, diameter_mm=200, page="A2") == 1
@@ -142,6 +172,88 @@ def test_pdf_page_size_and_disc_size(tmp_path):
     _, w_pt, h_pt = black[0]
     assert w_pt / PT_PER_MM == pytest.approx(200.0, abs=0.5)
     assert h_pt / PT_PER_MM == pytest.approx(200.0, abs=0.5)
+
+
+def test_pdf_code_region_is_one_shading_of_the_profile(tmp_path):
+    out = tmp_path / "s.pdf"
+    values = [210, 0, 210, 255]
+    print_sheet(values, out, diameter_mm=80, page="A3")
+    data = out.read_bytes()
+    (content,) = _pdf_contents(data)
+    # One shading painted per card, clipped to the code region's circle (rim_inner of the disc).
+    assert len(re.findall(r"^/Sh\d+ sh$", content, re.MULTILINE)) == len(values)
+    clips = _pdf_clip_circles(content)
+    assert len(clips) == len(values)
+    for w_pt, h_pt in clips:
+        assert w_pt / PT_PER_MM == pytest.approx(80 * DEFAULT_FAMILY.rim_inner, abs=1e-3)
+        assert h_pt / PT_PER_MM == pytest.approx(80 * DEFAULT_FAMILY.rim_inner, abs=1e-3)
+    # One shading per distinct value; its sampled function is the profile, 16 bits deep.
+    assert len(re.findall(rb"/ShadingType 3 ", data)) == 3
+    functions = [(head, body) for head, body in _pdf_streams(data) if b"/FunctionType 0" in head]
+    assert len(functions) == 3
+    fam = DEFAULT_FAMILY
+    for (head, body), value in zip(functions, [210, 0, 255]):
+        n = int(re.search(rb"/Size \[(\d+)\]", head).group(1))
+        samples = np.frombuffer(body, ">u2") / 65535.0
+        assert samples.size == n >= 64 * fam.frequencies.max()
+        np.testing.assert_allclose(samples, code_profile_samples(value), atol=1 / 65535)
+        u = np.linspace(0.0, 1.0, 20001)
+        traced = np.interp(u, np.linspace(0.0, 1.0, n), samples)
+        exact = fam.profile(value, np.minimum(u * fam.rim_inner, np.nextafter(fam.rim_inner, 0)))
+        assert np.abs(traced - exact).max() < 0.05 / 255
+
+
+def test_pdf_discs_read_at_60_dpi(tmp_path):
+    # 20 mm discs are 47 px across at 60 dpi. Drawn as stacked circles, PDFium's blends darkened
+    # the code region 1-2 grey levels (3-4 at the centre), and 10, 11, 14 and 15 did not read.
+    import pypdfium2 as pdfium
+
+    from hri_sim.tags import TagDetector
+
+    values = [10, 11, 14, 15, 0, 210]
+    out = tmp_path / "small.pdf"
+    assert print_sheet(values, out, diameter_mm=20, labels=[str(v) for v in values]) == 1
+    dpi = 60
+    pdf = pdfium.PdfDocument(out)
+    try:
+        img = pdf[0].render(scale=dpi / 72, grayscale=True).to_numpy()
+    finally:
+        pdf.close()
+    img = np.ascontiguousarray(img[..., 0] if img.ndim == 3 else img)
+    found = TagDetector().detect(img)
+    layout = sheet_layout(values, diameter_mm=20, labels=[str(v) for v in values])
+    px = dpi / 25.4
+    for card in layout.cards:
+        at = [d for d in found if math.dist(d.center, (card.center[0] * px, card.center[1] * px)) < 2]
+        assert [d.value for d in at] == [card.value]
+        assert at[0].radius == pytest.approx(10 * px, abs=1)
+    assert len(found) == len(values)
+
+
+def test_pdf_type_is_text_below_each_card(tmp_path):
+    import pypdfium2 as pdfium
+
+    out = tmp_path / "l.pdf"
+    print_sheet([210, 17], out, diameter_mm=40, labels=["stop", "a(b)\\c"])
+    data = out.read_bytes()
+    assert b"/BaseFont /Helvetica " in data and b"/BaseFont /Helvetica-Bold " in data
+    layout = sheet_layout([210, 17], diameter_mm=40, labels=["stop", "a(b)\\c"])
+    pdf = pdfium.PdfDocument(out)
+    try:
+        page = pdf[0]
+        height_pt = page.get_height()
+        text = page.get_textpage()
+        lines = [" ".join(line.split()) for line in text.get_text_range().splitlines()]  # PDFium: one space
+        assert lines == ["stop", "210 11010010 ft8 Ø40 mm", "a(b)\\c", "17 00010001 ft8 Ø40 mm"]
+        boxes = [text.get_rect(i) for i in range(text.count_rects())]
+    finally:
+        pdf.close()
+    assert len(boxes) == 4
+    for k, card in enumerate(layout.cards):
+        bottom_pt = height_pt - (card.center[1] + layout.card_side / 2) * PT_PER_MM
+        for left, low, right, top in boxes[2 * k:2 * k + 2]:
+            assert top < bottom_pt  # below the card and its cut line
+            assert (left + right) / 2 / PT_PER_MM == pytest.approx(card.center[0], abs=0.3)  # centred
 
 
 def test_pdf_rasterises_at_physical_size(tmp_path):
