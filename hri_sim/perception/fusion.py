@@ -45,13 +45,14 @@ class FusionConfig:
     max_llr : float
         Saturation of each bit's LLR, > ``bit_threshold``. ``max_llr - max_frame_llr >=
         bit_threshold`` (the default 10 - 4 >= 5) means one contradicting frame never un-vouches a
-        saturated bit.
+        saturated bit (one seen in three frames or more at full confidence).
     contradiction_llr : float
         A frame *strongly contradicts* the track when it vouches, with at least this much evidence,
         the opposite of a bit in the track's fused prefix; 2.0 is a confidence of 0.88.
     swap_frames : int
         Consecutive strongly contradicting frames after which the track's evidence is replaced by
-        theirs (a card swap). 2: one glitch is absorbed, a swap is read on its second frame.
+        theirs (a card swap). 2: one glitch is absorbed, a swap is read on its second frame. Each
+        frame is judged against the prefix the track vouched for when the run began.
     """
 
     max_frame_llr: float = 4.0
@@ -136,12 +137,20 @@ class BitFusion:
         self.llr = np.zeros(self.n_bits)
         self._challenger: np.ndarray | None = None
         self._contradicting = 0
+        self._defended = np.zeros(0)  # signs of the prefix a pending challenge contradicts
 
     def reset(self) -> None:
         """Forget all evidence (a new showing of a card)."""
         self.llr[:] = 0.0
         self._challenger = None
         self._contradicting = 0
+        self._defended = np.zeros(0)
+
+    @property
+    def contested(self) -> bool:
+        """Whether the last frames strongly contradict the prefix the track vouched for (a swap
+        may be under way): a value is not held on such a frame."""
+        return self._contradicting > 0
 
     @property
     def n_vouched(self) -> int:
@@ -178,8 +187,14 @@ class BitFusion:
             raise ValueError(f"evidence must have shape ({self.n_bits},), got {e.shape}")
         if not np.isfinite(e).all():
             raise ValueError(f"evidence must be finite log-likelihood ratios, got {e.tolist()!r}")
-        k = self.n_vouched
-        fused, new = self.llr[:k], e[:k]
+        # A challenge is judged against the prefix the track vouched for when it began: its first
+        # frame can un-vouch bits held for only a frame or two, and measured against what is left
+        # the next frames of the new card would contradict nothing, while the old card's low bits
+        # stayed vouched beside the new card's high ones (a value of neither card).
+        if self._challenger is None:
+            k = self.n_vouched
+            self._defended = np.sign(self.llr[:k])
+        fused, new = self._defended, e[:len(self._defended)]
         if np.any((fused * new < 0) & (np.abs(new) >= cfg.contradiction_llr)):
             self._challenger = e.copy() if self._challenger is None else self._challenger + e
             self._contradicting += 1

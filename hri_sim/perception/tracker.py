@@ -554,6 +554,10 @@ class TagTracker:
             return None
         if value != s.held_value:
             s.held_value, s.held_since, s.held_frames = value, t, 1
+        elif s.fusion.contested:
+            # This frame strongly contradicts the value (another card may have taken its place):
+            # it neither counts towards the hold nor completes it.
+            return None
         else:
             s.held_frames += 1
         due = (s.hits >= cfg.confirm_hits and value != s.accepted_value

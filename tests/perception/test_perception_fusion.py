@@ -97,6 +97,30 @@ def test_card_swap_is_taken_on_the_second_contradicting_frame():
     assert f.value == 0b10011110
 
 
+@pytest.mark.parametrize("held", [1, 2, 3, 30])
+def test_a_swap_after_a_card_held_briefly_reads_the_new_card_and_never_a_mix(held):
+    # 210 then 83 read to 6 bits (blurred): the first contradicting frame un-vouches the MSB of a
+    # card seen twice, and judged against what it left the next frames contradicted nothing, so
+    # 210's low bits '10' stayed beside 83's '010100' (82, a card of neither).
+    f = BitFusion(8)
+    for _ in range(held):
+        f.add(ev("11010010"))
+    values = []
+    for _ in range(6):
+        f.add(ev("010100"))
+        values.append(f.value)
+        assert f.bits in ("", "010100") or "11010010".startswith(f.bits), f.bits
+    assert f.bits == "010100" and set(values) <= {None, 0b11010010}
+
+
+def test_a_swap_to_a_card_one_bit_away_is_read_on_its_second_frame():
+    f = BitFusion(8)
+    for _ in range(2):
+        f.add(ev("11010010"))
+    assert f.add(ev("11010011")) is False and f.contested
+    assert f.add(ev("11010011")) is True and f.value == 0b11010011 and not f.contested
+
+
 def test_a_confirming_frame_between_two_glitches_prevents_a_swap():
     f = BitFusion(8)
     for _ in range(10):

@@ -82,6 +82,18 @@ def test_card_swap_is_picked_up_within_a_few_frames_without_mixed_values():
     assert [(a.value, a.track_id) for a in tokens(swapped)] == [(B, 1)]
 
 
+def test_a_frame_showing_another_card_does_not_complete_the_hold():
+    # A for 0.4 s, a 0.3 s dropout (within gap_time), then another card where A was: the frame
+    # that would complete A's hold shows the other card, and A is not accepted.
+    tracker = new()
+    run(tracker, [[det(A)]] * 5)
+    run(tracker, [[]] * 3, t0=0.5)
+    other = 0b00101101
+    later = run(tracker, [[det(other, center=(340.0, 240.0))]] * 10, t0=0.8)
+    assert [a.value for a in tokens(later)] == [other]
+    assert later[0].accepted == () and later[0].tracks[0].track_id == 1
+
+
 def test_value_accepted_once_when_held_and_again_after_away_and_back():
     tracker = new()
     first = run(tracker, [[det(A)]] * 30)  # 3 s in view
