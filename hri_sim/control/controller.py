@@ -129,7 +129,9 @@ class ControllerConfig:
     picture_hold : float
         ``take_picture`` holds still for this long after the shot, s.
     command_timeout : float
-        A turn or a depth change not completed within this long ends as ``"timeout"``, s.
+        A turn or a depth change not completed within this long ends as ``"timeout"``, s; a
+        depth change that times out (below the seabed, against a current) then holds the depth
+        reached.
     yaw_tolerance_deg : float
         A turn is complete within this heading error, degrees, in (0, 45] (and yaw rate below
         0.15 rad/s).
@@ -634,6 +636,10 @@ class Controller:
             label=task.label, command=task.command, t_start=task.t0, t_end=t, status=status,
             depth_start=task.depth0, depth_end=float(state.depth), yaw_start=task.yaw0,
             yaw_end=float(state.rpy[2]), travel=travel))
+        if status == "timeout" and task.kind == "depth":
+            # A depth it could not reach (below the seabed, against a current): it holds the
+            # depth it got to instead of pushing on towards the other.
+            self._depth_hold = float(state.depth)
         self._task = None
         self._hover_goal = None
         if self._diver_yaw is None:

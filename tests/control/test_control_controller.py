@@ -100,6 +100,20 @@ def test_depth_commands_reach_and_hold_their_depth(world):
     assert world.robot_state().depth == pytest.approx(0.5, abs=0.1)
 
 
+def test_a_depth_change_that_times_out_holds_the_depth_it_reached(world):
+    # 20 m is not reached within the timeout (below a seabed it never is): the robot then holds
+    # where it got to instead of pushing on towards it.
+    ctl = fresh(world, ControllerConfig(command_timeout=4.0))
+    ctl.update(0.0, world.robot_state())
+    ctl.enqueue(0.0, [GoToDepth(20.0)])
+    run(world, ctl, 4.5)
+    (e,) = ctl.executed
+    assert e.status == "timeout" and e.depth_end < 15.0
+    assert ctl.depth_hold == pytest.approx(e.depth_end)
+    run(world, ctl, 6.0, t0=4.5)
+    assert world.robot_state().depth == pytest.approx(e.depth_end, abs=0.3)
+
+
 def test_forward_swims_at_the_velocity_parameter_for_the_move_duration(world):
     ctl = fresh(world)
     start = world.robot_state().position.copy()
