@@ -19,11 +19,12 @@ off to station. With no track it holds its depth and turns to where it last saw 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from hri_sim._checks import check_number, check_time
+from hri_sim._checks import check_number, check_time, is_finite_real, shown
 from hri_sim.control.loops import InnerLoops, LoopGains, Setpoint, wrap_angle
 from hri_sim.language.program import (
     MAX_PROGRAM_COMMANDS, PARAMETERS, GoToDepth, Imperative, Repeat, ScaleParameter, SetParameter, program_length,
@@ -333,6 +334,69 @@ class _Task:
             ctl._depth_hold = _clip_depth(c.metres, cfg)
 
 
+# What the controller reads of a RobotState: three-vectors, and the depth.
+_STATE_VECTORS = (("rpy", "roll, pitch, yaw in radians"), ("velocity_body", "m/s in the body frame"),
+                  ("angular_velocity_body", "rad/s in the body frame"))
+# What it reads of a Track: these numbers, and value, confirmed and track_id.
+_TARGET_NUMBERS = ("range_m", "bearing", "elevation", "last_seen")
+_TARGET_FIELDS = (*_TARGET_NUMBERS, "value", "confirmed", "track_id")
+
+
+def _check_state(state) -> None:
+    """Refuse a ``state`` whose fields the controller reads are missing or not finite numbers
+    (a NaN depth or heading would come out as a NaN effort)."""
+    names = (*(v for v, _ in _STATE_VECTORS), "depth")
+    missing = [n for n in names if not hasattr(state, n)]
+    if missing:
+        without = f" without {', '.join(missing)}" if len(missing) < len(names) else ""
+        raise ValueError("state must be a RobotState (rpy, velocity_body, angular_velocity_body, depth), got "
+                         f"{type(state).__name__}{without}")
+    for name, what in _STATE_VECTORS:
+        value = getattr(state, name)
+        try:
+            a = np.asarray(value)
+        except (TypeError, ValueError):  # ragged sequences
+            a = np.asarray(None)
+        if a.shape != (3,) or a.dtype.kind not in "iuf" or not np.isfinite(a).all():
+            raise ValueError(f"state.{name} must be three finite numbers ({what}), got {shown(value)}")
+    if not is_finite_real(state.depth):
+        raise ValueError(f"state.depth must be a finite number of metres, got {shown(state.depth)}")
+
+
+def _check_target(target) -> None:
+    """Refuse a ``target`` that is neither None nor a track with the fields the controller reads."""
+    if target is None:
+        return
+    missing = [n for n in _TARGET_FIELDS if not hasattr(target, n)]
+    if missing:
+        without = f" without {', '.join(missing)}" if len(missing) < len(_TARGET_FIELDS) else ""
+        raise ValueError(f"target must be a Track or None, got {type(target).__name__}{without}")
+    for name in _TARGET_NUMBERS:
+        value = getattr(target, name)
+        if not is_finite_real(value) or (name == "range_m" and value < 0):
+            raise ValueError(f"target.{name} must be a finite number{' >= 0' if name == 'range_m' else ''}, "
+                             f"got {shown(value)}")
+    if not _is_bool(target.confirmed):
+        raise ValueError(f"target.confirmed must be a bool, got {shown(target.confirmed)}")
+    if not _is_int(target.track_id):
+        raise ValueError(f"target.track_id must be an int, got {shown(target.track_id)}")
+    if target.value is not None and not _is_int(target.value):
+        raise ValueError(f"target.value must be an int or None, got {shown(target.value)}")
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def _is_bool(value) -> bool:
+    return isinstance(value, (bool, np.bool_))
+
+
+def _is_sequence(value) -> bool:
+    """Whether ``value`` is a tuple or list (a program as the language stage gives it)."""
+    return isinstance(value, (tuple, list))
+
+
 def _clip_depth(depth: float, cfg: ControllerConfig) -> float:
     p = PARAMETERS["depth"]
     return min(max(depth, cfg.surface_depth), p.maximum * p.to_si)
@@ -430,9 +494,26 @@ class Controller:
 
         A program that begins with ``stop`` first aborts the running command and drops the
         queue; any new program ends a running ``follow_me``.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        commands : tuple or list
+            The accepted program: :class:`Imperative`, :class:`SetParameter`,
+            :class:`ScaleParameter`, :class:`GoToDepth` and :class:`Repeat` commands.
+
+        Raises
+        ------
+        ValueError
+            ``t`` not a finite time; ``commands`` not a tuple or list of those commands, or one
+            that would run more than ``MAX_PROGRAM_COMMANDS`` commands with its repeats unrolled.
         """
         t = check_time(t)
-        n = program_length(commands) if isinstance(commands, (tuple, list)) else 0
+        if not _is_sequence(commands):
+            raise ValueError("commands must be a tuple or list of commands (Imperative, SetParameter, ScaleParameter, "
+                             f"GoToDepth, Repeat), got {type(commands).__name__}")
+        n = program_length(commands)
         if n > MAX_PROGRAM_COMMANDS:  # checked before unrolling: nested repeats grow as a power
             raise ValueError(f"commands would run {n} commands with their repeats unrolled; at most "
                              f"{MAX_PROGRAM_COMMANDS}")
@@ -480,8 +561,21 @@ class Controller:
             ``elevation``, ``value``, ``last_seen``, ``confirmed``, ``track_id`` are used).
         sentence_open : bool, keyword-only
             Whether the language stage has an open sentence (the robot then stays where it reads).
+
+        Raises
+        ------
+        ValueError
+            Naming the argument: ``t`` not a finite time or earlier than the last tick's;
+            ``state`` without finite ``rpy``, ``velocity_body``, ``angular_velocity_body`` (three
+            numbers each) and ``depth``; ``target`` neither None nor a track with finite
+            ``range_m`` >= 0, ``bearing``, ``elevation``, ``last_seen``, a bool ``confirmed``, an
+            int ``track_id`` and an int or None ``value``; ``sentence_open`` not a bool.
         """
         t = check_time(t)
+        _check_state(state)
+        _check_target(target)
+        if not _is_bool(sentence_open):
+            raise ValueError(f"sentence_open must be a bool, got {shown(sentence_open)}")
         if self._t is not None and t < self._t - 1e-9:
             raise ValueError(f"t must not decrease: got {t:g} s after {self._t:g} s")
         dt = self.dt if self._t is None else max(t - self._t, 0.0)

@@ -285,3 +285,58 @@ def test_a_program_too_long_once_unrolled_is_refused_before_it_is_unrolled(world
     with pytest.raises(ValueError, match=rf"commands would run {99 ** 5} commands .*at most {MAX_PROGRAM_COMMANDS}"):
         ctl.enqueue(0.0, nested)
     ctl.enqueue(0.0, (Repeat(10, (Imperative("turn_left"),)),))   # a long but sane program is taken
+
+
+def still_state(**changes):
+    from hri_sim.world import RobotState
+
+    fields = {"position": np.array([0.0, 0.0, -3.0]), "rpy": np.zeros(3), "velocity_body": np.zeros(3),
+              "angular_velocity_body": np.zeros(3), "depth": 3.0}
+    return RobotState(**{**fields, **changes})
+
+
+@pytest.mark.parametrize("changes, match", [
+    ({"depth": float("nan")}, "state.depth must be a finite number of metres, got nan"),
+    ({"depth": "3"}, "state.depth must be a finite number of metres, got '3'"),
+    ({"rpy": np.array([0.0, 0.0, float("nan")])}, r"state.rpy must be three finite numbers \(roll, pitch, yaw"),
+    ({"rpy": (0.0, 0.0)}, r"state.rpy must be three finite numbers"),
+    ({"velocity_body": np.array([float("inf"), 0.0, 0.0])}, r"state.velocity_body must be three finite numbers"),
+    ({"angular_velocity_body": None}, r"state.angular_velocity_body must be three finite numbers"),
+])
+def test_update_refuses_a_state_that_is_not_finite(changes, match):
+    # A NaN depth came out as a NaN heave effort, a NaN heading as a NaN yaw effort.
+    ctl = Controller(dt=DT)
+    with pytest.raises(ValueError, match=match):
+        ctl.update(0.0, still_state(**changes))
+    assert np.all(ctl.update(0.0, still_state()).command == 0.0)   # nothing was taken from the refused call
+
+
+def test_update_and_enqueue_refuse_arguments_of_the_wrong_kind():
+    from types import SimpleNamespace
+
+    ctl = Controller(dt=DT)
+    with pytest.raises(ValueError, match=r"state must be a RobotState \(rpy, velocity_body, angular_velocity_body, "
+                                         r"depth\), got NoneType"):
+        ctl.update(0.0, None)
+    with pytest.raises(ValueError, match="target must be a Track or None, got str"):
+        ctl.update(0.0, still_state(), "track")
+    with pytest.raises(ValueError, match="target must be a Track or None, got SimpleNamespace without bearing"):
+        ctl.update(0.0, still_state(), SimpleNamespace(range_m=1.0))
+    track = SimpleNamespace(range_m=1.0, bearing=0.0, elevation=0.0, last_seen=0.0, value=None, confirmed=True,
+                            track_id=1)
+    for change, match in (({"bearing": float("nan")}, "target.bearing must be a finite number, got nan"),
+                          ({"range_m": -1.0}, "target.range_m must be a finite number >= 0, got -1.0"),
+                          ({"confirmed": "yes"}, "target.confirmed must be a bool, got 'yes'"),
+                          ({"track_id": None}, "target.track_id must be an int, got None"),
+                          ({"value": 7.5}, "target.value must be an int or None, got 7.5")):
+        with pytest.raises(ValueError, match=match):
+            ctl.update(0.0, still_state(), SimpleNamespace(**{**vars(track), **change}))
+    with pytest.raises(ValueError, match="sentence_open must be a bool, got 'no'"):
+        ctl.update(0.0, still_state(), sentence_open="no")
+    with pytest.raises(ValueError, match=r"commands must be a tuple or list of commands \(Imperative, .*got NoneType"):
+        ctl.enqueue(0.0, None)
+    with pytest.raises(ValueError, match="commands must be a tuple or list of commands .*got Imperative"):
+        ctl.enqueue(0.0, Imperative("hover"))
+    assert ctl.update(0.0, still_state(), SimpleNamespace(**vars(track))).mode == "reading"   # a duck-typed track
+    assert not ctl.busy
+
