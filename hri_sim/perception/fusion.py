@@ -20,11 +20,12 @@ a few frames instead of after the old card's saturated evidence has been worn do
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
-from hri_sim._checks import check_number, is_finite_real
+from hri_sim._checks import check_number, is_finite_real, shown
 
 __all__ = ["FusionConfig", "BitFusion", "frame_evidence"]
 
@@ -83,7 +84,7 @@ def frame_evidence(bits: str, confidence, n_bits: int, *, max_frame_llr: float =
     confidence : sequence of float
         One probability in ``(0, 1]`` per vouched bit.
     n_bits : int
-        Payload bits of the family.
+        Payload bits of the family, in [1, 16].
     max_frame_llr : float, keyword-only
         Clip on the magnitude of each entry.
 
@@ -92,6 +93,13 @@ def frame_evidence(bits: str, confidence, n_bits: int, *, max_frame_llr: float =
     (n_bits,) float
         LLR per bit, nats, positive for "1"; 0 for bits the frame does not vouch for.
 
+    Raises
+    ------
+    ValueError
+        Naming the parameter: ``n_bits`` not an int in [1, 16], ``bits`` not a string of 0/1 of
+        at most ``n_bits``, ``confidence`` not a sequence of one number in ``(0, 1]`` per bit
+        (strings and bools are not numbers), ``max_frame_llr`` not a finite number > 0.
+
     Examples
     --------
     >>> frame_evidence("10", (0.9, 0.8), 4).round(3).tolist()
@@ -99,13 +107,17 @@ def frame_evidence(bits: str, confidence, n_bits: int, *, max_frame_llr: float =
     """
     if not is_finite_real(max_frame_llr) or not max_frame_llr > 0:
         raise ValueError(f"max_frame_llr must be a finite number > 0 (nats), got {max_frame_llr!r}")
+    if not _is_payload_bits(n_bits):
+        raise ValueError(f"n_bits must be an int in [1, 16] (a family's payload bits), got {shown(n_bits)}")
     if not isinstance(bits, str) or len(bits) > n_bits or set(bits) - {"0", "1"}:
         raise ValueError(f"bits must be at most {n_bits} characters of 0/1, got {bits!r}")
+    if not _is_sized(confidence):
+        raise ValueError(f"confidence must be a sequence of probabilities, one per vouched bit, got {shown(confidence)}")
     if len(confidence) != len(bits):
         raise ValueError(f"confidence must have one entry per vouched bit ({len(bits)}), got {len(confidence)}")
+    if not all(is_finite_real(v) and 0 < v <= 1 for v in confidence):
+        raise ValueError(f"confidence entries must be numbers in (0, 1], got {tuple(confidence)!r}")
     c = np.asarray(confidence, float)
-    if c.size and not np.all((c > 0) & (c <= 1)):
-        raise ValueError(f"confidence entries must be in (0, 1], got {tuple(confidence)!r}")
     out = np.zeros(n_bits)
     if c.size:
         with np.errstate(divide="ignore"):
@@ -113,6 +125,33 @@ def frame_evidence(bits: str, confidence, n_bits: int, *, max_frame_llr: float =
         sign = np.where(np.array([ch == "1" for ch in bits]), 1.0, -1.0)
         out[: len(bits)] = sign * np.clip(llr, -max_frame_llr, max_frame_llr)
     return out
+
+
+def _is_payload_bits(n) -> bool:
+    """Whether ``n`` is an int (Python or NumPy, not a bool) in [1, 16], a family's payload bits."""
+    return isinstance(n, numbers.Integral) and not isinstance(n, bool) and 1 <= n <= 16
+
+
+def _is_sized(values) -> bool:
+    """Whether ``values`` is a sequence with a length that is not a string."""
+    return hasattr(values, "__len__") and hasattr(values, "__iter__") and not isinstance(values, (str, bytes))
+
+
+def _llr_array(evidence, n_bits: int, max_frame_llr: float) -> np.ndarray:
+    """``evidence`` as ``n_bits`` floats clipped to ``max_frame_llr``; a ValueError naming it
+    unless it is that many finite numbers (strings and bools are not)."""
+    try:
+        raw = np.asarray(evidence)
+    except (TypeError, ValueError):  # ragged nesting
+        raw = None
+    if raw is None or raw.dtype.kind not in "iuf":
+        raise ValueError(f"evidence must be {n_bits} log-likelihood ratios (numbers, nats), got {shown(evidence)}")
+    if raw.shape != (n_bits,):
+        raise ValueError(f"evidence must have shape ({n_bits},), got {raw.shape}")
+    e = raw.astype(float)
+    if not np.isfinite(e).all():
+        raise ValueError(f"evidence must be finite log-likelihood ratios, got {e.tolist()!r}")
+    return np.clip(e, -max_frame_llr, max_frame_llr)
 
 
 class BitFusion:
@@ -167,17 +206,26 @@ class BitFusion:
     def add(self, evidence: np.ndarray) -> bool:
         """Fold in one frame's evidence (from :func:`frame_evidence`).
 
+        Parameters
+        ----------
+        evidence : (n_bits,) float
+            LLR per bit, nats, positive for "1". Each entry is clipped to
+            ``[-max_frame_llr, max_frame_llr]``, as :func:`frame_evidence` clips it: no frame
+            counts for more than that, so with ``bit_threshold`` above ``max_frame_llr`` no
+            single frame vouches a bit on its own, whatever it is given.
+
+        Raises
+        ------
+        ValueError
+            ``evidence`` not ``n_bits`` finite numbers.
+
         Returns
         -------
         bool
             True when this frame completed a card swap and the evidence was replaced.
         """
         cfg = self.config
-        e = np.asarray(evidence, float)
-        if e.shape != (self.n_bits,):
-            raise ValueError(f"evidence must have shape ({self.n_bits},), got {e.shape}")
-        if not np.isfinite(e).all():
-            raise ValueError(f"evidence must be finite log-likelihood ratios, got {e.tolist()!r}")
+        e = _llr_array(evidence, self.n_bits, cfg.max_frame_llr)
         k = self.n_vouched
         fused, new = self.llr[:k], e[:k]
         if np.any((fused * new < 0) & (np.abs(new) >= cfg.contradiction_llr)):
@@ -194,3 +242,4 @@ class BitFusion:
             self._contradicting = 0
             return True
         return False
+

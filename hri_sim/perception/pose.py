@@ -164,6 +164,21 @@ def _circle_poses(cone: np.ndarray, radius: float) -> list[tuple[np.ndarray, np.
     return out
 
 
+def _detection_field(detection, name: str, n: int, what: str, default=None) -> tuple[float, ...]:
+    """The detection's field ``name`` as ``n`` floats (a lone number for ``n == 1``); a ValueError
+    naming the field and ``what`` it must be unless it is that (a string, a bool or NaN is not a
+    number)."""
+    value = getattr(detection, name, default)
+    values = (value,) if n == 1 else value
+    try:
+        ok = not isinstance(values, (str, bytes)) and len(values) == n and all(is_finite_real(v) for v in values)
+    except TypeError:  # no len()
+        ok = False
+    if not ok:
+        raise ValueError(f"detection.{name} must be {what}, got {value!r}")
+    return tuple(float(v) for v in values)
+
+
 def estimate_pose(detection, intrinsics, *, card_diameter: float = 0.20,
                   margin_px: float = 0.25) -> PoseEstimate:
     """Both 3-D poses of a detected tag, the likelier first.
@@ -207,17 +222,13 @@ def estimate_pose(detection, intrinsics, *, card_diameter: float = 0.20,
     check_card_diameter(card_diameter)
     if not is_finite_real(margin_px) or margin_px < 0:
         raise ValueError(f"margin_px must be a finite number of pixels >= 0, got {margin_px!r}")
-    try:
-        center = tuple(float(v) for v in detection.center)
-        axes = tuple(float(v) for v in detection.axes)
-        angle = float(detection.angle)
-        persp = tuple(float(v) for v in getattr(detection, "perspective", (0.0, 0.0)))
-    except (AttributeError, TypeError, ValueError):
+    if not all(hasattr(detection, name) for name in ("center", "axes", "angle")):
         raise ValueError("detection must be a TagDetection (center, axes, angle, perspective), got "
-                         f"{type(detection).__name__}") from None
-    values = (*center, *axes, angle, *persp)
-    if len(values) != 7 or not all(math.isfinite(v) for v in values):
-        raise ValueError(f"detection must have a finite centre, axes and perspective, got {detection!r}")
+                         f"{type(detection).__name__}")
+    center = _detection_field(detection, "center", 2, "two finite numbers (x, y) in pixels")
+    axes = _detection_field(detection, "axes", 2, "two finite numbers (semi_major, semi_minor) in pixels")
+    (angle,) = _detection_field(detection, "angle", 1, "a finite number of radians")
+    persp = _detection_field(detection, "perspective", 2, "two finite numbers (k1, k2)", default=(0.0, 0.0))
     if max(abs(center[0]), abs(center[1])) > MAX_INTRINSIC_PX:
         raise ValueError(f"detection.center must lie within {MAX_INTRINSIC_PX:g} pixels of the image origin, got "
                          f"{center!r}")

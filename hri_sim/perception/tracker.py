@@ -37,7 +37,7 @@ from hri_sim.perception.geometry import (
 from hri_sim.tags.detection import TagDetection
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 
-__all__ = ["TrackerConfig", "Track", "AcceptedValue", "TrackerFrame", "TagTracker"]
+__all__ = ["TrackerConfig", "Track", "AcceptedValue", "TrackerFrame", "TagTracker", "MAX_FRAME_STEP"]
 
 #: Slack when comparing accumulated frame times against ``hold_time`` (t is often k * dt).
 _TIME_EPS = 1e-9
@@ -289,6 +289,9 @@ class _TrackState:
 # beyond any camera, the filter's arithmetic overflows.
 _MAX_PX = MAX_INTRINSIC_PX  # the bound range_bearing and estimate_pose put on pixel quantities too
 _MIN_RADIUS_PX = 0.5
+#: Longest step from one frame's time to the next, s (about 32 years). Far beyond it the motion
+#: model's process noise (the step to the fourth power) overflows; call ``reset`` to start anew.
+MAX_FRAME_STEP = 1e9
 
 
 def _numbers(values, n: int, limit: float) -> bool:
@@ -376,7 +379,8 @@ class TagTracker:
         Parameters
         ----------
         t : float
-            Frame time, s; strictly increasing from call to call.
+            Frame time, s; strictly increasing from call to call, by at most
+            :data:`MAX_FRAME_STEP` (1e9 s).
         detections : sequence of TagDetection
             Everything the detector found in this frame (may be empty).
 
@@ -384,6 +388,14 @@ class TagTracker:
         -------
         TrackerFrame
             Live tracks, values accepted in this frame and the primary track.
+
+        Raises
+        ------
+        ValueError
+            ``t`` not a finite time, not after the previous frame's or more than
+            :data:`MAX_FRAME_STEP` after it; a detection that is not a
+            :class:`~hri_sim.tags.TagDetection` with finite pixel geometry, bits of the family
+            and one confidence (a number in ``(0, 1]``) per bit, named by its index and field.
         """
         t = self._check_time(t)
         dets, evidence = self._check_detections(detections)
@@ -441,6 +453,9 @@ class TagTracker:
         t = check_time(t)
         if self._t is not None and t <= self._t:
             raise ValueError(f"t must increase from frame to frame, got {t} after {self._t}")
+        if self._t is not None and not t - self._t <= MAX_FRAME_STEP:  # not finite: -1e308 then 1e308
+            raise ValueError(f"t must be at most {MAX_FRAME_STEP:g} s after the previous frame's t={self._t} "
+                             f"(reset() starts anew), got {t}")
         return t
 
     def _check_detections(self, detections) -> tuple[list[TagDetection], list[np.ndarray]]:
@@ -463,8 +478,9 @@ class TagTracker:
                 raise ValueError(f"detections[{i}].axes must be two finite numbers of pixels >= 0, got {d.axes!r}")
             if not _numbers((d.angle,), 1, 1e6):
                 raise ValueError(f"detections[{i}].angle must be a finite number of radians, got {d.angle!r}")
-            if not isinstance(d.confidence, (tuple, list)):
-                raise ValueError(f"detections[{i}].confidence must be a tuple of probabilities, got {d.confidence!r}")
+            if not isinstance(d.confidence, (tuple, list)) or not all(is_finite_real(c) for c in d.confidence):
+                raise ValueError(f"detections[{i}].confidence must be a tuple of probabilities (numbers in (0, 1]), "
+                                 f"got {d.confidence!r}")
             try:
                 evidence.append(frame_evidence(d.bits, d.confidence, n, max_frame_llr=self.config.max_frame_llr))
             except ValueError as err:

@@ -157,3 +157,39 @@ def test_correct_frames_never_fuse_a_wrong_or_unseen_bit(value, frames):
         longest = max(longest, n)
         assert truth.startswith(f.bits)
         assert f.n_vouched <= longest
+
+
+@pytest.mark.parametrize("args, match", [
+    (("1", (0.9,), "8"), r"n_bits must be an int in \[1, 16\] \(a family's payload bits\), got '8'"),
+    (("1", (0.9,), 8.0), r"n_bits must be an int in \[1, 16\]"),
+    (("1", None, 8), "confidence must be a sequence of probabilities, one per vouched bit, got None"),
+    (("1", 0.9, 8), "confidence must be a sequence of probabilities, one per vouched bit, got 0.9"),
+    (("1", "9", 8), "confidence must be a sequence of probabilities"),
+    (("1", ("0.9",), 8), r"confidence entries must be numbers in \(0, 1\], got \('0.9',\)"),
+    (("1", (True,), 8), r"confidence entries must be numbers in \(0, 1\], got \(True,\)"),
+    (("1", (float("nan"),), 8), r"confidence entries must be numbers in \(0, 1\]"),
+])
+def test_frame_evidence_names_a_bad_argument(args, match):
+    with pytest.raises(ValueError, match=match):
+        frame_evidence(*args)
+
+
+def test_frame_evidence_takes_numpy_numbers():
+    assert frame_evidence("1", np.array([0.9]), np.int64(2)).tolist() == pytest.approx([math.log(9), 0.0])
+
+
+@pytest.mark.parametrize("evidence", ["abc", ["1.0"] * 8, [True] * 8, [[1.0], [2.0, 3.0]], None])
+def test_add_names_evidence_that_is_not_numbers(evidence):
+    with pytest.raises(ValueError, match=r"evidence must be 8 log-likelihood ratios \(numbers, nats\), got"):
+        BitFusion(8).add(evidence)
+
+
+def test_add_clips_each_frame_so_no_single_frame_vouches():
+    f = BitFusion(8)
+    f.add(np.full(8, 1e9))   # beyond any frame_evidence gives: counts as max_frame_llr
+    assert f.bits == "" and f.llr.tolist() == [4.0] * 8
+    f.add(ev("1" * 8))
+    assert f.value == 255
+    g = BitFusion(8)
+    g.add(-np.full(8, 1e9))
+    assert g.llr.tolist() == [-4.0] * 8

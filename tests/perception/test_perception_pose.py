@@ -179,3 +179,22 @@ def test_bad_input_names_the_parameter():
 def test_a_pose_reports_range_and_tilt():
     p = TagPose((0.0, 0.0, 2.0), (0.0, math.sin(0.5), -math.cos(0.5)), 0.1)
     assert p.range_m == pytest.approx(2.0) and p.tilt == pytest.approx(0.5)
+
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"center": "ab"}, r"detection.center must be two finite numbers \(x, y\) in pixels, got 'ab'"),
+    ({"center": (320.0,)}, r"detection.center must be two finite numbers"),
+    ({"axes": None}, r"detection.axes must be two finite numbers \(semi_major, semi_minor\) in pixels, got None"),
+    ({"axes": (True, True)}, r"detection.axes must be two finite numbers"),
+    ({"angle": "0"}, "detection.angle must be a finite number of radians, got '0'"),
+    ({"perspective": (math.nan, 0.0)}, r"detection.perspective must be two finite numbers \(k1, k2\), got \(nan, 0.0\)"),
+])
+def test_a_bad_field_of_the_detection_is_named_with_what_it_must_be(change, match):
+    # A centre of "ab" was "detection must be a TagDetection (...), got TagDetection".
+    import dataclasses
+
+    d = TagDetection((320.0, 240.0), 20.0, "", (), None, axes=(20.0, 15.0))
+    with pytest.raises(ValueError, match=match):
+        estimate_pose(dataclasses.replace(d, **change), K)
+    assert estimate_pose(dataclasses.replace(d, center=np.array([320.0, 240.0])), K).best.range_m > 0

@@ -232,3 +232,29 @@ def test_reset_restarts_time_and_ids():
     assert tracker.tracks == () and tracker.t is None
     assert run(tracker, [[det(A)]])[0].tracks[0].track_id == 1
     assert DEFAULT_FAMILY.payload_bits == 8
+
+
+def test_a_time_too_far_after_the_last_frame_is_refused_by_name():
+    tracker = new()
+    tracker.update(1e300, [])
+    # The step, 1e293 s, overflowed the motion model's process noise (OverflowError).
+    with pytest.raises(ValueError, match=r"t must be at most 1e\+09 s after the previous frame's t=1e\+300 "
+                                         r"\(reset\(\) starts anew\), got 1.00000010*1e\+300"):
+        tracker.update(1e300 * 1.0000001, [det(A)])
+    tracker = new()
+    tracker.update(-1e308, [])
+    with pytest.raises(ValueError, match="t must be at most 1e"):   # a step that is not even finite
+        tracker.update(1e308, [])
+    tracker = new()
+    run(tracker, [[det(A)]] * 3)
+    frame = tracker.update(1e9, [det(A)])   # a step of nearly the longest is taken
+    assert [tr.track_id for tr in frame.tracks] == [1] and math.isfinite(frame.tracks[0].range_m)
+
+
+@pytest.mark.parametrize("conf", [("0.9",) * 8, (True,) * 8, (None,) * 8])
+def test_confidences_that_are_not_numbers_are_refused_by_name(conf):
+    # Strings were converted and bools taken as 1 by numpy.
+    bad = TagDetection((320.0, 240.0), 25.0, format(A, "08b"), conf, A, axes=(25.0, 25.0))
+    with pytest.raises(ValueError, match=r"detections\[0\]\.confidence must be a tuple of probabilities "
+                                         r"\(numbers in \(0, 1\]\), got"):
+        new().update(0.0, [bad])
