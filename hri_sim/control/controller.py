@@ -434,8 +434,8 @@ class Controller:
         self.config = config if config is not None else ControllerConfig()
         if not isinstance(self.config, ControllerConfig):
             raise ValueError(f"config must be a ControllerConfig, got {type(config).__name__}")
-        if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not 0 < dt < math.inf:
-            raise ValueError(f"dt must be a control period in seconds > 0, got {dt!r}")
+        if not is_finite_real(dt) or not dt > 0:  # a Python or NumPy number, not a bool
+            raise ValueError(f"dt must be a control period in seconds > 0, got {shown(dt)}")
         self.dt = float(dt)
         self.loops = InnerLoops(gains=self.config.loops)
         self.parameters: dict[str, float] = dict(DEFAULT_PARAMETERS,

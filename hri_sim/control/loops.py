@@ -68,7 +68,9 @@ class LoopGains:
     def __post_init__(self) -> None:
         for name in ("yaw_kp", "yaw_kd", "depth_kp", "heave_speed", "heave_kp", "depth_ki", "depth_i_limit",
                      "max_heave_speed", "speed_kp", "max_speed"):
-            check_number(name, getattr(self, name), inclusive=True, owner="LoopGains: ")
+            # Stored as floats, as ControllerConfig stores its numbers (NumPy scalars are taken).
+            object.__setattr__(self, name, check_number(name, getattr(self, name), inclusive=True,
+                                                        owner="LoopGains: "))
         for name in ("max_speed", "max_heave_speed"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"LoopGains: {name} must be > 0 m/s, got {getattr(self, name)!r}")

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hri_sim._checks import check_number, is_finite_real, shown
+from hri_sim._checks import check_count, check_number, is_finite_real, shown
 
 __all__ = ["FusionConfig", "BitFusion", "frame_evidence"]
 
@@ -62,16 +62,16 @@ class FusionConfig:
     swap_frames: int = 2
 
     def __post_init__(self) -> None:
+        # Python or NumPy numbers (not bools), stored as float and int.
         for name in ("max_frame_llr", "bit_threshold", "max_llr", "contradiction_llr"):
-            check_number(name, getattr(self, name), unit=" (nats)")
+            object.__setattr__(self, name, check_number(name, getattr(self, name), unit=" (nats)"))
+        object.__setattr__(self, "swap_frames", check_count("swap_frames", self.swap_frames))
         if self.max_llr <= self.bit_threshold:
             raise ValueError(f"max_llr must be > bit_threshold, got max_llr={self.max_llr} "
                              f"and bit_threshold={self.bit_threshold}")
         if self.contradiction_llr > self.max_frame_llr:
             raise ValueError(f"contradiction_llr must be <= max_frame_llr (no frame could reach it), got "
                              f"{self.contradiction_llr} > {self.max_frame_llr}")
-        if isinstance(self.swap_frames, bool) or not isinstance(self.swap_frames, int) or self.swap_frames < 1:
-            raise ValueError(f"swap_frames must be an int >= 1, got {self.swap_frames!r}")
 
 
 def frame_evidence(bits: str, confidence, n_bits: int, *, max_frame_llr: float = 4.0) -> np.ndarray:
@@ -166,7 +166,7 @@ class BitFusion:
     """
 
     def __init__(self, n_bits: int, config: FusionConfig = FusionConfig()) -> None:
-        if isinstance(n_bits, bool) or not isinstance(n_bits, (int, np.integer)) or not 1 <= n_bits <= 16:
+        if not _is_payload_bits(n_bits):
             raise ValueError(f"BitFusion: n_bits must be an int in [1, 16] (a family's payload bits), got {n_bits!r}")
         if not isinstance(config, FusionConfig):
             raise ValueError(f"BitFusion: config must be a FusionConfig, got {type(config).__name__}")

@@ -126,7 +126,7 @@ def intrinsics_from_fovy(fovy: float, width: int, height: int) -> tuple[float, f
     >>> [round(v, 6) for v in intrinsics_from_fovy(math.pi / 2, 640, 480)]
     [240.0, 240.0, 320.0, 240.0]
     """
-    if isinstance(fovy, bool) or not isinstance(fovy, (int, float, np.floating)) or not 0.0 < fovy < math.pi:
+    if not is_finite_real(fovy) or not 0.0 < fovy < math.pi:
         raise ValueError(f"fovy must be a vertical field of view in radians in (0, pi), got {fovy!r}")
     for name, v in (("width", width), ("height", height)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:

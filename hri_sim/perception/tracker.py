@@ -115,19 +115,23 @@ class TrackerConfig:
         positive = ("gate_chi2", "position_std_px", "radius_std_px", "accel_std_px",
                     "scale_accel_std", "init_velocity_std_px", "init_scale_rate_std",
                     "coast_time", "gap_time")
+        # Python or NumPy numbers (not bools), stored as float and int.
         for name in positive:
-            check_number(name, getattr(self, name), owner="TrackerConfig: ")
+            object.__setattr__(self, name, check_number(name, getattr(self, name), owner="TrackerConfig: "))
         for name in ("radius_std_frac", "hold_time"):
-            check_number(name, getattr(self, name), inclusive=True, owner="TrackerConfig: ")
+            object.__setattr__(self, name, check_number(name, getattr(self, name), inclusive=True,
+                                                        owner="TrackerConfig: "))
         for name in ("confirm_hits", "hold_frames"):
-            check_count(name, getattr(self, name), owner="TrackerConfig: ")
+            object.__setattr__(self, name, check_count(name, getattr(self, name), owner="TrackerConfig: "))
         if self.gap_time > self.coast_time:
             raise ValueError(f"TrackerConfig: gap_time must be <= coast_time (a deleted track cannot "
                              f"come back), got gap_time={self.gap_time} and coast_time={self.coast_time}")
         try:
-            self.fusion
+            fusion = self.fusion
         except ValueError as err:
             raise ValueError(f"TrackerConfig: {err}") from None
+        for name in ("max_frame_llr", "bit_threshold", "max_llr", "contradiction_llr", "swap_frames"):
+            object.__setattr__(self, name, getattr(fusion, name))
 
     @property
     def fusion(self) -> FusionConfig:

@@ -340,3 +340,14 @@ def test_update_and_enqueue_refuse_arguments_of_the_wrong_kind():
     assert ctl.update(0.0, still_state(), SimpleNamespace(**vars(track))).mode == "reading"   # a duck-typed track
     assert not ctl.busy
 
+
+def test_numbers_may_be_numpy_scalars_but_not_bools():
+    assert Controller(dt=np.float32(0.1)).dt == pytest.approx(0.1)
+    assert Controller(dt=np.int64(1)).dt == 1.0
+    assert ControllerConfig(station_distance=np.float32(1.5)).station_distance == 1.5
+    assert type(LoopGains(yaw_kp=np.float32(0.5)).yaw_kp) is float
+    for dt in (True, np.True_, "0.1", float("nan"), 0.0):
+        with pytest.raises(ValueError, match=r"dt must be a control period in seconds > 0, got"):
+            Controller(dt=dt)
+    with pytest.raises(ValueError, match="station_distance must be a finite number > 0, got True"):
+        ControllerConfig(station_distance=True)

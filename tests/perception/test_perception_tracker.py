@@ -258,3 +258,26 @@ def test_confidences_that_are_not_numbers_are_refused_by_name(conf):
     with pytest.raises(ValueError, match=r"detections\[0\]\.confidence must be a tuple of probabilities "
                                          r"\(numbers in \(0, 1\]\), got"):
         new().update(0.0, [bad])
+
+
+def test_numbers_and_counts_may_be_numpy_scalars_but_not_bools():
+    import numpy as np
+
+    from hri_sim.perception import BitFusion, FusionConfig, intrinsics_from_fovy
+
+    # swap_frames was refused as a NumPy int while confirm_hits was taken.
+    cfg = TrackerConfig(swap_frames=np.int64(3), confirm_hits=np.int64(2), hold_time=np.float32(0.5),
+                        max_llr=np.float64(12.0))
+    assert (cfg.swap_frames, cfg.confirm_hits, cfg.max_llr) == (3, 2, 12.0)
+    assert type(cfg.swap_frames) is int and type(cfg.hold_time) is float and cfg.fusion.swap_frames == 3
+    assert FusionConfig(swap_frames=np.int32(2)).swap_frames == 2
+    assert BitFusion(np.uint8(8)).n_bits == 8
+    assert intrinsics_from_fovy(np.int64(1), 640, 480) == intrinsics_from_fovy(1.0, 640, 480)
+    for name in ("swap_frames", "confirm_hits", "hold_frames"):
+        for bad in (True, np.True_):
+            with pytest.raises(ValueError, match=rf"TrackerConfig: {name} must be an int >= 1, got"):
+                TrackerConfig(**{name: bad})
+    with pytest.raises(ValueError, match=r"TrackerConfig: gate_chi2 must be a finite number > 0, got np.True_"):
+        TrackerConfig(gate_chi2=np.True_)
+    with pytest.raises(ValueError, match="fovy must be a vertical field of view"):
+        intrinsics_from_fovy(np.True_, 640, 480)
