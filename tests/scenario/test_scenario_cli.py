@@ -181,3 +181,15 @@ def test_a_command_running_when_the_episode_ends_is_reported(tmp_path, capsys):
     report = json.loads((tmp_path / "o" / "report.json").read_text())
     assert report["executed"] == [] and report["running"] == "hover" and report["pending"] == []
     assert "still running at the end: hover" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command, out", [("run", ""), ("run", "  "), ("demo", "")])
+def test_an_empty_output_folder_is_refused_before_the_episode(tmp_path, capsys, command, out, monkeypatch):
+    # run wrote out/<name>/ for --out "", as if it had not been given; demo wrote into the working directory.
+    monkeypatch.chdir(tmp_path)
+    scenario = str(write(tmp_path))
+    args = ["run", scenario, "--no-video"] if command == "run" else ["demo", "--scenario", scenario]
+    assert main(args + ["--out", out]) == 2
+    err = capsys.readouterr()
+    assert err.err == f"hri-sim {command}: error: --out must name a folder, got {out!r}\n"
+    assert err.out == "" and sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
