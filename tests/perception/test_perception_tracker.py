@@ -244,3 +244,52 @@ def test_reset_restarts_time_and_ids():
     assert tracker.tracks == () and tracker.t is None
     assert run(tracker, [[det(A)]])[0].tracks[0].track_id == 1
     assert DEFAULT_FAMILY.payload_bits == 8
+
+
+def test_a_time_too_far_after_the_last_frame_is_refused_by_name():
+    tracker = new()
+    tracker.update(1e300, [])
+    # The step, 1e293 s, overflowed the motion model's process noise (OverflowError).
+    with pytest.raises(ValueError, match=r"t must be at most 1e\+09 s after the previous frame's t=1e\+300 "
+                                         r"\(reset\(\) starts anew\), got 1.00000010*1e\+300"):
+        tracker.update(1e300 * 1.0000001, [det(A)])
+    tracker = new()
+    tracker.update(-1e308, [])
+    with pytest.raises(ValueError, match="t must be at most 1e"):   # a step that is not even finite
+        tracker.update(1e308, [])
+    tracker = new()
+    run(tracker, [[det(A)]] * 3)
+    frame = tracker.update(1e9, [det(A)])   # a step of nearly the longest is taken
+    assert [tr.track_id for tr in frame.tracks] == [1] and math.isfinite(frame.tracks[0].range_m)
+
+
+@pytest.mark.parametrize("conf", [("0.9",) * 8, (True,) * 8, (None,) * 8])
+def test_confidences_that_are_not_numbers_are_refused_by_name(conf):
+    # Strings were converted and bools taken as 1 by numpy.
+    bad = TagDetection((320.0, 240.0), 25.0, format(A, "08b"), conf, A, axes=(25.0, 25.0))
+    with pytest.raises(ValueError, match=r"detections\[0\]\.confidence must be a tuple of probabilities "
+                                         r"\(numbers in \(0, 1\]\), got"):
+        new().update(0.0, [bad])
+
+
+def test_numbers_and_counts_may_be_numpy_scalars_but_not_bools():
+    import numpy as np
+
+    from hri_sim.perception import BitFusion, FusionConfig, intrinsics_from_fovy
+
+    # swap_frames was refused as a NumPy int while confirm_hits was taken.
+    cfg = TrackerConfig(swap_frames=np.int64(3), confirm_hits=np.int64(2), hold_time=np.float32(0.5),
+                        max_llr=np.float64(12.0))
+    assert (cfg.swap_frames, cfg.confirm_hits, cfg.max_llr) == (3, 2, 12.0)
+    assert type(cfg.swap_frames) is int and type(cfg.hold_time) is float and cfg.fusion.swap_frames == 3
+    assert FusionConfig(swap_frames=np.int32(2)).swap_frames == 2
+    assert BitFusion(np.uint8(8)).n_bits == 8
+    assert intrinsics_from_fovy(np.int64(1), 640, 480) == intrinsics_from_fovy(1.0, 640, 480)
+    for name in ("swap_frames", "confirm_hits", "hold_frames"):
+        for bad in (True, np.True_):
+            with pytest.raises(ValueError, match=rf"TrackerConfig: {name} must be an int >= 1, got"):
+                TrackerConfig(**{name: bad})
+    with pytest.raises(ValueError, match=r"TrackerConfig: gate_chi2 must be a finite number > 0, got np.True_"):
+        TrackerConfig(gate_chi2=np.True_)
+    with pytest.raises(ValueError, match="fovy must be a vertical field of view"):
+        intrinsics_from_fovy(np.True_, 640, 480)
