@@ -295,6 +295,17 @@ def test_a_plot_that_cannot_be_written_fails_before_any_frame_is_read(tmp_path, 
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.png"]
 
 
+def test_an_empty_output_name_is_refused_not_skipped(tmp_path, capsys):
+    # An empty --annotate or --plot was taken as no option: the command ran and wrote nothing.
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "210", "--size", "64", "-o", str(png)]) == 0
+    capsys.readouterr()
+    for args, message in ((["--annotate", ""], "--annotate must name a .mp4 file or a folder, got ''"),
+                          (["--plot", " "], "--plot must name a .png file, got ' '")):
+        assert main(["tag", "decode", str(png), *args]) == 2
+        assert _one_error_line(capsys, "decode") == f"hri-sim tag decode: error: {message}\n"
+
+
 def _one_error_line(capsys, command: str) -> str:
     """The single line a refused command wrote to stderr (nothing to stdout)."""
     got = capsys.readouterr()
