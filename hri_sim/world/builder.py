@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 
 from hri_sim.tags import DEFAULT_FAMILY
-from hri_sim.world.config import TagMarker, WorldConfig
+from hri_sim.world.config import CARD_FOOTPRINT_PX, CARD_TEXTURE_PX, CARD_WIDTH_RATIO, TagMarker, WorldConfig
 from hri_sim.world.gl import import_mujoco
 
 import_mujoco()  # chooses the GL backend before mujoco (or dm_control) loads it
@@ -34,13 +34,6 @@ __all__ = ["ASSET_FILES", "BuiltModel", "CARD_DISC_SEGMENTS", "CARD_FOOTPRINT_PX
 #: The MJCF files the world is composed of, in the package ``hri_sim.assets``.
 ASSET_FILES = {"arena": "arena.xml", "robot": "robot.xml", "diver": "diver.xml", "card": "card.xml"}
 
-#: Card texture size, and the tag footprint inside it, pixels. The card disc spans the texture's
-#: width; the coded disc is as large as leaves the family's surround (``surround`` radii of grey,
-#: which the decoder needs around the disc, plus a 5 % margin) on the card.
-CARD_TEXTURE_PX = 256
-CARD_FOOTPRINT_PX = 2 * int(CARD_TEXTURE_PX / (2 * (1.0 + DEFAULT_FAMILY.surround + 0.05)))
-#: Card diameter over the coded disc's diameter.
-CARD_WIDTH_RATIO = CARD_TEXTURE_PX / CARD_FOOTPRINT_PX
 #: Sides of the card's face and back meshes. Their outline lies within 1 - cos(pi / 64) = 0.12 %
 #: of the circle: under 0.1 px for a card of 80 px radius.
 CARD_DISC_SEGMENTS = 64

@@ -25,6 +25,8 @@ import numpy as np
 
 from hri_sim._checks import is_finite_real, shown
 from hri_sim.tags import DEFAULT_FAMILY
+from hri_sim.world.anatomy import (ARM_REACH, FOREARM, GRIP_Y, GRIP_Z, HEAD_TOP, SHOULDER_R, UPPER_ARM,
+                                   card_body_clearance, grip_point, lowest_point)
 from hri_sim.water.model import DEGRADATION_MAX
 from hri_sim.water.presets import water_preset
 
@@ -38,11 +40,25 @@ WORLD_TABLES = ("world", "robot", "diver")
 #: Position of the robot's camera in the robot's body frame (assets/robot.xml, camera "eye"), m.
 ROBOT_CAMERA_OFFSET = (0.34, 0.0, 0.01)
 
+#: The card diameters a world allows (the coded disc's), m.
+CARD_DIAMETER_RANGE_M = (0.05, 1.0)
+#: Card texture size, and the tag footprint inside it, pixels (the world builds the card from
+#: them). The card disc spans the texture's width; the coded disc is as large as leaves the
+#: family's surround (``surround`` radii of grey, which the decoder needs around the disc, plus a
+#: 5 % margin) on the card.
+CARD_TEXTURE_PX = 256
+CARD_FOOTPRINT_PX = 2 * int(CARD_TEXTURE_PX / (2 * (1.0 + DEFAULT_FAMILY.surround + 0.05)))
+#: Card diameter over the coded disc's diameter.
+CARD_WIDTH_RATIO = CARD_TEXTURE_PX / CARD_FOOTPRINT_PX
+
 # Limits that keep a card readable and the arm's inverse kinematics meaningful.
 _MAX_TILT_DEG = 80.0
-# Farthest a held card's centre lies from the diver's torso along any axis, m (an arm's reach
-# and a little: the default holds it 0.45 m ahead).
-_MAX_CARD_REACH = 1.2
+# Farthest a held card's centre can lie from the right shoulder, m, whatever the card's size: the
+# arm's reach plus the farthest the wrist holds the largest card from its centre. The world checks
+# the exact reach, which depends on the card's size and angles (WorldConfig._check_held).
+_MAX_CARD_REACH = ARM_REACH + math.hypot(GRIP_Y * CARD_DIAMETER_RANGE_M[1] / 2 * CARD_WIDTH_RATIO, GRIP_Z)
+# Where a show holds the card unless it says (CardShow.offset), diver's frame, m.
+_DEFAULT_OFFSET = (0.45, -0.12, 0.05)
 # A marker may lie flat (tilt 90: face up, e.g. on the seabed); nobody holds it.
 _MAX_MARKER_TILT_DEG = 90.0
 #: Least distance, m, from the robot's start to the diver's (the torso's centre). The diver holds
@@ -57,8 +73,6 @@ CAMERA_PX_RANGE = (16, 4096)
 MAX_CURRENT = 3.0
 #: The robot camera's vertical field of view a world allows, degrees.
 CAMERA_FOVY_RANGE_DEG = (20.0, 120.0)
-#: The card diameters a world allows (the coded disc's), m.
-CARD_DIAMETER_RANGE_M = (0.05, 1.0)
 #: How far the arena's seabed runs from the origin along x and along y, m (the plane "seabed" of
 #: assets/arena.xml). The robot, the diver and every marker start over it.
 SEABED_HALF_EXTENT = 400.0
@@ -113,9 +127,12 @@ class CardShow:
     t_start, t_end : float
         Simulated seconds; ``0 <= t_start < t_end``.
     offset : (3,) float
-        Centre of the card in the diver's frame (x forward, y left, z up), metres, each within
-        1.2 m (an arm's reach). The default holds it at chest height, an arm's length ahead and a
-        little to the diver's right.
+        Centre of the card's face in the diver's frame (x forward, y left, z up, origin at the
+        torso's centre), metres. The right hand holds the card low on its back, so that point
+        must lie within the arm's reach (:data:`~hri_sim.world.anatomy.ARM_REACH`, 0.54 m) of the
+        right shoulder, and the card must stay clear of the torso and the head;
+        :class:`WorldConfig` checks both for its card size. The default holds it at chest height,
+        an arm's length ahead and a little to the diver's right.
     tilt_deg : float
         Top edge tipped back, away from a viewer the card faces (towards the diver), degrees,
         in [-80, 80].
@@ -134,7 +151,7 @@ class CardShow:
     value: int | None
     t_start: float
     t_end: float
-    offset: tuple[float, float, float] = (0.45, -0.12, 0.05)
+    offset: tuple[float, float, float] = _DEFAULT_OFFSET
     tilt_deg: float = 0.0
     turn_deg: float = 0.0
     diver_pos: tuple[float, float, float] | None = None
@@ -154,9 +171,11 @@ class CardShow:
         if self.t_end <= self.t_start:
             raise ValueError(f"{where}.t_end must be > t_start={self.t_start:g}, got {self.t_end:g}")
         _set(self, "offset", _vector(self.offset, f"{where}.offset"))
-        if max(abs(v) for v in self.offset) > _MAX_CARD_REACH:
-            raise ValueError(f"{where}.offset must lie within an arm's reach of the diver, each coordinate in "
-                             f"[-{_MAX_CARD_REACH:g}, {_MAX_CARD_REACH:g}] m, got {self.offset}")
+        far = math.dist(self.offset, SHOULDER_R)
+        if far > _MAX_CARD_REACH:
+            raise ValueError(f"{where}.offset must lie within {_MAX_CARD_REACH:.3g} m of the right shoulder at "
+                             f"{_xyz(SHOULDER_R)} (the arm's reach and the grip of the largest card), got "
+                             f"{self.offset}, {far:.3g} m from it")
         _set(self, "tilt_deg", _number(self.tilt_deg, f"{where}.tilt_deg", lo=-_MAX_TILT_DEG, hi=_MAX_TILT_DEG))
         _set(self, "turn_deg", _number(self.turn_deg, f"{where}.turn_deg", lo=-_MAX_TILT_DEG, hi=_MAX_TILT_DEG))
         if self.diver_pos is not None:
@@ -326,22 +345,23 @@ class WorldConfig:
         _set(self, "seabed_depth", _number(self.seabed_depth, f"{w}seabed_depth", lo=2.0, hi=200.0))
         _set(self, "robot_pose", _vector(self.robot_pose, f"{w}robot_pose", 4))
         _set(self, "diver_pose", _vector(self.diver_pose, f"{w}diver_pose", 4))
-        for name in ("robot_pose", "diver_pose"):
-            self._check_swimmer(getattr(self, name), f"{w}{name}")
+        _set(self, "diver_kick_hz", _number(self.diver_kick_hz, f"{w}diver_kick_hz", lo=0.0, hi=3.0))
+        self._check_swimmer(self.robot_pose, f"{w}robot_pose")
+        self._check_diver(self.diver_pose, f"{w}diver_pose")
         gap = math.dist(self.robot_pose[:3], self.diver_pose[:3])
         if gap < START_CLEARANCE:
             raise ValueError(f"{w}robot_pose must be at least {START_CLEARANCE:g} m from the diver's start (the robot's "
                              f"centre from the diver's torso, which holds the card out ahead), got {gap:.3g} m: "
                              f"robot at {_xyz(self.robot_pose)}, diver at {_xyz(self.diver_pose)}")
         _set(self, "robot_buoyancy", _number(self.robot_buoyancy, f"{w}robot_buoyancy", lo=0.8, hi=1.2))
-        _set(self, "diver_kick_hz", _number(self.diver_kick_hz, f"{w}diver_kick_hz", lo=0.0, hi=3.0))
         cards = self.cards
         if isinstance(cards, CardShow) or not isinstance(cards, (tuple, list)) or not all(
                 isinstance(c, CardShow) for c in cards):
             raise ValueError(f"{w}cards must be a sequence of CardShow, got {cards!r}")
         for i, c in enumerate(cards, start=1):
             if c.diver_pos is not None:
-                self._check_swimmer(c.diver_pos, f"{w}cards #{i}: diver_pos")
+                self._check_diver(c.diver_pos, f"{w}cards #{i}: diver_pos")
+        given = tuple(cards)
         cards = tuple(sorted(cards, key=lambda c: c.t_start))
         for a, b in zip(cards, cards[1:]):
             if b.t_start < a.t_end:
@@ -366,6 +386,9 @@ class WorldConfig:
                                                     lo=CAMERA_FOVY_RANGE_DEG[0], hi=CAMERA_FOVY_RANGE_DEG[1]))
         _set(self, "card_diameter", _number(self.card_diameter, f"{w}card_diameter",
                                                   lo=CARD_DIAMETER_RANGE_M[0], hi=CARD_DIAMETER_RANGE_M[1]))
+        # The shows in the order given (their numbers are the file's).
+        for i, c in enumerate(given, start=1):
+            self._check_held(c, f"{w}cards #{i}: ")
         for name, hi in DEGRADATION_MAX.items():
             _set(self, name, _number(getattr(self, name), f"{w}{name}", lo=0.0, hi=hi))
         _set(self, "shadows", _boolean(self.shadows, f"{w}shadows"))
@@ -380,6 +403,44 @@ class WorldConfig:
             if abs(v) > SEABED_HALF_EXTENT:
                 raise ValueError(f"{name} {axis} must be between -{SEABED_HALF_EXTENT:g} and {SEABED_HALF_EXTENT:g} m "
                                  f"(over the arena's seabed), got {v:g}")
+
+    def _check_held(self, show: CardShow, where: str) -> None:
+        """Raise ValueError unless the diver's right hand can hold ``show``'s card where its
+        offset puts it: the grip (the wrist's place on the card's back, which depends on the
+        card's size, turn and tilt) within the arm's reach of the shoulder, and the card clear of
+        the torso and the head. ``where`` starts the message (``"WorldConfig.cards #2: "``)."""
+        half_width = self.card_diameter / 2 * CARD_WIDTH_RATIO
+        grip = grip_point(show.offset, show.turn_deg, show.tilt_deg, half_width)
+        reach = float(np.linalg.norm(grip - SHOULDER_R))
+        if reach > ARM_REACH:
+            raise ValueError(f"{where}offset {list(show.offset)} is beyond the diver's reach: the right hand holds "
+                             f"the card {-GRIP_Y:g} of its half-width below its centre and {-GRIP_Z:g} m behind "
+                             f"its face, {reach:.3g} m from the right shoulder at {_xyz(SHOULDER_R)}, and the "
+                             f"arm reaches {ARM_REACH:.3g} m (upper arm {UPPER_ARM:.3g} + forearm "
+                             f"{FOREARM:.3g}, assets/diver.xml); bring the card nearer the shoulder")
+        clear = card_body_clearance(show.offset, show.turn_deg, show.tilt_deg, half_width)
+        if clear <= 0.0:
+            raise ValueError(f"{where}offset {list(show.offset)} puts the card into the diver's body (its "
+                             f"{2 * half_width:.3g} m disc cuts {-clear:.3g} m into the torso or the head); "
+                             f"hold it out ahead of the chest, as the default {list(_DEFAULT_OFFSET)} does")
+
+    def _check_diver(self, pos, name: str) -> None:
+        """Raise ValueError unless the diver at ``pos`` (its torso's centre) lies over the seabed
+        with its whole body under water and above the seabed: the head's top
+        (:data:`~hri_sim.world.anatomy.HEAD_TOP` above the centre) below the surface and the
+        fins' lowest point (over the kick cycle when the diver kicks) above the seabed."""
+        self._check_over_seabed(pos, name)
+        low = lowest_point(self.diver_kick_hz)
+        body = (f"the diver's body reaches from its head's top {HEAD_TOP:.2f} m above the torso's centre to "
+                f"its fins {-low:.2f} m below it{' over its kick' if self.diver_kick_hz > 0 else ''}")
+        hi, lo = -HEAD_TOP, -self.seabed_depth - low
+        if lo > hi:
+            raise ValueError(f"{name} z: the water is too shallow for the diver: {body}, "
+                             f"{HEAD_TOP - low:.2f} m, deeper than seabed_depth = {self.seabed_depth:g} m")
+        z = pos[2]
+        if not lo <= z <= hi:
+            raise ValueError(f"{name} z must be between {lo:.2f} and {hi:.2f} m (the whole body under water "
+                             f"and above the seabed at {-self.seabed_depth:g} m: {body}), got {z:g}")
 
     def _check_swimmer(self, pos, name: str) -> None:
         """Raise ValueError unless a swimmer's position ``pos`` (x, y, z first: the robot's, the

@@ -13,47 +13,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hri_sim.world.config import CardShow, WorldConfig
+from hri_sim.world.anatomy import FOREARM, SHOULDER_R, UPPER_ARM, card_frame, grip_point, kick_angles, rot_x, rot_y, rot_z
+from hri_sim.world.config import CARD_WIDTH_RATIO, CardShow, WorldConfig
 
 __all__ = ["DIVER_SPEED", "DIVER_TURN_RATE", "DiverPose", "DiverScript", "mat_to_quat", "rot_z"]
 
-# Geometry of diver.xml (torso frame): shoulder positions and limb lengths, m.
-SHOULDER_R = np.array([0.0, -0.22, 0.20])
-SHOULDER_L = np.array([0.0, 0.22, 0.20])
-UPPER_ARM = 0.28
-FOREARM = 0.26
-# Where the right wrist sits behind the card, card frame (x right, y up, z out of the face), in
-# units of the card's radius for y and metres for z: low on the back, the hand hidden behind it.
-_GRIP_Y = -0.45
-_GRIP_Z = -0.11
 # The elbow bends down and out, as a diver's does when holding a slate in front of the chest.
 _ELBOW_HINT_R = np.array([0.0, -0.5, -1.0])
 # Where the card's centre sits while no show is in progress (stowed at the chest), torso frame, m.
 _STOWED_OFFSET = (0.25, -0.1, -0.05)
-_KICK_HIP_DEG = 18.0
 #: How fast the diver swims and turns between the places the script names (m/s, rad/s), and
 #: the shortest move (s). A move starts as late as it can to arrive by the show's start, but
 #: not before the previous show ends, so a short gap makes the diver arrive late.
 DIVER_SPEED = 0.4
 DIVER_TURN_RATE = math.radians(45.0)
 MIN_TRAVEL_S = 0.5
-_KICK_KNEE_DEG = (12.0, 10.0)  # mean bend, amplitude
-
-
-def rot_z(yaw: float) -> np.ndarray:
-    """Rotation matrix about z by ``yaw`` radians."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _rot_x(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def _rot_y(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def mat_to_quat(r: np.ndarray) -> np.ndarray:
@@ -165,17 +139,13 @@ class DiverScript:
         held = self._held_cache.get(key)
         if held is None:
             if show is not None:
-                offset = np.array(show.offset)
-                turn, tilt = math.radians(show.turn_deg), math.radians(show.tilt_deg)
+                offset, turn, tilt = np.array(show.offset), show.turn_deg, show.tilt_deg
             else:
                 offset, turn, tilt = np.array(_STOWED_OFFSET), 0.0, 0.0
-            # Card frame in the diver's frame: face normal along the diver's +x, up along +z, then
-            # turned about the diver's z and tipped about the card's own x (top edge away: -tilt).
-            base = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # columns: y_d, z_d, x_d
-            r_card_d = rot_z(turn) @ base @ _rot_x(-tilt)
+            r_card_d = card_frame(turn, tilt)
             arm = None
             if show is not None:
-                grip = offset + r_card_d @ np.array([0.0, _GRIP_Y * self.card_radius * _card_scale(), _GRIP_Z])
+                grip = grip_point(offset, turn, tilt, self.card_radius * CARD_WIDTH_RATIO)
                 arm = _two_link(SHOULDER_R, grip, _ELBOW_HINT_R)
             held = self._held_cache[key] = (offset, r_card_d, arm)
         return held
@@ -189,23 +159,13 @@ class DiverScript:
         else:
             joints["shoulder_r"], joints["elbow_r"] = _rest_arm(0.15 + 0.05 * math.sin(0.7 * w), side=-1)
         joints["shoulder_l"], joints["elbow_l"] = _rest_arm(0.12 + 0.05 * math.sin(0.7 * w + 1.0), side=1)
-        hip = math.radians(_KICK_HIP_DEG) * math.sin(w)
-        mean, amp = (math.radians(a) for a in _KICK_KNEE_DEG)
-        joints["hip_r"], joints["hip_l"] = hip, -hip
-        joints["knee_r"] = mean + amp * math.sin(w - 0.8)
-        joints["knee_l"] = mean + amp * math.sin(w + math.pi - 0.8)
+        joints["hip_r"], joints["knee_r"], joints["hip_l"], joints["knee_l"] = kick_angles(w)
         return joints
-
-
-def _card_scale() -> float:
-    from hri_sim.world.builder import CARD_WIDTH_RATIO  # noqa: PLC0415
-
-    return CARD_WIDTH_RATIO
 
 
 def _rest_arm(swing: float, *, side: int) -> tuple[np.ndarray, float]:
     """Arm hanging forward by ``swing`` rad and slightly out to its side, elbow a little bent."""
-    r = _rot_x(side * 0.12) @ _rot_y(-swing)
+    r = rot_x(side * 0.12) @ rot_y(-swing)
     return mat_to_quat(r), 0.35
 
 
