@@ -18,7 +18,7 @@ import dataclasses
 import math
 import warnings
 
-from hri_sim._checks import is_finite_real
+from hri_sim._checks import is_finite_real, shown
 from hri_sim.world.gl import import_mujoco
 
 import_mujoco()  # chooses the GL backend before mujoco loads it
@@ -34,12 +34,14 @@ import numpy as np  # noqa: E402
 
 from hri_sim.water import WaterImageModel  # noqa: E402
 
-__all__ = ["UnderwaterWorld", "CAMERA_ALIASES", "COMMAND_AXES"]
+__all__ = ["UnderwaterWorld", "CAMERA_ALIASES", "COMMAND_AXES", "MAX_STEP_DURATION"]
 
 #: Short camera names and the MuJoCo cameras they stand for.
 CAMERA_ALIASES = {"robot": "robot/eye", "chase": "robot/chase"}
 #: The axes of a body-frame effort command, in order (x forward, y left, z up).
 COMMAND_AXES = ("surge", "sway", "heave", "yaw")
+#: Longest physics time one :meth:`UnderwaterWorld.step` call runs, s: the longest scenario.
+MAX_STEP_DURATION = 3600.0
 # Rows of the 6-D wrench (force xyz, torque xyz) the command axes act on.
 _COMMAND_ROWS = (0, 1, 2, 5)
 #: Most physics steps one mj_step call takes (its count is a C int).
@@ -265,10 +267,15 @@ class UnderwaterWorld:
     def set_thrusters(self, u) -> None:
         """Set the thrusters' normalised controls directly (held until changed), order as
         :attr:`thruster_names`, each in [-1, 1]."""
-        u = np.asarray(u, dtype=float)
         n = len(self._thrusters)
+        given = u
+        try:
+            u = np.asarray(u, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"u (the thruster controls) must be {n} finite numbers in [-1, 1] (order "
+                             f"{', '.join(self.thruster_names)}), got {given!r}") from None
         if u.shape != (n,) or not np.all(np.isfinite(u)) or np.abs(u).max(initial=0) > 1.0 + 1e-9:
-            raise ValueError(f"thruster controls must be {n} finite numbers in [-1, 1] "
+            raise ValueError(f"u (the thruster controls) must be {n} finite numbers in [-1, 1] "
                              f"(order {', '.join(self.thruster_names)}), got {np.asarray(u).tolist()}")
         self.data.ctrl[self._thrusters] = np.clip(u, -1.0, 1.0)
 
@@ -281,12 +288,14 @@ class UnderwaterWorld:
             ``[surge, sway, heave, yaw]`` in [-1, 1]; ``None`` keeps the thruster controls as they
             are (e.g. set by :meth:`set_thrusters`).
         duration : float
-            Seconds, a non-negative integer multiple of the physics timestep.
+            Seconds, a non-negative integer multiple of the physics timestep, at most
+            :data:`MAX_STEP_DURATION` (3600 s, the longest scenario) a call.
         """
         # Everything is checked before anything changes: a refused call leaves the controls alone.
         dt = self.model.opt.timestep
-        if not is_finite_real(duration) or duration < 0:
-            raise ValueError(f"duration must be a finite number of seconds >= 0, got {duration!r}")
+        if not is_finite_real(duration) or not 0 <= duration <= MAX_STEP_DURATION:
+            raise ValueError(f"duration must be a finite number of seconds in [0, {MAX_STEP_DURATION:g}] (at most "
+                             f"the longest scenario a call), got {shown(duration)}")
         n = round(duration / dt)
         if abs(n * dt - duration) > 1e-6 * max(1.0, duration):
             raise ValueError(f"duration should be an integer multiple of the physics timestep: got "
