@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from hri_sim.tags import DEFAULT_FAMILY
 from hri_sim.world.config import CARD_FOOTPRINT_PX, CARD_TEXTURE_PX, CARD_WIDTH_RATIO, TagMarker, WorldConfig
 from hri_sim.world.gl import import_mujoco
 

@@ -243,7 +243,7 @@ def test_a_typo_of_the_sentences_table_is_named_among_the_diver_keys():
 def test_a_diver_position_of_a_show_must_be_under_water_above_the_seabed(z):
     text = BASE + f'\n[[diver.sentences]]\ntokens = ["start", "go"]\nt_start = 3.0\ndiver_pos = [2.0, 0.0, {z}]\n'
     msg = error(text)
-    assert "[[diver.sentences]] #1" in msg and "diver_pos z must be between -seabed_depth + 0.5 = -9.5 and -0.5 m" in msg
+    assert "[[diver.sentences]] #1" in msg and "diver_pos z must be between -8.48 and -0.58 m (the whole body under water" in msg
     assert f"got {z:g}" in msg
 
 
@@ -281,7 +281,7 @@ def test_a_file_that_is_not_utf8_is_named(tmp_path):
 def test_a_card_held_beyond_arms_reach_is_refused():
     text = BASE.replace("t_end = 2.0", "t_end = 2.0\noffset = [100.0, 0.0, 0.0]")
     msg = error(text)
-    assert "[[diver.cards]] #1" in msg and "offset must lie within an arm's reach of the diver" in msg, msg
+    assert "[[diver.cards]] #1" in msg and "offset must lie within 0.908 m of the right shoulder" in msg, msg
 
 
 @pytest.mark.parametrize("given", ["8.0", "true", '"8"'])
