@@ -1,6 +1,8 @@
 """The episode video: the robot's view with detections and fused bits beside the chase view.
 
-Frames are written with imageio's ffmpeg plugin (H.264, ``yuv420p``), one per control tick. The
+Frames are written with imageio's ffmpeg plugin (H.264, ``yuv420p``), one per control tick, at
+their own size: ``yuv420p`` needs an even width and height, so a frame of odd height gains one
+row repeated at the bottom (never a resize, which would stretch the picture). The
 robot view carries :func:`hri_sim.tags.plot.draw_detections` and a caption with the time, the
 controller's mode, the attended card's fused bits and the last token read; a lamp in the corner
 shows the acknowledgement light. The chase view is rendered through the water without sensor
@@ -16,7 +18,7 @@ import numpy as np
 
 from hri_sim.tags.plot import draw_detections, put_outlined_text
 
-__all__ = ["EpisodeVideo", "compose_frame"]
+__all__ = ["EpisodeVideo", "compose_frame", "even_size"]
 
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
 
@@ -27,6 +29,26 @@ def _text(img: np.ndarray, lines, *, origin=(6, 14), scale: float = 0.4) -> None
     for line in lines:
         put_outlined_text(img, line, (x, y), scale, font=_FONT)
         y += step
+
+
+def even_size(frame: np.ndarray) -> np.ndarray:
+    """``frame`` padded to an even height and width, as H.264 in ``yuv420p`` needs.
+
+    Parameters
+    ----------
+    frame : numpy.ndarray
+        An ``(H, W, 3)`` image.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``frame`` itself when both sides are even; otherwise a copy with its last row (and/or
+        column) repeated once at the bottom (right), so the picture keeps its proportions.
+    """
+    h, w = frame.shape[:2]
+    if h % 2 == 0 and w % 2 == 0:
+        return frame
+    return np.pad(frame, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
 
 
 def compose_frame(image: np.ndarray, detections, chase: np.ndarray, record, *, running: str | None,
@@ -63,14 +85,14 @@ class EpisodeVideo:
 
         self.path = Path(path)
         self._writer = imageio.get_writer(str(self.path), fps=fps, codec="libx264", quality=7,
-                                          pixelformat="yuv420p", macro_block_size=8)
+                                          pixelformat="yuv420p", macro_block_size=1)
         self.frames = 0
 
     def add(self, image, detections, chase, record, controller, log) -> None:
         last = next((tok.token for tok in reversed(log.tokens) if tok.used), None)
         frame = compose_frame(image, detections, chase, record, running=controller.running,
                               last_token=last)
-        self._writer.append_data(frame)
+        self._writer.append_data(even_size(frame))
         self.frames += 1
 
     def close(self) -> None:

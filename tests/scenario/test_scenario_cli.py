@@ -193,3 +193,36 @@ def test_an_empty_output_folder_is_refused_before_the_episode(tmp_path, capsys, 
     err = capsys.readouterr()
     assert err.err == f"hri-sim {command}: error: --out must name a folder, got {out!r}\n"
     assert err.out == "" and sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+
+
+def test_an_odd_sized_camera_gives_a_video_of_the_frames_own_size_padded_not_resized(tmp_path, capfd, caplog):
+    # 100 x 75 is not a multiple of 8: the video used to be resized to 200 x 80 (stretched), with
+    # imageio's warning on stderr; yuv420p needs only even sides, so one row is repeated.
+    p = tmp_path / "odd.toml"
+    p.write_text('[scenario]\nname = "odd"\nduration = 1.0\nframe_rate = 8.0\nseed = 3\n\n'
+                 '[world]\ncamera_width = 100\ncamera_height = 75\n\n'
+                 '[diver]\npos = [1.9, 0.0, -3.0]\nyaw_deg = 180.0\n')
+    assert main(["run", str(p), "--out", str(tmp_path / "o")]) == 0
+    err = capfd.readouterr().err + caplog.text  # imageio warns through logging
+    assert "macro_block_size" not in err and "resizing" not in err
+    report = json.loads((tmp_path / "o" / "report.json").read_text())
+    assert report["scenario"]["camera"] == [100, 75]
+    import imageio.v2 as imageio
+    with imageio.get_reader(tmp_path / "o" / "episode.mp4") as reader:
+        frame = reader.get_data(0)
+    assert frame.shape == (76, 200, 3)  # robot view | chase view, 75 rows and one repeated
+    # The repeated row is the last one as it was (a resize would have blended rows throughout).
+    assert abs(frame[75].astype(int) - frame[74].astype(int)).mean() < 8
+
+
+def test_even_size_pads_with_the_last_row_and_column():
+    import numpy as np
+
+    from hri_sim.scenario.video import even_size
+
+    img = np.arange(5 * 3 * 3, dtype=np.uint8).reshape(5, 3, 3)
+    out = even_size(img)
+    assert out.shape == (6, 4, 3)
+    assert (out[:5, :3] == img).all() and (out[5, :3] == img[4]).all() and (out[:5, 3] == img[:, 2]).all()
+    even = np.zeros((4, 6, 3), np.uint8)
+    assert even_size(even) is even
