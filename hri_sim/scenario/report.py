@@ -157,7 +157,11 @@ def write_report(path: str | Path, report: dict) -> None:
 
 
 def write_plots(log: EpisodeLog, folder: str | Path) -> list[str]:
-    """Write ``bits.png``, ``range.png`` and (if a token was read) ``reading.png``; return names."""
+    """Write ``bits.png``, ``range.png`` and (if a token was read) ``reading.png``; return names.
+
+    The plots against time span the whole episode, ``[0, duration]``, whatever part of it a
+    card was tracked in, so they line up with one another and with the report's events.
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -183,6 +187,7 @@ def write_plots(log: EpisodeLog, folder: str | Path) -> list[str]:
         ax.text(k.t, DEFAULT_FAMILY.payload_bits + 0.3, k.token or str(k.value), rotation=90,
                 fontsize=7, va="bottom", ha="right")
     ax.set_ylim(-0.3, DEFAULT_FAMILY.payload_bits + 2.5)
+    ax.set_xlim(0.0, log.scenario.duration)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("bits vouched (fused)")
     ax.set_title(f"{log.scenario.name}: bits vouched; lines = tokens read (green) or not used (red)")
@@ -200,6 +205,7 @@ def write_plots(log: EpisodeLog, folder: str | Path) -> list[str]:
     cfg = log.scenario.controller
     ax.axhline(cfg.station_distance, color="tab:green", lw=0.6, ls="--", label="station distance")
     ax.axhline(cfg.safety_distance, color="tab:red", lw=0.6, ls="--", label="safety distance")
+    ax.set_xlim(0.0, log.scenario.duration)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("range (m)")
     ax.set_title(f"{log.scenario.name}: range to the card")

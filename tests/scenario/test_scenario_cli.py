@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -226,3 +227,32 @@ def test_even_size_pads_with_the_last_row_and_column():
     assert (out[:5, :3] == img).all() and (out[5, :3] == img[4]).all() and (out[:5, 3] == img[:, 2]).all()
     even = np.zeros((4, 6, 3), np.uint8)
     assert even_size(even) is even
+
+
+def test_every_plot_against_time_spans_the_whole_episode(tmp_path, monkeypatch):
+    # A card tracked only from 1 s to 6 s of a 16 s episode: bits.png used to end at 6 s.
+    from matplotlib.figure import Figure
+
+    from hri_sim.scenario import parse_scenario
+    from hri_sim.scenario.report import write_plots
+    from hri_sim.scenario.runner import EpisodeLog, FrameRecord
+
+    sc = parse_scenario('[scenario]\nname = "span"\nduration = 16\n')
+    log = EpisodeLog(scenario=sc, seed=0)
+    for k in range(161):
+        t = k / 10
+        seen = 1.0 <= t <= 6.0
+        log.frames.append(FrameRecord(t=t, detections=int(seen), tracks=((1, 4, 2.0),) if seen else (),
+                                      attended=1 if seen else None, bits="1010" if seen else "",
+                                      range_est=2.0 if seen else None, range_true=2.0, depth=1.0, yaw=0.0,
+                                      mode="idle", light=False))
+    spans = {}
+    save = Figure.savefig
+
+    def record(fig, path, *args, **kwargs):
+        spans[Path(path).name] = fig.axes[0].get_xlim()
+        return save(fig, path, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", record)
+    assert write_plots(log, tmp_path) == ["bits.png", "range.png"]
+    assert spans == {"bits.png": (0.0, 16.0), "range.png": (0.0, 16.0)}
