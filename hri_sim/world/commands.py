@@ -9,13 +9,14 @@ file ``hri-sim run`` accepts renders; :func:`load_world_config` reads a file's w
 from __future__ import annotations
 
 import argparse
+import math
 import tomllib
 from pathlib import Path
 
 from hri_sim._checks import is_finite_real, opencv_name, output_file, read_text_file
 from hri_sim.cli import add_command, int_at_least
 
-__all__ = ["register", "load_world_config", "render_scenario"]
+__all__ = ["register", "load_world_config", "render_scenario", "render_scenario_at"]
 
 
 def register(subparsers) -> None:
@@ -72,7 +73,36 @@ def _scenario_world(path: str | Path):
 
 def render_scenario(path: str | Path, *, time: float = 0.0, camera: str = "robot", water: bool = True,
                     seed: int = 0):
-    """The frame ``hri-sim render`` writes: ``(H, W, 3)`` uint8 RGB."""
+    """The frame ``hri-sim render`` writes: ``(H, W, 3)`` uint8 RGB, at ``time`` rounded to the
+    world's physics step (:func:`render_scenario_at` also says the time rendered)."""
+    return render_scenario_at(path, time=time, camera=camera, water=water, seed=seed)[0]
+
+
+def render_scenario_at(path: str | Path, *, time: float = 0.0, camera: str = "robot", water: bool = True,
+                       seed: int = 0):
+    """The frame ``hri-sim render`` writes and the simulated time it shows.
+
+    Parameters
+    ----------
+    path : str or Path
+        A scenario file (or a file of world tables alone).
+    time : float
+        Simulated seconds, >= 0 and within the scenario's duration; rounded to the nearest whole
+        number of physics steps (``[world] timestep``).
+    camera : str
+        ``"robot"``, ``"chase"`` or any camera of the model.
+    water : bool
+        Apply the underwater image model.
+    seed : int
+        Camera noise seed.
+
+    Returns
+    -------
+    image : numpy.ndarray
+        ``(H, W, 3)`` uint8 RGB.
+    t : float
+        The time rendered, s: ``time`` rounded to the physics step.
+    """
     import numpy as np  # noqa: PLC0415
 
     from hri_sim.world.world import UnderwaterWorld  # noqa: PLC0415
@@ -87,13 +117,15 @@ def render_scenario(path: str | Path, *, time: float = 0.0, camera: str = "robot
         world.camera_id(camera)  # fail on a bad camera name before simulating
         steps = round(time / config.timestep)
         world.step(np.zeros(4), steps * config.timestep)
-        return world.render(camera, water=water)
+        # As a decimal of the step's precision (201 steps of 0.005 s are 1.005 s, not 1.0050000000000001).
+        return world.render(camera, water=water), round(steps * config.timestep, 9)
     finally:
         world.close()
 
 
 def _main(args: argparse.Namespace) -> int:
     import cv2  # noqa: PLC0415
+    import numpy as np  # noqa: PLC0415
 
     from hri_sim.cli import CliError  # noqa: PLC0415
     from hri_sim.world.gl import OffscreenGLError  # noqa: PLC0415
@@ -106,11 +138,17 @@ def _main(args: argparse.Namespace) -> int:
     output_file(out, option="-o")
     name = opencv_name(out, what="-o")
     try:
-        image = render_scenario(args.scenario, time=args.time, camera=args.camera, water=not args.no_water,
-                                seed=args.seed)
+        image, t = render_scenario_at(args.scenario, time=args.time, camera=args.camera,
+                                      water=not args.no_water, seed=args.seed)
     except OffscreenGLError as exc:
         raise CliError(str(exc)) from None
     if not cv2.imwrite(name, cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
         raise ValueError(f"could not write image {out}")
-    print(f"wrote {out} ({image.shape[1]}x{image.shape[0]}, camera {args.camera}, t = {args.time:g} s)")
+    shown = np.format_float_positional(t, trim="-")
+    if not math.isclose(t, args.time, rel_tol=1e-9, abs_tol=1e-12):
+        shown += (f" s, --time {np.format_float_positional(args.time, trim='-')} rounded to the "
+                  f"physics step")
+    else:
+        shown += " s"
+    print(f"wrote {out} ({image.shape[1]}x{image.shape[0]}, camera {args.camera}, t = {shown})")
     return 0

@@ -124,3 +124,17 @@ def test_render_shows_the_card_a_sentence_scripts(tmp_path):
     img = cv2.cvtColor(cv2.imread(str(out)), cv2.COLOR_BGR2RGB)
     assert img.shape == (240, 320, 3)
     assert [d.value for d in TagDetector().detect(img) if d.value is not None] == [value_of("take_picture")]
+
+
+@pytest.mark.parametrize("time, said", [
+    ("1.003", "t = 1.005 s, --time 1.003 rounded to the physics step)"),
+    ("1.0001", "t = 1 s, --time 1.0001 rounded to the physics step)"),
+    ("1", "t = 1 s)"),
+    ("0.3", "t = 0.3 s)"),  # 60 steps of 0.005 s, said as written
+])
+def test_render_says_the_time_it_rendered(tmp_path, capsys, time, said):
+    # The frame is at a whole number of physics steps (0.005 s): the time printed is that one.
+    scenario = tmp_path / "small.toml"
+    scenario.write_text("[world]\ncamera_width = 32\ncamera_height = 32\n")
+    assert main(["render", str(scenario), "--time", time, "--no-water", "-o", str(tmp_path / "f.png")]) == 0
+    assert capsys.readouterr().out.rstrip().endswith(said)
