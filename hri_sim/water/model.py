@@ -60,6 +60,9 @@ def _check_inputs(image: np.ndarray, range_m: np.ndarray) -> tuple[np.ndarray, n
     if range_m.shape != image.shape[:2]:
         raise ValueError(f'Parameter "range_m" must have shape {image.shape[:2]} (the image\'s H, W), '
                          f"got {range_m.shape}")
+    if range_m.dtype.kind not in "iuf":  # a string would fail in float(), a complex number lose its imaginary part
+        raise ValueError(f'Parameter "range_m" must be a real (integer or float) array of metres, got dtype '
+                         f"{range_m.dtype}")
     d = np.ascontiguousarray(range_m, dtype=np.float32)
     if not d.min() >= 0:  # also catches NaN, which min propagates
         raise ValueError('Parameter "range_m" must be >= 0 metres (+inf where no surface is seen), '

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+import numpy as np
+
 from hri_sim._checks import is_finite_real, read_text_file
 
 __all__ = ["WaterPreset", "WATER_TYPES", "load_presets", "water_preset", "PRESETS_PATH"]
@@ -41,6 +43,13 @@ class WaterPreset:
         Wideband backscatter coefficient, R, G, B, 1/m.
     b_inf : (3,) tuple of float
         Veiling light (backscatter at infinite range), linear R, G, B in [0, 1].
+
+    Raises
+    ------
+    ValueError
+        Naming the field, if ``name`` or ``description`` is not a string, or a coefficient is
+        not 3 finite numbers in its range: the rules a presets file is read by. The triples may
+        be given as lists, tuples or 1-D arrays and are kept as tuples of float.
     """
 
     name: str
@@ -49,10 +58,32 @@ class WaterPreset:
     beta_b: tuple[float, float, float]
     b_inf: tuple[float, float, float]
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise ValueError(f"WaterPreset name must be a string, got {self.name!r}")
+        checked = _checked_fields(self.description, self.beta_d, self.beta_b, self.b_inf,
+                                  where=f"WaterPreset {self.name!r}",
+                                  keys=("description", "beta_d", "beta_b", "b_inf"))
+        for key, value in checked.items():
+            object.__setattr__(self, key, value)
+
+
+def _checked_fields(description, beta_d, beta_b, b_inf, *, where: str, keys: tuple[str, str, str, str]) -> dict:
+    """The fields of a :class:`WaterPreset` after the one set of rules both the class and a
+    presets file are held to, by attribute name; ``keys`` are the names the messages give the
+    fields (the file spells them ``beta_D``, ``beta_B``, ``B_inf``)."""
+    if not isinstance(description, str):
+        raise ValueError(f"{where} {keys[0]} must be a string, got {description!r}")
+    return {"description": description,
+            "beta_d": _triple(beta_d, f"{where} {keys[1]}", positive=True),
+            "beta_b": _triple(beta_b, f"{where} {keys[2]}", positive=True),
+            "b_inf": _triple(b_inf, f"{where} {keys[3]}", upper=1.0)}
+
 
 def _triple(value, where: str, *, upper: float | None = None, positive: bool = False
             ) -> tuple[float, float, float]:
-    ok = isinstance(value, list) and len(value) == 3 and all(
+    sequence = isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.ndim == 1)
+    ok = sequence and len(value) == 3 and all(
         is_finite_real(x) and (x > 0 if positive else x >= 0) and (upper is None or x <= upper) for x in value)
     if not ok:
         bound = f"[0, {upper:g}]" if upper is not None else ("> 0" if positive else ">= 0")
@@ -71,13 +102,10 @@ def _parse(doc: dict, source: str) -> dict[str, WaterPreset]:
         if unknown or missing:
             raise ValueError(f"{where}: fields must be exactly {', '.join(_FIELDS)}; "
                              f"unknown {unknown}, missing {missing}")
-        if not isinstance(table["description"], str):
-            raise ValueError(f"{where} description must be a string, got {table['description']!r}")
-        presets[name] = WaterPreset(
-            name=name, description=table["description"],
-            beta_d=_triple(table["beta_D"], f"{where} beta_D", positive=True),
-            beta_b=_triple(table["beta_B"], f"{where} beta_B", positive=True),
-            b_inf=_triple(table["B_inf"], f"{where} B_inf", upper=1.0))
+        # The class's own rules, with the file's names for the fields in the message.
+        presets[name] = WaterPreset(name=name, **_checked_fields(
+            table["description"], table["beta_D"], table["beta_B"], table["B_inf"], where=where,
+            keys=("description", "beta_D", "beta_B", "B_inf")))
     if not presets:
         raise ValueError(f"{source}: no water presets defined")
     return presets

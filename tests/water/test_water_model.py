@@ -128,6 +128,9 @@ def test_bad_inputs_are_named():
         m.apply(img, np.full((48, 64), -1.0))
     with pytest.raises(ValueError, match='"range_m" must be >= 0'):
         m.apply(img, np.full((48, 64), np.nan))
+    for bad in (np.full((48, 64), "a"), np.full((48, 64), 1 + 0j), np.full((48, 64), 1.0, object)):
+        with pytest.raises(ValueError, match='"range_m" must be a real'):
+            m.apply(img, bad)
     with pytest.raises(ValueError, match="valid presets"):
         WaterImageModel("clear")
     with pytest.raises(ValueError, match='"image" must not be empty, got shape \\(0, 0, 3\\)'):

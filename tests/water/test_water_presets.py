@@ -70,3 +70,38 @@ def test_presets_file_is_documented_with_its_source():
     text = PRESETS_PATH.read_text()
     for needle in ("Jerlov", "Table XXVII", "Akkaynak", "Solonenko", "derivation"):
         assert needle in text
+
+
+GOOD = dict(description="", beta_d=(0.1, 0.1, 0.1), beta_b=(0.1, 0.1, 0.1), b_inf=(0.2, 0.2, 0.2))
+
+
+@pytest.mark.parametrize("field, value, fragment", [
+    ("beta_d", (-1.0, float("nan"), 0.1), "WaterPreset 'x' beta_d must be a list of 3 finite numbers > 0"),
+    ("beta_d", (0.1, 0.1), "WaterPreset 'x' beta_d must be a list of 3"),
+    ("beta_b", (0.1, 0.0, 0.1), "WaterPreset 'x' beta_b must be a list of 3 finite numbers > 0"),
+    ("b_inf", (2.0, 2.0, 2.0), "WaterPreset 'x' b_inf must be a list of 3 finite numbers [0, 1]"),
+    ("b_inf", (True, 0.1, 0.1), "WaterPreset 'x' b_inf must be"),
+    ("b_inf", "abc", "WaterPreset 'x' b_inf must be"),
+    ("description", None, "WaterPreset 'x' description must be a string"),
+])
+def test_a_hand_made_preset_is_held_to_the_files_rules(field, value, fragment):
+    from hri_sim.water import WaterPreset
+    from hri_sim.world import WorldConfig
+
+    with pytest.raises(ValueError) as e:
+        WaterPreset("x", **{**GOOD, field: value})
+    assert fragment in str(e.value)
+    with pytest.raises(ValueError, match="WaterPreset 'x'"):
+        WorldConfig(water=WaterPreset("x", **{**GOOD, field: value}))
+
+
+def test_a_hand_made_preset_keeps_its_numbers_as_tuples_of_float():
+    from hri_sim.water import WaterImageModel, WaterPreset
+
+    p = WaterPreset("x", "mine", [0.1, 0.2, 0.3], np.array([0.1, 0.1, 0.1]), (0, 0.5, 1))
+    assert p.beta_d == (0.1, 0.2, 0.3) and p.beta_b == (0.1, 0.1, 0.1) and p.b_inf == (0.0, 0.5, 1.0)
+    assert all(type(x) is float for x in p.beta_b + p.b_inf)
+    with pytest.raises(ValueError, match="WaterPreset name must be a string"):
+        WaterPreset(3, **GOOD)
+    out = WaterImageModel(p, noise_sigma=0, shot_noise=0).apply(np.full((2, 2, 3), 100, np.uint8), np.full((2, 2), 5.0))
+    assert out.shape == (2, 2, 3) and out.max() < 255
