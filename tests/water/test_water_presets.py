@@ -72,7 +72,7 @@ def test_presets_file_is_documented_with_its_source():
         assert needle in text
 
 
-GOOD = dict(description="", beta_d=(0.1, 0.1, 0.1), beta_b=(0.1, 0.1, 0.1), b_inf=(0.2, 0.2, 0.2))
+GOOD = {"description": "", "beta_d": (0.1, 0.1, 0.1), "beta_b": (0.1, 0.1, 0.1), "b_inf": (0.2, 0.2, 0.2)}
 
 
 @pytest.mark.parametrize("field, value, fragment", [
