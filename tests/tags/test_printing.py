@@ -25,6 +25,19 @@ SVG_NS = {"s": "http://www.w3.org/2000/svg"}
 PT_PER_MM = 72.0 / 25.4
 
 
+
+def _raster(path, dpi: float) -> np.ndarray:
+    """Page 1 of the PDF at ``path`` rasterised by PDFium (Chromium's PDF renderer, through
+    pypdfium2) in grey at ``dpi``, as a viewer or printer driver would."""
+    import pypdfium2 as pdfium
+
+    pdf = pdfium.PdfDocument(path)
+    try:
+        img = pdf[0].render(scale=dpi / 72, grayscale=True).to_numpy()
+    finally:
+        pdf.close()
+    return np.ascontiguousarray(img[..., 0] if img.ndim == 3 else img)
+
 def _svg_root(path):
     return ET.parse(path).getroot()
 
@@ -206,20 +219,13 @@ def test_pdf_code_region_is_one_shading_of_the_profile(tmp_path):
 def test_pdf_discs_read_at_60_dpi(tmp_path):
     # 20 mm discs are 47 px across at 60 dpi. Drawn as stacked circles, PDFium's blends darkened
     # the code region 1-2 grey levels (3-4 at the centre), and 10, 11, 14 and 15 did not read.
-    import pypdfium2 as pdfium
-
     from hri_sim.tags import TagDetector
 
     values = [10, 11, 14, 15, 0, 210]
     out = tmp_path / "small.pdf"
     assert print_sheet(values, out, diameter_mm=20, labels=[str(v) for v in values]) == 1
     dpi = 60
-    pdf = pdfium.PdfDocument(out)
-    try:
-        img = pdf[0].render(scale=dpi / 72, grayscale=True).to_numpy()
-    finally:
-        pdf.close()
-    img = np.ascontiguousarray(img[..., 0] if img.ndim == 3 else img)
+    img = _raster(out, dpi)
     found = TagDetector().detect(img)
     layout = sheet_layout(values, diameter_mm=20, labels=[str(v) for v in values])
     px = dpi / 25.4
@@ -257,19 +263,10 @@ def test_pdf_type_is_text_below_each_card(tmp_path):
 
 
 def test_pdf_rasterises_at_physical_size(tmp_path):
-    # PDFium (Chromium's PDF renderer, through pypdfium2) rasterises the sheet as a viewer or
-    # printer driver would.
-    import pypdfium2 as pdfium
-
     out = tmp_path / "big.pdf"
     print_sheet([210], out, diameter_mm=200, page="A2")
     dpi = 100
-    pdf = pdfium.PdfDocument(out)
-    try:
-        img = pdf[0].render(scale=dpi / 72, grayscale=True).to_numpy()
-    finally:
-        pdf.close()
-    img = img[..., 0] if img.ndim == 3 else img
+    img = _raster(out, dpi)
     assert img.shape[0] == pytest.approx(594 / 25.4 * dpi, abs=1)
     assert img.shape[1] == pytest.approx(420 / 25.4 * dpi, abs=1)
     # Only the rim is near black; its extent through the disc centre is the diameter.
