@@ -130,9 +130,10 @@ def rot_y(a: float) -> np.ndarray:
 
 # Where the right wrist sits behind the card, card frame (x right, y up, z out of the face): low
 # on the back by this share of the card's half-width, this far (m) behind the face, so that the
-# hand lies flat against the card's back, hidden behind it.
+# hand lies flat against the card's back (7 mm behind the face), hidden behind it. With the
+# default offset the glove's nearest surface is 11 mm behind the face (21 mm at 0.11 m).
 GRIP_Y = -0.45
-GRIP_Z = -0.11
+GRIP_Z = -0.10
 
 
 def card_frame(turn_deg: float, tilt_deg: float) -> np.ndarray:
