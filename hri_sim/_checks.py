@@ -39,6 +39,11 @@ def is_finite_real(value) -> bool:
         return False
 
 
+def is_integer(value) -> bool:
+    """Whether ``value`` is an integer, Python or NumPy (booleans are not integers here)."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
+
+
 def check_number(name: str, value, *, bound: float = 0.0, inclusive: bool = False, owner: str = "",
                  unit: str = "") -> float:
     """``value`` as a float if it is a finite real number above ``bound`` (or at it, with
@@ -64,7 +69,7 @@ def check_count(name: str, value, *, at_least: int = 1, owner: str = "", unit: s
     """``value`` as an int if it is an integer (a Python or NumPy one, not a bool) of at least
     ``at_least``; otherwise a ValueError ``"{owner}{name} must be an int >= {at_least}{unit}, got
     {value!r}"``."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < at_least:
+    if not is_integer(value) or value < at_least:
         raise ValueError(f"{owner}{name} must be an int >= {at_least}{unit}, got {shown(value)}")
     return int(value)
 

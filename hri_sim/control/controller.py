@@ -19,12 +19,11 @@ off to station. With no track it holds its depth and turns to where it last saw 
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from hri_sim._checks import check_number, check_time, is_finite_real, shown
+from hri_sim._checks import check_number, check_time, is_finite_real, is_integer, shown
 from hri_sim.control.loops import InnerLoops, LoopGains, Setpoint, wrap_angle
 from hri_sim.language.program import (
     MAX_PROGRAM_COMMANDS, PARAMETERS, GoToDepth, Imperative, Repeat, ScaleParameter, SetParameter, program_length,
@@ -380,23 +379,14 @@ def _check_target(target) -> None:
                              f"got {shown(value)}")
     if not _is_bool(target.confirmed):
         raise ValueError(f"target.confirmed must be a bool, got {shown(target.confirmed)}")
-    if not _is_int(target.track_id):
+    if not is_integer(target.track_id):
         raise ValueError(f"target.track_id must be an int, got {shown(target.track_id)}")
-    if target.value is not None and not _is_int(target.value):
+    if target.value is not None and not is_integer(target.value):
         raise ValueError(f"target.value must be an int or None, got {shown(target.value)}")
-
-
-def _is_int(value) -> bool:
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
 
 
 def _is_bool(value) -> bool:
     return isinstance(value, (bool, np.bool_))
-
-
-def _is_sequence(value) -> bool:
-    """Whether ``value`` is a tuple or list (a program as the language stage gives it)."""
-    return isinstance(value, (tuple, list))
 
 
 def _clip_depth(depth: float, cfg: ControllerConfig) -> float:
@@ -512,7 +502,7 @@ class Controller:
             that would run more than ``MAX_PROGRAM_COMMANDS`` commands with its repeats unrolled.
         """
         t = check_time(t)
-        if not _is_sequence(commands):
+        if not isinstance(commands, (tuple, list)):  # a program as the language stage gives it
             raise ValueError("commands must be a tuple or list of commands (Imperative, SetParameter, ScaleParameter, "
                              f"GoToDepth, Repeat), got {type(commands).__name__}")
         n = program_length(commands)

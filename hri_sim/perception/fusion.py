@@ -20,12 +20,11 @@ a few frames instead of after the old card's saturated evidence has been worn do
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
-from hri_sim._checks import check_count, check_number, is_finite_real, shown
+from hri_sim._checks import check_count, check_number, is_finite_real, is_integer, shown
 
 __all__ = ["FusionConfig", "BitFusion", "frame_evidence"]
 
@@ -130,7 +129,7 @@ def frame_evidence(bits: str, confidence, n_bits: int, *, max_frame_llr: float =
 
 def _is_payload_bits(n) -> bool:
     """Whether ``n`` is an int (Python or NumPy, not a bool) in [1, 16], a family's payload bits."""
-    return isinstance(n, numbers.Integral) and not isinstance(n, bool) and 1 <= n <= 16
+    return is_integer(n) and 1 <= n <= 16
 
 
 def _is_sized(values) -> bool:

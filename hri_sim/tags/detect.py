@@ -16,14 +16,13 @@ pixels look like a tag at all; overlapping readings of the same disc are merged.
 from __future__ import annotations
 
 import math
-import numbers
 import threading
 from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
-from hri_sim._checks import check_number, is_finite_real
+from hri_sim._checks import check_number, is_finite_real, is_integer
 from hri_sim.tags import _kernels, jpeg
 from hri_sim.tags.decode import (
     _SHARP_RIM_OFFSET,
@@ -332,8 +331,7 @@ class DetectorOptions:
         if self.max_radius is not None and not (is_finite_real(self.max_radius) and self.max_radius > self.min_radius):
             bad("max_radius", self.max_radius, f"None or a finite number > min_radius={self.min_radius}")
         block = self.threshold_block
-        if not (isinstance(block, numbers.Integral) and not isinstance(block, (bool, np.bool_)) and block >= 3
-                and block % 2 == 1):
+        if not (is_integer(block) and block >= 3 and block % 2 == 1):
             bad("threshold_block", block, "an odd int >= 3")
         object.__setattr__(self, "threshold_block", int(block))  # a NumPy integer as Python's
         for name in ("threshold_offset", "min_contrast_snr", "decode_radius", "max_sigma", "faint_contrast_snr",

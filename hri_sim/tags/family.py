@@ -12,13 +12,12 @@ Everything the decoder needs to know about the pattern lives in :class:`TagFamil
 """
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
-from hri_sim._checks import is_finite_real, shown
+from hri_sim._checks import is_finite_real, is_integer, shown
 
 __all__ = ["DEFAULT_FAMILY", "MAX_RENDER_SIDE", "MIN_RENDER_SIZE", "TagFamily", "render_tag"]
 
@@ -33,11 +32,6 @@ MAX_RENDER_SIDE = 8192
 # Pixels :func:`render_tag` works on at a time (whole rows): its float work arrays stay near 100 MB
 # at any image size, and the result is the same as in one piece.
 _RENDER_BLOCK_PX = 1 << 20
-
-
-def _is_int(x) -> bool:
-    """Whether ``x`` is an integer, Python or NumPy (booleans are not integers here)."""
-    return isinstance(x, numbers.Integral) and not isinstance(x, (bool, np.bool_))
 
 
 def _j0(x: np.ndarray) -> np.ndarray:
@@ -152,7 +146,7 @@ class TagFamily:
                 or set(self.name) & {"/", "\\"}:
             raise ValueError("TagFamily: name must be a non-empty string of printable characters without "
                              f"'/' or '\\' (it is used in file names), got {self.name!r}")
-        if not _is_int(self.payload_bits) or not 1 <= self.payload_bits <= 16:
+        if not is_integer(self.payload_bits) or not 1 <= self.payload_bits <= 16:
             raise ValueError(f"TagFamily: payload_bits must be an int in [1, 16], got {shown(self.payload_bits)}")
         object.__setattr__(self, "payload_bits", int(self.payload_bits))
         if not is_finite_real(self.rim_inner) or not 0.5 < self.rim_inner < 0.95:
@@ -162,13 +156,13 @@ class TagFamily:
         if not is_finite_real(self.amplitude_exponent) or not self.amplitude_exponent >= 0:
             raise ValueError(f"TagFamily: amplitude_exponent must be a finite number >= 0, "
                              f"got {self.amplitude_exponent!r}")
-        if not _is_int(self.check_bits) or self.check_bits != 0:
+        if not is_integer(self.check_bits) or self.check_bits != 0:
             raise ValueError("TagFamily: check_bits must be 0 (the decoder reads no parity bits: it vouches "
                              f"for each payload bit from its noise model), got {shown(self.check_bits)}")
         if not is_finite_real(self.surround) or not self.surround > 0:
             raise ValueError(f"TagFamily: surround must be a finite number > 0 (disc radii of grey around "
                              f"the disc), got {self.surround!r}")
-        if not isinstance(self.signs, (tuple, list)) or not all(_is_int(s) and s in (1, -1) for s in self.signs):
+        if not isinstance(self.signs, (tuple, list)) or not all(is_integer(s) and s in (1, -1) for s in self.signs):
             raise ValueError(f"TagFamily: signs must be a tuple of +1/-1 (or () to search them), got {self.signs!r}")
         if not self.signs:
             object.__setattr__(self, "signs", _search_signs(self))
@@ -338,11 +332,11 @@ def render_tag(value: int, size: int, *, family: TagFamily = DEFAULT_FAMILY,
     if not isinstance(family, TagFamily):
         raise ValueError(f"family must be a TagFamily, got {type(family).__name__}")
     value = family.check_value(value)
-    if not _is_int(size) or size < MIN_RENDER_SIZE:
+    if not is_integer(size) or size < MIN_RENDER_SIZE:
         raise ValueError(f"size must be an int >= {MIN_RENDER_SIZE} pixels (the disc diameter), got {shown(size)}")
-    if not _is_int(margin) or margin < 0:
+    if not is_integer(margin) or margin < 0:
         raise ValueError(f"margin must be an int >= 0, got {shown(margin)}")
-    if not _is_int(samples) or not 1 <= samples <= 16:
+    if not is_integer(samples) or not 1 <= samples <= 16:
         raise ValueError(f"samples must be an int in [1, 16], got {shown(samples)}")
     n = int(size) + 2 * int(margin)
     if n > MAX_RENDER_SIDE:
