@@ -56,6 +56,14 @@ def check_number(name: str, value, *, bound: float = 0.0, inclusive: bool = Fals
     return float(value)
 
 
+def check_named(value, *, option: str, what: str) -> None:
+    """Refuse an output option given as an empty name (or one of blanks), which a command would
+    otherwise take as no option, or as the working directory: a ValueError
+    ``"{option} must name {what}, got {value!r}"``; None (the option not given) passes."""
+    if value is not None and not str(value).strip():
+        raise ValueError(f"{option} must name {what}, got {value!r}")
+
+
 def check_time(t) -> float:
     """``t`` as a float if it is a finite real number of seconds (a Python or NumPy one, not a
     bool); otherwise a ValueError ``"t must be a finite time in seconds, got {t!r}"``. The stages

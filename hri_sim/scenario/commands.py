@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from hri_sim._checks import output_folder
+from hri_sim._checks import check_named, output_folder
 from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register", "DEFAULT_SCENARIO", "DEFAULT_DEMO_OUT"]
@@ -59,7 +59,7 @@ def _run(args) -> int:
     from hri_sim.scenario import load_scenario, run_scenario
     from hri_sim.scenario.spec import scenario_path
 
-    _check_out(args.out)
+    check_named(args.out, option="--out", what="a folder")  # not the working directory, nor out/
     sc = load_scenario(scenario_path(args.scenario))
     out = output_folder(Path(args.out) if args.out is not None else Path("out") / sc.name, option="--out")
     result = run_scenario(sc, out_dir=out, seed=args.seed, video=not args.no_video)
@@ -71,18 +71,11 @@ def _demo(args) -> int:
     from hri_sim.scenario import load_scenario, run_scenario
     from hri_sim.scenario.spec import scenario_path
 
-    _check_out(args.out)
+    check_named(args.out, option="--out", what="a folder")  # not the working directory, nor out/
     sc = load_scenario(scenario_path(args.scenario))
     result = run_scenario(sc, out_dir=output_folder(args.out, option="--out"), seed=args.seed, video=True)
     _summary(result, sys.stdout)
     return 0 if result.passed in (True, None) else 1
-
-
-def _check_out(out: str | None) -> None:
-    """Refuse an empty ``--out`` (or one of blanks): it was taken as no option, or as the working
-    directory, and the run wrote where it was not asked to."""
-    if out is not None and not out.strip():
-        raise ValueError(f"--out must name a folder, got {out!r}")
 
 
 def _summary(result, stream) -> None:

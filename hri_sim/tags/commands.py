@@ -18,7 +18,7 @@ import re
 import sys
 from pathlib import Path
 
-from hri_sim._checks import opencv_name, output_file, shown
+from hri_sim._checks import check_named, opencv_name, output_file, shown
 from hri_sim.cli import add_command, int_at_least
 
 __all__ = ["register"]
@@ -602,10 +602,8 @@ def _decode(args) -> int:
     # Every option and output is checked first, then the inputs (every file exists, the camera
     # opens), and only then is an output made (--annotate's folder).
     pose = _pose_options(args)
-    for option, value, what in (("--plot", args.plot, "a .png file"),
-                                ("--annotate", args.annotate, "a .mp4 file or a folder")):
-        if value is not None and not value.strip():  # else an empty name would skip the output
-            raise ValueError(f"{option} must name {what}, got {value!r}")
+    check_named(args.plot, option="--plot", what="a .png file")  # else an empty name would skip the output
+    check_named(args.annotate, option="--annotate", what="a .mp4 file or a folder")
     if args.plot:
         _check_plot(args.plot)
     annotate = _Annotations(args.annotate, _frame_rate(args)) if args.annotate else None
