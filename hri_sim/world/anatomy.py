@@ -7,6 +7,7 @@ frame (x forward, y left, z up, origin at the torso's centre), metres.
 """
 from __future__ import annotations
 
+import functools
 import math
 import xml.etree.ElementTree as ET
 from importlib import resources
@@ -101,7 +102,14 @@ def _fin_low(hip: float, knee: float) -> float:
 def lowest_point(kick_hz: float) -> float:
     """Lowest z the diver's body reaches (the fins), m, relative to the torso's centre: over the
     whole kick cycle when the diver kicks (``kick_hz > 0``), in the still pose otherwise."""
-    phases = np.linspace(0.0, 2 * math.pi, 361) if kick_hz > 0 else (0.0,)
+    return _lowest_point(kick_hz > 0)
+
+
+@functools.cache
+def _lowest_point(kicking: bool) -> float:
+    # Found once each way: the sweep over the kick cycle takes milliseconds, and every world's
+    # configuration (every environment's reset) asks it for the diver and each show.
+    phases = np.linspace(0.0, 2 * math.pi, 361) if kicking else (0.0,)
     low = math.inf
     for w in phases:
         hip_r, knee_r, hip_l, knee_l = kick_angles(float(w))
