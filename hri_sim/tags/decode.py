@@ -118,14 +118,14 @@ _CHI2_999 = (10.83, 13.82, 16.27, 18.47)
 # Residual increase (in units of the noise variance) beyond which a blur is ruled out.
 _BLUR_MARGIN = 9.0
 # The coarse search's blurs beyond fit_tag's sigmas: each this factor times the last, up to this
-# fraction of the disc's radius (BLUR_START_MAX: beyond it no harmonic is read).
+# fraction of the disc's radius (_BLUR_START_MAX: beyond it no harmonic is read).
 _BLUR_START_STEP = 1.8
+_BLUR_START_MAX = 0.25
 # The model's error in the imaged profile, as a share of the contrast (see fit_tag's assess).
 _MODEL_ERROR = 0.02
 # The blurs (px) a refinement may reach: up to a quarter of the largest radius the detector
 # decodes at (its decode_radius, 36 px) and more.
 _LOG_SIGMA_RANGE = (math.log(0.2), math.log(12.0))
-_BLUR_START_MAX = 0.25
 # A vouched bit's free amplitude may lie on the other side of one half by at most this many of
 # its standard errors.
 _AGREE_Z = 1.0
@@ -764,10 +764,11 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     the least of those (the pixels cannot tell them apart; every plausible minimum still scores
     the readings).
 
-    The tests of the amplitudes below (near 0 or 1, within [0, 1]) allow each one, beside its
-    standard error, the model's own error: 2 % of the contrast in the imaged profile, so 0.02 over
-    its harmonic's transfer (on a disc of high contrast blurred by 3 px a standard error of 0.01
-    made an MSB of 1.07 an excursion of 7 and condemned a reading the pixels held).
+    The largest excursion of an amplitude beyond [0, 1] (the five standard errors below) is measured
+    in standard errors that include the model's own error: 2 % of the contrast in the imaged
+    profile, so 0.02 over its harmonic's transfer (on a disc of high contrast blurred by 3 px a
+    standard error of 0.01 made an MSB of 1.07 an excursion of 7 and condemned a reading the
+    pixels held). The other tests of the amplitudes use the standard errors alone.
 
     Where the model explains less than ``min_r2`` of the window's variance, something it does not
     describe is in the pixels (an occluder, a wrong minimum of a tiny disc, not a tag) and no bit
@@ -901,9 +902,10 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # Heavier blurs too, on a disc large enough to show something through them: started from the
     # sharp end alone, a disc blurred by a tenth of its radius or more settles in a larger, sharper
     # minimum with amplitudes no payload has.
-    heavier = []
-    while (heavier[-1] if heavier else sigmas[-1]) * _BLUR_START_STEP <= _BLUR_START_MAX * math.sqrt(ell.a * ell.b):
-        heavier.append((heavier[-1] if heavier else sigmas[-1]) * _BLUR_START_STEP)
+    heavier, sg = [], sigmas[-1] * _BLUR_START_STEP
+    while sg <= _BLUR_START_MAX * math.sqrt(ell.a * ell.b):
+        heavier.append(sg)
+        sg *= _BLUR_START_STEP
     starts = [(k, (*sigmas, *heavier) if k == 1.0 else sigmas[1:2]) for k in (0.96, 1.0, 1.04)]  # radius factor, blurs
     k_sharp = 1.0 + _SHARP_RIM_OFFSET / max(ell.a, 1e-6)
     if k_sharp > 1.04:  # beyond the grid's own step: a sharp disc, its rim just outside the contour
