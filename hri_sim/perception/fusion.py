@@ -172,17 +172,14 @@ class BitFusion:
             raise ValueError(f"BitFusion: config must be a FusionConfig, got {type(config).__name__}")
         self.n_bits = int(n_bits)
         self.config = config
-        self.llr = np.zeros(self.n_bits)
-        self._challenger: np.ndarray | None = None
-        self._contradicting = 0
-        self._defended = np.zeros(0)  # signs of the prefix a pending challenge contradicts
+        self.reset()
 
     def reset(self) -> None:
         """Forget all evidence (a new showing of a card)."""
-        self.llr[:] = 0.0
-        self._challenger = None
-        self._contradicting = 0
-        self._defended = np.zeros(0)
+        self.llr = np.zeros(self.n_bits)
+        self._challenger: np.ndarray | None = None  # the summed evidence of a run of contradicting frames
+        self._contradicting = 0  # the run's length
+        self._defended = np.zeros(0)  # signs of the prefix the run contradicts
 
     @property
     def contested(self) -> bool:

@@ -443,9 +443,9 @@ class WorldConfig:
                              f"and above the seabed at {-self.seabed_depth:g} m: {body}), got {z:g}")
 
     def _check_swimmer(self, pos, name: str) -> None:
-        """Raise ValueError unless a swimmer's position ``pos`` (x, y, z first: the robot's, the
-        diver's) lies over the seabed, under water and above the seabed, half a metre clear of
-        each."""
+        """Raise ValueError unless the robot's position ``pos`` (x, y, z first) lies over the
+        seabed, under water and above the seabed, half a metre clear of each (the diver's whole
+        body is checked by :meth:`_check_diver`)."""
         self._check_over_seabed(pos, name)
         z = pos[2]
         if not -self.seabed_depth + 0.5 <= z <= -0.5:
