@@ -47,16 +47,9 @@ import numpy as np
 
 from hri_sim._checks import check_count, check_number
 from hri_sim.bench import photos, run_main
-from hri_sim.bench.tags import (
-    _SCENE_HALF_EXTENT,
-    PlanarMarker,
-    _check_footprints,
-    _scene_rng,
-    _value_rng,
-)
+from hri_sim.bench.tags import PlanarMarker, _check_footprints, trial_scene, trial_value
 from hri_sim.tags import DEFAULT_FAMILY, TagFamily
 from hri_sim.tags.decode import _MIN_RESPONSE, _n_resolvable
-from hri_sim.tags.printing import card_half_side
 
 __all__ = ["READERS", "BoundRow", "ReaderStats", "format_bound_table", "pool_rows", "reading_bound"]
 
@@ -251,15 +244,14 @@ def reading_bound(*, seed: int = 0, trials: int = 40, footprints: Sequence[float
     z_vouch = check_number("z_vouch", z_vouch, inclusive=True)
     codes = np.arange(1 << n)
     codes_bits = ((codes[:, None] >> (n - 1 - np.arange(n))) & 1).astype(float)
-    reach = max(_SCENE_HALF_EXTENT, card_half_side(family) / 2.0)
     rows = []
     for fp in fps:
         bits = {name: [] for name in READERS}
         wrong = dict.fromkeys(READERS, 0)
         noises, ratios = [], []
         for j in range(trials):
-            scene = photos.random_scene(_scene_rng(seed, fp, j), fp, half_extent=reach, max_tilt=photos.MAX_TILT)
-            value = int(_value_rng(seed, "fourier", fp, j).integers(1 << n))
+            scene = trial_scene(seed, fp, j, family=family)
+            value = trial_value(seed, "fourier", fp, j, family=family)
             rng = np.random.default_rng([int(seed), round(fp * 1000), j, 0xCA1])
             noise, results, ratio = _frame_bound(scene, value, float(fp), family, codes_bits,
                                           _thresholds(family, scene, float(fp), llr_vouch), z_vouch,

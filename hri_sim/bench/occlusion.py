@@ -46,20 +46,17 @@ import numpy as np
 from hri_sim._checks import check_count, is_finite_real
 from hri_sim.bench import photos, run_main
 from hri_sim.bench.tags import (
-    _SCENE_HALF_EXTENT,
     MARKERS,
     BenchFrame,
     PlanarMarker,
     _check_footprints,
     _Detectors,
-    _marker_values,
-    _scene_rng,
-    _value_rng,
     score_fourier,
     score_square,
+    trial_scene,
+    trial_value,
 )
 from hri_sim.tags import DEFAULT_FAMILY
-from hri_sim.tags.printing import card_half_side
 
 __all__ = [
     "DEFAULT_TRIALS", "FOOTPRINTS", "GLOVE", "OCCLUDERS", "SKIN", "Finger", "Occluder", "OcclusionRow",
@@ -252,12 +249,11 @@ def occlusion_frames(occluder: Occluder, *, seed: int, footprint: float, trial: 
     """Trial ``trial``'s frames at ``footprint`` under ``occluder``: its fingers, and a
     :class:`~hri_sim.bench.tags.BenchFrame` per marker (the tags bench's scene and value; with
     ``degraded=False`` the clean composite rounded to uint8)."""
-    reach = max(_SCENE_HALF_EXTENT, card_half_side(DEFAULT_FAMILY) / 2.0)  # as the tags bench
-    scene = photos.random_scene(_scene_rng(seed, footprint, trial), footprint, half_extent=reach)
+    scene = trial_scene(seed, footprint, trial)
     fingers = draw_fingers(occluder, seed=seed, footprint=footprint, trial=trial)
     frames = {}
     for kind in markers:
-        value = int(_value_rng(seed, kind, footprint, trial).integers(_marker_values(kind, DEFAULT_FAMILY)))
+        value = trial_value(seed, kind, footprint, trial)
         clean = render_occluded(scene, PlanarMarker(kind, value), fingers)
         image = photos.degrade(clean, scene) if degraded else np.clip(np.round(clean), 0, 255).astype(np.uint8)
         frames[kind] = BenchFrame(image=image, marker=kind, value=value, center=scene.center, footprint=footprint,

@@ -15,21 +15,18 @@ import numpy as np
 from hri_sim._checks import check_count
 from hri_sim.bench import photos
 from hri_sim.bench.tags import (
-    _SCENE_HALF_EXTENT,
     MARKERS,
     BenchFrame,
     PlanarMarker,
     _check_footprints,
     _Detectors,
-    _marker_values,
-    _scene_rng,
-    _value_rng,
     make_free_frames,
     score_fourier,
     score_square,
+    trial_scene,
+    trial_value,
 )
 from hri_sim.tags import DEFAULT_FAMILY
-from hri_sim.tags.printing import card_half_side
 
 __all__ = ["SweepCell", "check_conditions", "format_sweep_table", "measure_sweep"]
 
@@ -76,7 +73,6 @@ def measure_sweep(conditions: Sequence[float], image_of: ImageOf, *, footprints:
     trials = check_count("trials", trials)
     seed = check_count("seed", seed, at_least=0)
     det = _Detectors(DEFAULT_FAMILY)
-    reach = max(_SCENE_HALF_EXTENT, card_half_side(DEFAULT_FAMILY) / 2.0)  # as the tags bench
     free = {c: (0, 0) for c in conditions}
     n_free = 0
     if free_photos:
@@ -94,9 +90,9 @@ def measure_sweep(conditions: Sequence[float], image_of: ImageOf, *, footprints:
     for fp in fps:
         tally = {c: {"found": 0, "bits": 0, "wrong": 0, "apriltag": 0, "aruco": 0} for c in conditions}
         for j in range(trials):
-            scene = photos.random_scene(_scene_rng(seed, fp, j), fp, half_extent=reach)
+            scene = trial_scene(seed, fp, j)
             for kind in MARKERS:
-                value = int(_value_rng(seed, kind, fp, j).integers(_marker_values(kind, DEFAULT_FAMILY)))
+                value = trial_value(seed, kind, fp, j)
                 m = PlanarMarker(kind, value)
                 clean = photos.render_scene(scene, m.intensity, m.half_extent)
                 for c in conditions:

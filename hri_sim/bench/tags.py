@@ -169,6 +169,19 @@ def _value_rng(seed: int, marker: str, footprint: float, trial: int) -> np.rando
     return np.random.default_rng([int(seed), 1 + MARKERS.index(marker), int(round(footprint * 1000)), int(trial)])
 
 
+def trial_scene(seed: int, footprint: float, trial: int, *, family: TagFamily = DEFAULT_FAMILY,
+                max_tilt: float = MAX_TILT) -> Scene:
+    """Trial ``trial``'s scene at ``footprint`` (photo, pose, exposure, noise): the same for every
+    marker, and for every bench that reads the tags bench's scenes."""
+    reach = max(_SCENE_HALF_EXTENT, card_half_side(family) / 2.0)  # room for the Fourier tag's card
+    return random_scene(_scene_rng(seed, footprint, trial), footprint, half_extent=reach, max_tilt=max_tilt)
+
+
+def trial_value(seed: int, marker: str, footprint: float, trial: int, *, family: TagFamily = DEFAULT_FAMILY) -> int:
+    """The value ``marker`` shows in trial ``trial`` at ``footprint``."""
+    return int(_value_rng(seed, marker, footprint, trial).integers(_marker_values(marker, family)))
+
+
 def _marker_values(marker: str, family: TagFamily) -> int:
     if marker == "fourier":
         return family.max_value
@@ -196,12 +209,10 @@ def iter_bench_frames(marker: str, *, footprints: Sequence[float] = FOOTPRINTS, 
     seed = check_count("seed", seed, at_least=0)
     if not 0 <= max_tilt < math.pi / 2:
         raise ValueError(f"max_tilt must be in [0, pi/2) radians, got {max_tilt!r}")
-    n_values = _marker_values(marker, family)
-    reach = max(_SCENE_HALF_EXTENT, card_half_side(family) / 2.0)  # the same for every marker
     for fp in fps:
         for j in range(trials):
-            scene = random_scene(_scene_rng(seed, fp, j), fp, half_extent=reach, max_tilt=max_tilt)
-            value = int(_value_rng(seed, marker, fp, j).integers(n_values))
+            scene = trial_scene(seed, fp, j, family=family, max_tilt=max_tilt)
+            value = trial_value(seed, marker, fp, j, family=family)
             m = PlanarMarker(marker, value, family=family)
             frame = render_scene(scene, m.intensity, m.half_extent)
             image = degrade(frame, scene) if degraded else np.clip(np.round(frame), 0, 255).astype(np.uint8)
