@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["blur_table", "design_matrix", "model_jacobian", "least_squares", "linear_fits", "reading_gram", "reading_rss", "spd_inverse", "refine_geometry",
-           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "unclipped_blocks", "component_stats", "component_boxes", "lenient_boxes",
+           "ellipse_of", "window_pixels", "quick_fit", "ring_scores", "unclipped_blocks", "label_scratch", "label_components", "component_boxes", "lenient_boxes",
            "component_holes", "ring_spread", "outline_ellipses", "cut_rims"]
 
 _TINY = 1e-9
@@ -893,37 +893,176 @@ def unclipped_blocks(img, take, nbx, keep):
         keep[t] = ok
 
 
+def _byte_runs() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each of the 256 patterns of eight mask pixels (bit ``i``: pixel ``i`` is set), the
+    number of runs of set pixels in it and each run's first and last pixel."""
+    count = np.zeros(256, np.int64)
+    first = np.zeros((256, 4), np.int64)
+    last = np.zeros((256, 4), np.int64)
+    for p in range(256):
+        i = 0
+        while i < 8:
+            if p >> i & 1:
+                j = i
+                while j < 7 and p >> (j + 1) & 1:
+                    j += 1
+                first[p, count[p]], last[p, count[p]] = i, j
+                count[p] += 1
+                i = j + 1
+            else:
+                i += 1
+    return count, first, last
+
+
+_RUN_COUNT, _RUN_FIRST, _RUN_LAST = _byte_runs()
+
+
+def label_scratch(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(labels, work)`` for :func:`label_components` on an ``h`` x ``w`` mask: a zero label
+    image and room for every run a mask of that size can hold (each row has at most
+    ``(w + 1) // 2``)."""
+    return np.zeros((h, w), np.int32), np.empty((5, h * ((w + 1) // 2) + 1), np.int32)
+
+
+@njit(cache=True, fastmath=False, nogil=True, inline="always")
+def _root(parent, i):
+    """The root of run ``i``'s set (path halving)."""
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+@njit(cache=True, fastmath=False, nogil=True, inline="always")
+def _add_run(y, x0, x1, nr, run_y, run_x0, run_x1, parent, p, prev_end):
+    """Record run ``nr`` (row ``y``, pixels ``x0..x1``) and join it to the previous row's runs it
+    touches, 8-connected (runs ``p..prev_end - 1`` are those not yet passed); the first of
+    them it may still touch is returned for the row's next run."""
+    run_y[nr] = y
+    run_x0[nr] = x0
+    run_x1[nr] = x1
+    parent[nr] = nr
+    while p < prev_end and run_x1[p] < x0 - 1:
+        p += 1
+    q = p
+    while q < prev_end and run_x0[q] <= x1 + 1:
+        a = _root(parent, nr)
+        b = _root(parent, q)
+        if a < b:
+            parent[b] = a
+        elif b < a:
+            parent[a] = b
+        q += 1
+    return p
+
+
 @njit(cache=True, fastmath=False, nogil=True)
-def component_stats(labels, n, stats):
-    """OpenCV's component statistics (``x, y, w, h, area`` rows, background first) of a label
-    image with ``n`` labels, in one pass over the labels: what
-    ``cv2.connectedComponentsWithStats`` adds to the labelling, in 0.7 of its time on the
-    benchmark's masks (0.39 against 0.55 ms per 640x480 mask). The background's row is left zero."""
-    for i in range(n):
-        stats[i, 0] = 1 << 30
-        stats[i, 1] = 1 << 30
-        stats[i, 2] = -1
-        stats[i, 3] = -1
-        stats[i, 4] = 0
-    h, w = labels.shape
+def label_components(words, h, w, labels, work, n_prev):
+    """8-connected components of a 0/255 mask: ``(n, stats, n_runs)``, the labels written into
+    ``labels``, exactly as OpenCV's ``connectedComponentsWithStatsWithAlgorithm(mask, 8,
+    CV_32S, CCL_BBDT)`` labels and measures them (``stats`` rows ``x, y, w, h, area``, the
+    background's row zero).
+
+    ``words`` is the mask's rows as ``uint64`` words (each row padded with zeros to a multiple of
+    eight pixels), so the empty stretches that make up most of a top-hat mask are passed eight
+    pixels at a time and the runs of the rest read from a table of byte patterns. The runs are
+    joined row by row with a union-find, and the components numbered as OpenCV's block-based
+    labelling numbers them: in the raster order of the first 2x2 block that holds a pixel of
+    theirs. ``labels`` and ``work`` come from :func:`label_scratch` and may be reused: the
+    ``n_prev`` runs the last call on them wrote (its ``n_runs``, still in ``work``) are cleared
+    first, so ``labels`` is zero wherever this mask is. A reused label image costs a fraction of
+    a new one, whose pages the system must zero as the runs first touch them (0.37 against
+    0.63 ms per 640x480 top-hat mask for a new image and OpenCV's labelling and statistics).
+    """
+    run_y, run_x0, run_x1, parent, final = work[0], work[1], work[2], work[3], work[4]
+    for i in range(n_prev):
+        labels[run_y[i], run_x0[i]:run_x1[i] + 1] = 0
+    per_row = words.shape[0] // h
+    row_start = np.empty(h + 1, np.int64)
+    nr = 0
+    prev_start = 0
+    prev_end = 0
+    low_bits = np.uint64(0x0101010101010101)
+    gather = np.uint64(0x0102040810204080)
     for y in range(h):
-        row = labels[y]
-        for x in range(w):
-            lab = row[x]
-            if lab <= 0:
+        row_start[y] = nr
+        p = prev_start
+        base = y * per_row
+        open_x = -1  # first pixel of a run that reached the last word's end
+        for k in range(per_row):
+            word = words[base + k]
+            x8 = 8 * k
+            if word == 0:
+                if open_x >= 0:
+                    p = _add_run(y, open_x, x8 - 1, nr, run_y, run_x0, run_x1, parent, p, prev_end)
+                    nr += 1
+                    open_x = -1
                 continue
-            # min and max rather than comparisons and stores: the branches of scattered labels
-            # mispredict, and the pass took 0.79 ms per 640x480 mask instead of 0.49.
-            stats[lab, 0] = min(stats[lab, 0], x)
-            stats[lab, 2] = max(stats[lab, 2], x)
-            stats[lab, 1] = min(stats[lab, 1], y)
-            stats[lab, 3] = y
-            stats[lab, 4] += 1
-    for k in range(5):
-        stats[0, k] = 0
-    for i in range(1, n):
-        stats[i, 2] = stats[i, 2] - stats[i, 0] + 1
-        stats[i, 3] = stats[i, 3] - stats[i, 1] + 1
+            # One bit a set byte, in pixel order (little-endian words: pixel 0 is the low byte).
+            t = word | (word >> np.uint64(4))
+            t = t | (t >> np.uint64(2))
+            t = t | (t >> np.uint64(1))
+            pattern = int(((t & low_bits) * gather) >> np.uint64(56))
+            for r in range(_RUN_COUNT[pattern]):
+                first = _RUN_FIRST[pattern, r]
+                last = _RUN_LAST[pattern, r]
+                if first == 0 and open_x >= 0:
+                    x0 = open_x
+                else:
+                    if open_x >= 0:
+                        p = _add_run(y, open_x, x8 - 1, nr, run_y, run_x0, run_x1, parent, p, prev_end)
+                        nr += 1
+                    x0 = x8 + first
+                open_x = -1
+                if last == 7:
+                    open_x = x0
+                else:
+                    p = _add_run(y, x0, x8 + last, nr, run_y, run_x0, run_x1, parent, p, prev_end)
+                    nr += 1
+        if open_x >= 0:
+            p = _add_run(y, open_x, w - 1, nr, run_y, run_x0, run_x1, parent, p, prev_end)
+            nr += 1
+        prev_start = row_start[y]
+        prev_end = nr
+    row_start[h] = nr
+    for i in range(nr):
+        parent[i] = _root(parent, i)
+        final[i] = 0
+    # Each pair of rows is one row of 2x2 blocks: its two rows' runs, merged by the block they
+    # start in, meet the components in block order.
+    nc = 0
+    for by in range(0, h, 2):
+        i, i_end = row_start[by], row_start[by + 1]
+        j, j_end = i_end, row_start[min(by + 2, h)]
+        while i < i_end or j < j_end:
+            if j >= j_end or (i < i_end and run_x0[i] >> 1 <= run_x0[j] >> 1):
+                r = parent[i]
+                i += 1
+            else:
+                r = parent[j]
+                j += 1
+            if final[r] == 0:
+                nc += 1
+                final[r] = nc
+    stats = np.zeros((nc + 1, 5), np.int32)
+    for c in range(1, nc + 1):
+        stats[c, 0] = 1 << 30
+        stats[c, 1] = 1 << 30
+        stats[c, 2] = -1
+    for i in range(nr):
+        lab = final[parent[i]]
+        y, x0, x1 = run_y[i], run_x0[i], run_x1[i]
+        labels[y, x0:x1 + 1] = lab
+        st = stats[lab]
+        st[0] = min(st[0], x0)
+        st[2] = max(st[2], x1)
+        st[1] = min(st[1], y)
+        st[3] = y
+        st[4] += x1 - x0 + 1
+    for c in range(1, nc + 1):
+        stats[c, 2] = stats[c, 2] - stats[c, 0] + 1
+        stats[c, 3] = stats[c, 3] - stats[c, 1] + 1
+    return nc + 1, stats, nr
 
 
 @njit(cache=True, fastmath=False, nogil=True)

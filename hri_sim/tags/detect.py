@@ -773,21 +773,39 @@ class TagDetector:
         hat = cv2.morphologyEx(im, cv2.MORPH_BLACKHAT, kernel)
         thresh = max(o.threshold_offset, 3.5 * self._noise)
         _, dark = cv2.threshold(hat, thresh, 255, cv2.THRESH_BINARY)
-        # BBDT (block-based decision trees) labels these busy masks in about half the time of the
-        # default algorithm (measured on the benchmark's photos), with the same components. Their
-        # boxes and areas come from one compiled pass over the labels, which costs less than
-        # OpenCV's statistics (1.15 against 1.31 ms per 640x480 mask, labelling included).
-        n, labels = cv2.connectedComponentsWithAlgorithm(dark, 8, cv2.CV_32S, cv2.CCL_BBDT)
+        n, labels, stats = self._label(dark, level)
         if n <= 1:
             return [], None, _NO_ARCS
-        stats = np.empty((n, 5), np.int32)
-        _kernels.component_stats(labels, n, stats)
         outlined, ringed, arcs = self._outline_candidates(im, labels, stats, r_lo, r_hi, level)
         joined = (self._joined_components(labels, stats, ringed, level, r_lo, r_hi) if o.occluded_candidates
                   else ringed[:0])
         ctx = (im, level, labels, stats, ringed, joined, r_lo, r_hi) if o.hole_candidates and (
             len(ringed) or len(joined)) else None
         return [(Ellipse(*c), i) for c, i in outlined], ctx, arcs
+
+    def _label(self, dark: np.ndarray, level: int) -> tuple[int, np.ndarray, np.ndarray]:
+        """``(n, labels, stats)`` of the 8-connected components of the 0/255 mask ``dark`` (pyramid
+        ``level``), as ``cv2.connectedComponentsWithStatsWithAlgorithm(dark, 8, cv2.CV_32S,
+        cv2.CCL_BBDT)`` gives them, from :func:`hri_sim.tags._kernels.label_components` in
+        0.6 of the time (the mask's empty stretches skipped eight pixels at a time, the label image
+        reused). Each level's label image and runs are kept per thread until the next frame's mask
+        of that level replaces them (the hole search reads them until the frame is done)."""
+        h, w = dark.shape
+        scratch = getattr(self._call, "labels", None)
+        if scratch is None:
+            scratch = self._call.labels = {}
+        kept = scratch.get(level)
+        if kept is None or kept[0].shape != (h, w):
+            kept = [*_kernels.label_scratch(h, w), 0]
+            scratch[level] = kept
+        labels, work, n_prev = kept
+        if w % 8:
+            padded = np.zeros((h, -(-w // 8) * 8), np.uint8)
+            padded[:, :w] = dark
+            dark = padded
+        n, stats, kept[2] = _kernels.label_components(np.ascontiguousarray(dark).reshape(-1).view(np.uint64), h, w,
+                                                      labels, work, n_prev)
+        return n, labels, stats
 
     @staticmethod
     def _joined_components(labels, stats, ringed: np.ndarray, level: int, r_lo: float, r_hi: float) -> np.ndarray:

@@ -802,20 +802,26 @@ def test_detect_never_raises_on_any_layout_and_dtype_it_takes(h, w, channels, dt
         assert len(d.confidence) == len(d.bits)
 
 
-@settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), fill=st.floats(0.02, 0.6), h=st.integers(1, 90), w=st.integers(1, 90))
-def test_compiled_component_statistics_are_opencvs(seed, fill, h, w):
-    """The detector's boxes and areas of the dark components, from its own pass over OpenCV's
-    labels, equal OpenCV's own statistics (background row aside) on masks of any shape."""
-    from hri_sim.tags import _kernels
-
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), fill=st.floats(0.0, 0.7), h=st.integers(1, 90), w=st.integers(1, 90))
+def test_compiled_components_are_opencvs(seed, fill, h, w):
+    """The detector's own labelling gives OpenCV's labels, boxes and areas (background row
+    aside) on masks of any shape and fill, and again when its label image is reused for a
+    second mask (the first mask's runs cleared)."""
     rng = np.random.default_rng(seed)
-    mask = np.where(rng.random((h, w)) < fill, 255, 0).astype(np.uint8)
-    n, labels, expected, _ = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_BBDT)
-    stats = np.empty((n, 5), np.int32)
-    _kernels.component_stats(labels, n, stats)
-    assert np.array_equal(stats[1:], expected[1:])
-    assert not stats[0].any()
+    det = TagDetector()
+    for _ in range(2):
+        mask = np.where(rng.random((h, w)) < fill, 255, 0).astype(np.uint8)
+        # Strokes too: long runs that cross the 8-pixel words and join rows.
+        for _ in range(3):
+            y, x0 = rng.integers(0, h), rng.integers(0, w)
+            mask[y, x0:x0 + rng.integers(1, 40)] = 255
+        n, labels, stats = det._label(mask, 0)
+        n_cv, labels_cv, expected, _ = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_BBDT)
+        assert n == n_cv
+        assert np.array_equal(labels, labels_cv)
+        assert np.array_equal(stats[1:], expected[1:])
+        assert not stats[0].any()
 
 
 def _faint_and_loud_frames():
