@@ -918,10 +918,10 @@ _RUN_COUNT, _RUN_FIRST, _RUN_LAST = _byte_runs()
 
 
 def label_scratch(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(labels, work)`` for :func:`label_components` on an ``h`` x ``w`` mask: a zero label
-    image and room for every run a mask of that size can hold (each row has at most
-    ``(w + 1) // 2``)."""
-    return np.zeros((h, w), np.int32), np.empty((5, h * ((w + 1) // 2) + 1), np.int32)
+    """``(work, runs)`` for :func:`label_components` on an ``h`` x ``w`` mask: room for every run
+    a mask of that size can hold (each row has at most ``(w + 1) // 2``)."""
+    cap = h * ((w + 1) // 2) + 1
+    return np.empty((5, cap), np.int32), np.empty((3, cap), np.int32)
 
 
 @njit(cache=True, fastmath=False, nogil=True, inline="always")
@@ -957,26 +957,26 @@ def _add_run(y, x0, x1, nr, run_y, run_x0, run_x1, parent, p, prev_end):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def label_components(words, h, w, labels, work, n_prev):
-    """8-connected components of a 0/255 mask: ``(n, stats, n_runs)``, the labels written into
-    ``labels``, exactly as OpenCV's ``connectedComponentsWithStatsWithAlgorithm(mask, 8,
-    CV_32S, CCL_BBDT)`` labels and measures them (``stats`` rows ``x, y, w, h, area``, the
-    background's row zero).
+def label_components(words, h, w, work, runs):
+    """8-connected components of a 0/255 mask: ``(n, stats, start)``, exactly the components,
+    numbering and statistics of OpenCV's ``connectedComponentsWithStatsWithAlgorithm(mask, 8,
+    CV_32S, CCL_BBDT)`` (``stats`` rows ``x, y, w, h, area``, the background's row zero), as
+    runs instead of a label image: the runs of component ``c`` are the columns
+    ``start[c]:start[c + 1]`` of ``runs`` (rows: ``y, x0, x1``, each run's row and first and last
+    pixel), in raster order.
 
     ``words`` is the mask's rows as ``uint64`` words (each row padded with zeros to a multiple of
     eight pixels), so the empty stretches that make up most of a top-hat mask are passed eight
     pixels at a time and the runs of the rest read from a table of byte patterns. The runs are
     joined row by row with a union-find, and the components numbered as OpenCV's block-based
     labelling numbers them: in the raster order of the first 2x2 block that holds a pixel of
-    theirs. ``labels`` and ``work`` come from :func:`label_scratch` and may be reused: the
-    ``n_prev`` runs the last call on them wrote (its ``n_runs``, still in ``work``) are cleared
-    first, so ``labels`` is zero wherever this mask is. A reused label image costs a fraction of
-    a new one, whose pages the system must zero as the runs first touch them (0.37 against
-    0.63 ms per 640x480 top-hat mask for a new image and OpenCV's labelling and statistics).
+    theirs. ``work`` and ``runs`` come from :func:`label_scratch` and may be reused. The
+    candidates' kernels read each component's runs (:func:`outline_ellipses`,
+    :func:`component_holes`, :func:`with_long_gap`), so no label image is written: on a
+    640x480 top-hat mask its writes alone, to a megabyte the rest of the frame's work has pushed
+    out of the caches, cost as much as the labelling.
     """
     run_y, run_x0, run_x1, parent, final = work[0], work[1], work[2], work[3], work[4]
-    for i in range(n_prev):
-        labels[run_y[i], run_x0[i]:run_x1[i] + 1] = 0
     per_row = words.shape[0] // h
     row_start = np.empty(h + 1, np.int64)
     nr = 0
@@ -1049,20 +1049,34 @@ def label_components(words, h, w, labels, work, n_prev):
         stats[c, 0] = 1 << 30
         stats[c, 1] = 1 << 30
         stats[c, 2] = -1
+    start = np.zeros(nc + 2, np.int64)
     for i in range(nr):
         lab = final[parent[i]]
+        final[i] = lab  # the run's own label from here on (a root's entry is read before it changes)
         y, x0, x1 = run_y[i], run_x0[i], run_x1[i]
-        labels[y, x0:x1 + 1] = lab
         st = stats[lab]
         st[0] = min(st[0], x0)
         st[2] = max(st[2], x1)
         st[1] = min(st[1], y)
         st[3] = y
         st[4] += x1 - x0 + 1
+        start[lab + 1] += 1
     for c in range(1, nc + 1):
         stats[c, 2] = stats[c, 2] - stats[c, 0] + 1
         stats[c, 3] = stats[c, 3] - stats[c, 1] + 1
-    return nc + 1, stats, nr
+        start[c + 1] += start[c]
+    # Counting sort of the runs by label, stable, so each component's runs stay in raster order
+    # (``parent`` is free again and holds each label's next slot).
+    for c in range(1, nc + 1):
+        parent[c] = start[c]
+    for i in range(nr):
+        lab = final[i]
+        k = parent[lab]
+        parent[lab] = k + 1
+        runs[0, k] = run_y[i]
+        runs[1, k] = run_x0[i]
+        runs[2, k] = run_x1[i]
+    return nc + 1, stats, start
 
 
 @njit(cache=True, fastmath=False, nogil=True)
@@ -1109,25 +1123,21 @@ def joined_boxes(stats, least, most, ratio, min_area, skip, idx):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def with_long_gap(labels, stats, comps, min_gap, row_step, out):
-    """Of the components ``comps`` (indices into ``stats[1:]``), those with, on some row of their
-    box among every ``row_step``-th, a run of at least ``min_gap`` other cells between two of its
-    own: what a hole of a disc's size needs (a chord near its centre). Their indices in ``out``;
-    returns how many. Reads a ``row_step``-th of the boxes' cells."""
+def with_long_gap(runs, start, stats, comps, min_gap, row_step, out):
+    """Of the components ``comps`` (indices into ``stats[1:]``; their runs ``runs``, ``start`` as
+    :func:`label_components` gives them), those with, on some row of their box among every
+    ``row_step``-th, a run of at least ``min_gap`` other cells between two of its own: what a hole
+    of a disc's size needs (a chord near its centre). Their indices in ``out``; returns how many."""
     m = 0
     for j in range(comps.shape[0]):
         label = comps[j] + 1
-        x0, y0, bw, bh = stats[label, 0], stats[label, 1], stats[label, 2], stats[label, 3]
+        y0 = stats[label, 1]
         found = False
-        for r in range(row_step // 2, bh, row_step):
-            last = -1
-            for c in range(bw):
-                if labels[y0 + r, x0 + c] == label:
-                    if last >= 0 and c - last - 1 >= min_gap:
-                        found = True
-                        break
-                    last = c
-            if found:
+        for k in range(start[label] + 1, start[label + 1]):
+            r = runs[0, k] - y0
+            if (runs[0, k - 1] == runs[0, k] and r % row_step == row_step // 2
+                    and runs[1, k] - runs[2, k - 1] - 1 >= min_gap):
+                found = True
                 break
         if found:
             out[m] = comps[j]
@@ -1276,8 +1286,9 @@ def _vertex_circle(hx, hy, nv, out, at):
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def outline_ellipses(labels, stats, comps, out):
-    """The ellipse of each component ``comps[j]`` (an index into ``stats[1:]``) with the second
+def outline_ellipses(runs, start, stats, comps, out):
+    """The ellipse of each component ``comps[j]`` (an index into ``stats[1:]``; its runs in
+    ``runs``, ``start`` as :func:`label_components` gives them) with the second
     moments of its convex hull, into ``out[j] = (hull vertices, cx, cy, a, b, angle)`` in pixel
     indices (a pixel's centre is at its index): the hull of the row extremes of the component's
     pixels (Andrew's monotone chain), whose area moments follow from its edges (Green's theorem).
@@ -1294,26 +1305,26 @@ def outline_ellipses(labels, stats, comps, out):
     hy = np.empty(4 * h_max + 2, np.float64)
     for j in range(comps.shape[0]):
         label = comps[j] + 1
-        x0, y0, bw, bh = stats[label, 0], stats[label, 1], stats[label, 2], stats[label, 3]
         # Row extremes, sorted by (x, y) for the chain: left ends top to bottom are not sorted by
-        # x, so collect them and sort.
+        # x, so collect them and sort. A row's runs are in order: its first run's start and its
+        # last run's end.
         n = 0
-        for r in range(bh):
-            lo = -1
-            hi = -1
-            for c in range(bw):
-                if labels[y0 + r, x0 + c] == label:
-                    if lo < 0:
-                        lo = c
-                    hi = c
-            if lo >= 0:
-                px[n] = x0 + lo
-                py[n] = y0 + r
+        k = start[label]
+        k_end = start[label + 1]
+        while k < k_end:
+            y = runs[0, k]
+            lo = runs[1, k]
+            while k + 1 < k_end and runs[0, k + 1] == y:
+                k += 1
+            hi = runs[2, k]
+            k += 1
+            px[n] = lo
+            py[n] = y
+            n += 1
+            if hi != lo:
+                px[n] = hi
+                py[n] = y
                 n += 1
-                if hi != lo:
-                    px[n] = x0 + hi
-                    py[n] = y0 + r
-                    n += 1
         for k in range(out.shape[1]):
             out[j, k] = 0.0
         if n < 3:
@@ -1401,9 +1412,10 @@ def _gap_outside(g, rows_lo, rows_hi, first, count, g_col0, g_col1, outside, r, 
 
 
 @njit(cache=True, fastmath=False, nogil=True)
-def component_holes(labels, stats, comps, min_hole, out):
+def component_holes(runs, start, stats, comps, min_hole, out):
     """The holes of the components ``comps`` (indices into ``stats[1:]``; ``stats`` holds OpenCV's
-    ``x, y, w, h, area`` rows, background first): the pixels of a component's box that are not its
+    ``x, y, w, h, area`` rows, background first; their runs ``runs``, ``start`` as
+    :func:`label_components` gives them): the pixels of a component's box that are not its
     own and that no 4-connected path of such pixels joins to the box's edge (what a closed dark
     ring encloses, whatever else lies inside it).
 
@@ -1412,10 +1424,9 @@ def component_holes(labels, stats, comps, min_hole, out):
     filled ellipse with the second moments of all its hole pixels, each pixel a unit square (pixel
     centres at +0.5). Returns how many rows.
 
-    Works on runs: in each row of the box, the gaps between the component's first and last pixel
-    are the only cells a hole can hold; a gap is outside if it touches, above or below, a cell
-    beyond the component's extent in that row or a gap already outside, which is swept to a fixed
-    point. Cells are read once."""
+    Works on runs: in each row of the box, the gaps between the component's runs are the only
+    cells a hole can hold; a gap is outside if it touches, above or below, a cell beyond the
+    component's extent in that row or a gap already outside, which is swept to a fixed point."""
     w_max = 1
     h_max = 1
     for j in range(comps.shape[0]):
@@ -1435,27 +1446,25 @@ def component_holes(labels, stats, comps, min_hole, out):
         x0, y0, bw, bh = stats[label, 0], stats[label, 1], stats[label, 2], stats[label, 3]
         if stats[label, 4] >= bw * bh:
             continue
-        n_gaps = 0
         for r in range(bh):
+            rows_lo[r] = -1
+            rows_hi[r] = -1
+            count[r] = 0
+        n_gaps = 0
+        k = start[label]
+        k_end = start[label + 1]
+        while k < k_end:
+            r = runs[0, k] - y0
             first[r] = n_gaps
-            lo = -1
-            hi = -1
-            run0 = -1  # start of the current run of other cells after the first component cell
-            for c in range(bw):
-                if labels[y0 + r, x0 + c] == label:
-                    if lo < 0:
-                        lo = c
-                    elif run0 >= 0:
-                        g_col0[n_gaps] = run0
-                        g_col1[n_gaps] = c - 1
-                        n_gaps += 1
-                    run0 = -1
-                    hi = c
-                elif lo >= 0 and run0 < 0:
-                    run0 = c
-            rows_lo[r] = lo
-            rows_hi[r] = hi
+            rows_lo[r] = runs[1, k] - x0
+            while k + 1 < k_end and runs[0, k + 1] == runs[0, k]:
+                g_col0[n_gaps] = runs[2, k] + 1 - x0
+                g_col1[n_gaps] = runs[1, k + 1] - 1 - x0
+                n_gaps += 1
+                k += 1
+            rows_hi[r] = runs[2, k] - x0
             count[r] = n_gaps - first[r]
+            k += 1
         if n_gaps == 0:
             continue
         for g in range(n_gaps):

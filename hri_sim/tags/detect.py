@@ -773,42 +773,41 @@ class TagDetector:
         hat = cv2.morphologyEx(im, cv2.MORPH_BLACKHAT, kernel)
         thresh = max(o.threshold_offset, 3.5 * self._noise)
         _, dark = cv2.threshold(hat, thresh, 255, cv2.THRESH_BINARY)
-        n, labels, stats = self._label(dark, level)
+        n, runs, stats = self._label(dark, level)
         if n <= 1:
             return [], None, _NO_ARCS
-        outlined, ringed, arcs = self._outline_candidates(im, labels, stats, r_lo, r_hi, level)
-        joined = (self._joined_components(labels, stats, ringed, level, r_lo, r_hi) if o.occluded_candidates
+        outlined, ringed, arcs = self._outline_candidates(im, runs, stats, r_lo, r_hi, level)
+        joined = (self._joined_components(runs, stats, ringed, level, r_lo, r_hi) if o.occluded_candidates
                   else ringed[:0])
-        ctx = (im, level, labels, stats, ringed, joined, r_lo, r_hi) if o.hole_candidates and (
+        ctx = (im, level, runs, stats, ringed, joined, r_lo, r_hi) if o.hole_candidates and (
             len(ringed) or len(joined)) else None
         return [(Ellipse(*c), i) for c, i in outlined], ctx, arcs
 
-    def _label(self, dark: np.ndarray, level: int) -> tuple[int, np.ndarray, np.ndarray]:
-        """``(n, labels, stats)`` of the 8-connected components of the 0/255 mask ``dark`` (pyramid
-        ``level``), as ``cv2.connectedComponentsWithStatsWithAlgorithm(dark, 8, cv2.CV_32S,
-        cv2.CCL_BBDT)`` gives them, from :func:`hri_sim.tags._kernels.label_components` in
-        0.6 of the time (the mask's empty stretches skipped eight pixels at a time, the label image
-        reused). Each level's label image and runs are kept per thread until the next frame's mask
-        of that level replaces them (the hole search reads them until the frame is done)."""
+    def _label(self, dark: np.ndarray, level: int) -> tuple[int, tuple[np.ndarray, np.ndarray], np.ndarray]:
+        """``(n, (runs, start), stats)``: the 8-connected components of the 0/255 mask ``dark``
+        (pyramid ``level``) as runs (:func:`hri_sim.tags._kernels.label_components`), with the
+        components, numbering and statistics that ``cv2.connectedComponentsWithStatsWithAlgorithm(
+        dark, 8, cv2.CV_32S, cv2.CCL_BBDT)`` gives, in half its time (the mask's empty stretches
+        skipped eight pixels at a time, no label image written). Each level's run arrays are kept
+        per thread, and the runs read until the frame is done (the hole search comes last)."""
         h, w = dark.shape
-        scratch = getattr(self._call, "labels", None)
+        scratch = getattr(self._call, "runs", None)
         if scratch is None:
-            scratch = self._call.labels = {}
+            scratch = self._call.runs = {}
         kept = scratch.get(level)
-        if kept is None or kept[0].shape != (h, w):
-            kept = [*_kernels.label_scratch(h, w), 0]
-            scratch[level] = kept
-        labels, work, n_prev = kept
+        if kept is None or kept[0].shape[1] != h * ((w + 1) // 2) + 1:
+            kept = scratch[level] = _kernels.label_scratch(h, w)
+        work, runs = kept
         if w % 8:
             padded = np.zeros((h, -(-w // 8) * 8), np.uint8)
             padded[:, :w] = dark
             dark = padded
-        n, stats, kept[2] = _kernels.label_components(np.ascontiguousarray(dark).reshape(-1).view(np.uint64), h, w,
-                                                      labels, work, n_prev)
-        return n, labels, stats
+        n, stats, start = _kernels.label_components(np.ascontiguousarray(dark).reshape(-1).view(np.uint64), h, w,
+                                                    work, runs)
+        return n, (runs, start), stats
 
     @staticmethod
-    def _joined_components(labels, stats, ringed: np.ndarray, level: int, r_lo: float, r_hi: float) -> np.ndarray:
+    def _joined_components(runs, stats, ringed: np.ndarray, level: int, r_lo: float, r_hi: float) -> np.ndarray:
         """Components (indices into ``stats[1:]``) whose holes are also searched, as those of a rim
         that something dark has joined (a gloved finger across the card, narrower than the
         top-hat's block, is part of the rim's component): boxes that fail a disc's size or ring
@@ -829,10 +828,10 @@ class TagDetector:
         # scans every cell of a box, which on a busy photo's boxes costs more than the rest.
         out = np.empty(m, np.int64)
         chord = 1.5 * (_HOLE_CHORD_RIM * r_min - _HOLE_INSET)
-        n = _kernels.with_long_gap(labels, stats, idx[:m], max(int(chord), 2), 3, out)
+        n = _kernels.with_long_gap(*runs, stats, idx[:m], max(int(chord), 2), 3, out)
         return out[:n]
 
-    def _outline_candidates(self, im: np.ndarray, labels, stats, r_lo: float, r_hi: float, level: int):
+    def _outline_candidates(self, im: np.ndarray, runs, stats, r_lo: float, r_hi: float, level: int):
         """``((cx, cy, a, b, angle), component)`` of the ellipses fitted to the outlines of
         plausible components that pass the ring test (``component`` indexes ``stats[1:]``), the
         components whose boxes passed the first, lenient ring test, and the arcs of cut rims
@@ -862,7 +861,7 @@ class TagDetector:
         # extremes (one compiled pass over each box), and the ellipse and circle through the
         # hull's vertices, which give the disc of a rim cut into arcs (_cut_rims).
         fits = np.empty((len(idx), 14))
-        _kernels.outline_ellipses(labels, stats, np.ascontiguousarray(idx, np.int64), fits)
+        _kernels.outline_ellipses(*runs, stats, np.ascontiguousarray(idx, np.int64), fits)
         arcs = self._cut_rims(im, fits, idx, level, r_lo, r_hi) if self.options.cut_rim_candidates else _NO_ARCS
         a, b = fits[:, 3], fits[:, 4]
         ok = (fits[:, 0] >= 5) & (a >= 0.9 * r_lo) & (a <= 1.15 * r_hi) & (b >= _MIN_AXIS_RATIO * a)
@@ -902,7 +901,7 @@ class TagDetector:
         return [Ellipse(*e).from_level(level) for e, c in zip(E.tolist(), comps.tolist(), strict=True)
                 if c not in read and not any(math.hypot(e[0] - dx, e[1] - dy) < r for dx, dy, r in discs)]
 
-    def _hole_candidates(self, im: np.ndarray, level: int, labels, stats, ringed: np.ndarray, joined: np.ndarray,
+    def _hole_candidates(self, im: np.ndarray, level: int, runs, stats, ringed: np.ndarray, joined: np.ndarray,
                          r_lo: float, r_hi: float, read: set[int], results: list) -> list[tuple[Ellipse, bool]]:
         """``(ellipse at full resolution, covered)`` of discs found by the holes of the dark
         components ``ringed`` of pyramid ``level`` (those whose boxes passed the lenient ring test)
@@ -926,7 +925,7 @@ class TagDetector:
         # Every component's holes in one compiled pass (their boxes are scanned once), then the
         # few holes of a plausible size are sorted out by what is already read.
         holes = np.empty((len(comps), 7))
-        m = _kernels.component_holes(labels, stats, np.ascontiguousarray(comps, np.int64), 4.0, holes)
+        m = _kernels.component_holes(*runs, stats, np.ascontiguousarray(comps, np.int64), 4.0, holes)
         if m == 0:
             return []
         hs = holes[:m]

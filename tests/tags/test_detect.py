@@ -605,6 +605,16 @@ def _holes_by_flood(mask_of_component):
     return ~outside & ~mask_of_component
 
 
+def _components(mask):
+    """``(n, runs, stats, labels)``: the detector's runs of the mask's 8-connected components
+    (what the candidates' kernels read) and OpenCV's labels and statistics of the same
+    components, which number them alike (test_compiled_components_are_opencvs)."""
+    n, runs, stats = TagDetector()._label(mask, 0)
+    n_cv, labels, stats_cv, _ = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_BBDT)
+    assert n == n_cv and np.array_equal(stats[1:], stats_cv[1:])
+    return n, runs, stats_cv, labels
+
+
 def test_component_holes_are_what_each_ring_encloses():
     from hri_sim.tags import _kernels
 
@@ -614,10 +624,10 @@ def test_component_holes_are_what_each_ring_encloses():
     mask[19:22, 19:22] = 255                          # a separate dark speck inside it
     cv2.ellipse(mask, (70, 25), (12, 7), 30, 0, 360, 255, 2)  # a tilted ring
     cv2.ellipse(mask, (100, 25), (9, 9), 0, 40, 360, 255, 2)  # an open ring: no hole
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, 8, cv2.CV_32S)
+    n, runs, stats, labels = _components(mask)
     comps = np.arange(n - 1, dtype=np.int64)
     out = np.empty((len(comps), 7))
-    m = _kernels.component_holes(labels, stats, comps, 1.0, out)
+    m = _kernels.component_holes(*runs, stats, comps, 1.0, out)
     rows = {int(r[0]): r for r in out[:m]}
     for i in range(1, n):
         x, y, w, h, _ = stats[i]
@@ -652,10 +662,10 @@ def test_the_hull_vertices_of_a_cut_rim_lie_on_its_ellipse():
     cv2.ellipse(mask, (60, 60), (30, 22), 20, 15, 245, 255, 3)    # a tilted rim, 230 degrees of it
     cv2.ellipse(mask, (60, 60), (30, 22), 20, 275, 345, 255, 3)   # and the piece between the fingers
     cv2.ellipse(mask, (170, 60), (26, 26), 0, 100, 330, 255, 3)   # a round rim, 230 degrees of it
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, 8, cv2.CV_32S)
+    n, runs, stats, _ = _components(mask)
     comps = np.arange(n - 1, dtype=np.int64)
     out = np.empty((len(comps), 14))
-    _kernels.outline_ellipses(labels, stats, comps, out)
+    _kernels.outline_ellipses(*runs, stats, comps, out)
     tilted = int(np.argmax(np.where(stats[1:, 0] < 120, stats[1:, 4], 0)))
     nv, cx, cy, a, b, _ = out[tilted, :6]
     assert math.dist((cx, cy), (60, 60)) > 3 or b < 20  # the moments are the arc's
@@ -676,10 +686,10 @@ def test_outline_ellipses_are_the_moments_of_each_components_hull():
     cv2.circle(mask, (80, 30), 10, 255, -1)                     # a filled disc
     cv2.rectangle(mask, (110, 10), (150, 20), 255, -1)           # a bar
     cv2.ellipse(mask, (125, 55), (20, 12), -40, 30, 300, 255, 3)  # an open arc
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, 8, cv2.CV_32S)
+    n, runs, stats, labels = _components(mask)
     comps = np.arange(n - 1, dtype=np.int64)
     out = np.empty((len(comps), 6))
-    _kernels.outline_ellipses(labels, stats, comps, out)
+    _kernels.outline_ellipses(*runs, stats, comps, out)
     for i in range(1, n):
         ys, xs = np.nonzero(labels == i)
         ext = np.array([(xs[ys == y].min(), y) for y in np.unique(ys)] + [(xs[ys == y].max(), y) for y in np.unique(ys)],
@@ -805,9 +815,9 @@ def test_detect_never_raises_on_any_layout_and_dtype_it_takes(h, w, channels, dt
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), fill=st.floats(0.0, 0.7), h=st.integers(1, 90), w=st.integers(1, 90))
 def test_compiled_components_are_opencvs(seed, fill, h, w):
-    """The detector's own labelling gives OpenCV's labels, boxes and areas (background row
-    aside) on masks of any shape and fill, and again when its label image is reused for a
-    second mask (the first mask's runs cleared)."""
+    """The detector's own labelling gives OpenCV's components, numbering, boxes and areas
+    (background row aside) on masks of any shape and fill, each component's runs in raster order,
+    and again when its run arrays are reused for a second mask."""
     rng = np.random.default_rng(seed)
     det = TagDetector()
     for _ in range(2):
@@ -816,12 +826,21 @@ def test_compiled_components_are_opencvs(seed, fill, h, w):
         for _ in range(3):
             y, x0 = rng.integers(0, h), rng.integers(0, w)
             mask[y, x0:x0 + rng.integers(1, 40)] = 255
-        n, labels, stats = det._label(mask, 0)
+        n, (runs, start), stats = det._label(mask, 0)
         n_cv, labels_cv, expected, _ = cv2.connectedComponentsWithStatsWithAlgorithm(mask, 8, cv2.CV_32S, cv2.CCL_BBDT)
         assert n == n_cv
-        assert np.array_equal(labels, labels_cv)
         assert np.array_equal(stats[1:], expected[1:])
         assert not stats[0].any()
+        labels = np.zeros((h, w), np.int32)
+        for c in range(1, n):
+            seg = runs[:, start[c]:start[c + 1]]
+            assert (np.diff(seg[0]) >= 0).all()  # rows in order
+            same_row = np.diff(seg[0]) == 0
+            assert (seg[1, 1:][same_row] > seg[2, :-1][same_row] + 1).all()  # in order, apart
+            for y, x0, x1 in seg.T:
+                labels[y, x0:x1 + 1] = c
+        assert (runs[2, :start[n]] - runs[1, :start[n]] + 1).sum() == (mask > 0).sum()
+        assert np.array_equal(labels, labels_cv)
 
 
 def _faint_and_loud_frames():
