@@ -210,12 +210,19 @@ def range_bearing(center, radius: float, intrinsics, *, card_diameter: float = 0
     bearing = math.atan(u)
     elevation = math.atan2((cy - y) / fy, math.hypot(u, 1.0))  # image y points down
 
-    # Semi-axes of the image ellipse as columns, pixels -> normalised image units.
+    # Semi-axes of the image ellipse, pixels -> normalised image units: the columns (b00, b10)
+    # and (b01, b11) of B. Written out in scalars: as 2x2 NumPy products the tracker's call per
+    # track and frame took 49 us, 5 of them this.
     c, s = math.cos(angle), math.sin(angle)
-    axes_px = np.array([[c, -s], [s, c]]) @ np.diag([float(radius), float(radius) * ratio])
-    b = np.diag([1.0 / fx, 1.0 / fy]) @ axes_px
-    p = np.array([u, v])
+    r_major, r_minor = float(radius), float(radius) * ratio
+    b00, b01 = c * r_major / fx, -s * r_minor / fx
+    b10, b11 = s * r_major / fy, c * r_minor / fy
+    # M = B^T G B with G = (I - p p^T / s^2) / s^2: B^T B less (B^T p)(B^T p)^T / s^2, over s^2.
     s2 = 1.0 + u * u + v * v
-    g = (np.eye(2) - np.outer(p, p) / s2) / s2
-    angular_major = math.sqrt(float(np.linalg.eigvalsh(b.T @ g @ b)[-1]))
+    q0, q1 = b00 * u + b10 * v, b01 * u + b11 * v
+    m00 = (b00 * b00 + b10 * b10 - q0 * q0 / s2) / s2
+    m11 = (b01 * b01 + b11 * b11 - q1 * q1 / s2) / s2
+    m01 = (b00 * b01 + b10 * b11 - q0 * q1 / s2) / s2
+    # The larger eigenvalue of the symmetric 2x2 M.
+    angular_major = math.sqrt(0.5 * (m00 + m11) + math.hypot(0.5 * (m00 - m11), m01))
     return RangeBearing(card_diameter / 2.0 / angular_major, bearing, elevation)
