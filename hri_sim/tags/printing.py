@@ -13,13 +13,12 @@ the rim, then the code region over it.
   pixel by pixel. The file is written by the small writer of :mod:`hri_sim.tags.pdf`; the type
   is set in Helvetica (a standard font every reader has), so a label's characters beyond
   WinAnsiEncoding (Windows-1252) print as ``?``.
-* SVG has no such shading; an SVG sheet draws the code region as concentric filled circles
-  (:func:`disc_annuli`), largest first, each the grey of :meth:`TagFamily.profile` at its
-  annulus' mid-radius. With :data:`ANNULI_PER_CYCLE` annuli per cycle of the highest payload
-  frequency the staircase keeps every payload harmonic within 0.05 % of its amplitude (the
-  zero-order hold's ``sinc(f / n)`` response). A renderer that anti-aliases each circle's edge
-  on its own may darken such a stack a little at screen resolution (PDFium darkened the same
-  stack drawn in a PDF by 1-2 grey levels, 3-4 at the centre).
+* In an SVG sheet the code region is one circle filled with a radial gradient of the same
+  samples (:func:`svg_gradient_stops`: one stop a sample, at 8 bits, a stop left out where its
+  grey and both neighbours' are one), over the black rim disc. Drawn instead as hundreds of
+  stacked circles, a renderer that anti-aliases each circle's edge on its own darkened the stack
+  at screen resolution: at 48 dpi resvg read 202 and cairo 169 of the 256 discs of a 20 mm
+  sheet, at 60 dpi cairo 255; with the gradient both read all 256 at 48, 60 and 96 dpi.
 
 Each disc sits on a square card of the family's surround grey (the paper, §3.3.1,
 recommends a surround at the tag's mean grey against low-frequency leakage) that reaches the
@@ -29,7 +28,7 @@ and an optional label (e.g. the token a tag stands for) are set in small type *b
 line, so that a card cut out along the line is nothing but disc and grey.
 
 Greys are written as sRGB-coded values (0 black, 1 or 255 white), as a printer driver receives
-them: 8-bit for the card, the rim and the SVG's circles, 16-bit for the PDF's shading. A
+them: 8-bit for the card, the rim and the SVG's gradient stops, 16-bit for the PDF's shading. A
 printer's tone curve changes the printed amplitude of the harmonics uniformly, which the decoder
 absorbs as contrast, but a strongly non-linear one also moves the code region's mean away from
 the surround grey.
@@ -52,10 +51,9 @@ from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 from hri_sim.tags.pdf import PT_PER_MM, Content, PdfDocument
 
 __all__ = [
-    "print_sheet", "sheet_layout", "disc_annuli", "code_profile_samples", "page_paths", "stale_pages",
-    "card_half_side", "max_diameter_mm", "PAGE_SIZES_MM", "SHEET_SUFFIXES", "CARD_SURROUND", "ANNULI_PER_CYCLE",
-    "MIN_CODE_ANNULI", "SHADING_SAMPLES_PER_CYCLE", "MIN_SHADING_SAMPLES", "MIN_DIAMETER_MM",
-    "Annulus", "CardPlacement", "SheetLayout",
+    "print_sheet", "sheet_layout", "code_profile_samples", "svg_gradient_stops", "page_paths", "stale_pages",
+    "card_half_side", "max_diameter_mm", "PAGE_SIZES_MM", "SHEET_SUFFIXES", "CARD_SURROUND",
+    "SHADING_SAMPLES_PER_CYCLE", "MIN_SHADING_SAMPLES", "MIN_DIAMETER_MM", "CardPlacement", "SheetLayout",
 ]
 
 # The opening of every SVG page's comment: how an earlier sheet's pages are told from other files.
@@ -75,19 +73,16 @@ PAGE_SIZES_MM: dict[str, tuple[float, float]] = {
 SHEET_SUFFIXES = (".pdf", ".svg")
 #: Least half-side of the grey card in disc radii (the family may ask for more, see :func:`card_half_side`).
 CARD_SURROUND = 1.35
-#: Annuli per cycle of the highest payload frequency (the SVG staircase's sampling rate).
-ANNULI_PER_CYCLE = 64
-#: Fewest annuli in an SVG disc's code region, whatever the family.
-MIN_CODE_ANNULI = 256
-#: Samples of a PDF sheet's code-region shading per cycle of the highest payload frequency.
+#: Samples of a sheet's code-region shading (PDF) or gradient (SVG) per cycle of the highest
+#: payload frequency.
 SHADING_SAMPLES_PER_CYCLE = 128
-#: Fewest samples of a PDF sheet's code-region shading, whatever the family.
+#: Fewest samples of a sheet's code-region shading or gradient, whatever the family.
 MIN_SHADING_SAMPLES = 513
 #: Smallest disc diameter, millimetres, that :func:`print_sheet` prints. At 5 mm the code region's
 #: radius is 2.15 mm and the highest payload frequency of ``ft8`` (4.1 cycles per code radius) has
 #: a cycle of 0.5 mm, a dozen dots of a 600 dpi printer; much smaller, the printer's dots blur the
 #: low-order bits away, a camera must come within centimetres to see the disc 16 px across, and
-#: the annuli (written to 1 µm) shrink towards nothing (at 0.00001 mm every radius is 0).
+#: the coordinates (written to 1 µm) lose their precision (at 0.00001 mm every radius is 0).
 MIN_DIAMETER_MM = 5.0
 # Type sizes (millimetres of em height) and spacing. A 2.5 mm em is about 7 pt: small but legible.
 _LABEL_MM = 3.5
@@ -98,22 +93,6 @@ _CUT_GREY = 96
 _GAP_MM = 5.0          # between neighbouring cells
 # Average advance of a sans-serif character per em, to reserve room for the type without a font.
 _CHAR_EM = 0.6
-
-
-@dataclass(frozen=True)
-class Annulus:
-    """One filled circle of a printed disc, drawn after every larger one.
-
-    Attributes
-    ----------
-    radius_mm : float
-        Outer radius of the circle, millimetres.
-    grey : int
-        Fill grey, 8-bit (0 black, 255 white).
-    """
-
-    radius_mm: float
-    grey: int
 
 
 @dataclass(frozen=True)
@@ -189,38 +168,8 @@ def _grey8(x: float) -> int:
     return int(np.clip(round(float(x) * 255.0), 0, 255))
 
 
-def disc_annuli(value: int, diameter_mm: float, *, family: TagFamily = DEFAULT_FAMILY) -> list[Annulus]:
-    """The filled circles of an SVG sheet that draw tag ``value``'s disc of ``diameter_mm``, largest first.
-
-    The first circle is the whole disc in black (the rim); the code region follows as
-    ``n = max(MIN_CODE_ANNULI, ANNULI_PER_CYCLE * f_max)`` annuli of equal width (``f_max`` is
-    the highest payload frequency in cycles per code-region radius), each with the grey of the
-    profile at its mid-radius. Neighbouring annuli of equal 8-bit grey are merged (only the
-    outer circle is drawn), which changes nothing on paper.
-
-    Returns
-    -------
-    list of Annulus
-        Paint them in order, each over the previous ones.
-    """
-    value = family.check_value(value)
-    radius = diameter_mm / 2.0
-    n = max(MIN_CODE_ANNULI, int(math.ceil(ANNULI_PER_CYCLE * float(family.frequencies.max()))))
-    edges = np.linspace(0.0, family.rim_inner, n + 1)  # normalised radius rho
-    mids = 0.5 * (edges[:-1] + edges[1:])
-    greys = family.profile(value, mids)
-    out = [Annulus(radius, _grey8(family.profile(value, np.array([0.5 * (family.rim_inner + 1.0)]))[0]))]
-    prev = None
-    for k in range(n - 1, -1, -1):  # outside in
-        g = _grey8(greys[k])
-        if g != prev:
-            out.append(Annulus(float(edges[k + 1] * radius), g))
-            prev = g
-    return out
-
-
 def code_profile_samples(value: int, *, family: TagFamily = DEFAULT_FAMILY) -> np.ndarray:
-    """The code region's grey profile as a PDF sheet's shading samples it.
+    """The code region's grey profile as a sheet's shading (PDF) or gradient (SVG) samples it.
 
     ``n = max(MIN_SHADING_SAMPLES, SHADING_SAMPLES_PER_CYCLE * f_max + 1)`` samples of
     :meth:`TagFamily.profile` at equal steps of radius from the centre (``u = 0``) to the rim's
@@ -239,6 +188,26 @@ def code_profile_samples(value: int, *, family: TagFamily = DEFAULT_FAMILY) -> n
     rho = np.linspace(0.0, 1.0, n) * family.rim_inner
     rho[-1] = np.nextafter(family.rim_inner, 0.0)  # the code region's edge, not the rim
     return family.profile(value, rho)
+
+
+
+def svg_gradient_stops(value: int, *, family: TagFamily = DEFAULT_FAMILY) -> list[tuple[float, int]]:
+    """The stops of an SVG sheet's radial gradient for tag ``value``'s code region, centre out.
+
+    :func:`code_profile_samples` at 8 bits, each at its ``u`` (``offset``, 0 at the centre, 1 at
+    the rim's inner edge); a stop whose grey is that of both its neighbours is left out, which
+    changes no pixel (the gradient interpolates linearly between stops of one grey).
+
+    Returns
+    -------
+    list of (offset, grey)
+        Offsets in [0, 1], increasing; greys 8-bit (0 black, 255 white).
+    """
+    samples = code_profile_samples(value, family=family)
+    greys = np.clip(np.round(samples * 255.0), 0, 255).astype(int).tolist()
+    n = len(greys)
+    return [(k / (n - 1), g) for k, g in enumerate(greys)
+            if k in (0, n - 1) or not greys[k - 1] == g == greys[k + 1]]
 
 
 def _check_inputs(values, diameter_mm, family, labels, page, margin_mm):
@@ -358,8 +327,8 @@ def print_sheet(values: Sequence[int], path: str | Path, *, diameter_mm: float,
         Payloads, one tag each, in ``[0, 2 ** family.payload_bits)``; repeats are allowed.
     path : str or Path
         Output file; its suffix chooses the format, ``.pdf`` (one multi-page file, each code
-        region one radial shading of the profile) or ``.svg`` (code regions as concentric
-        circles; one file per page: ``path``, then ``<stem>-2.svg``, ``<stem>-3.svg``, …). Pages
+        region one radial shading of the profile) or ``.svg`` (code regions as radial gradients
+        of the profile; one file per page: ``path``, then ``<stem>-2.svg``, ``<stem>-3.svg``, …). Pages
         that an earlier, longer SVG sheet of the same name left beyond this sheet's last (files
         of that name that this function wrote) are removed, so that ``<stem>*.svg`` is this
         sheet.
@@ -413,9 +382,8 @@ def print_sheet(values: Sequence[int], path: str | Path, *, diameter_mm: float,
                              f"directory")
     grey = _grey8(family.grey)
     if suffix == ".svg":
-        discs = {v: disc_annuli(v, layout.diameter, family=family) for v in {c.value for c in layout.cards}}
         for k, out in enumerate(outs):
-            out.write_text(_svg_page(layout, k, discs, grey), encoding="utf-8")
+            out.write_text(_svg_page(layout, k, family, grey), encoding="utf-8")
         stale_pages(path, layout.pages, remove=True)
     else:
         _write_pdf(path, layout, family, grey)
@@ -441,18 +409,28 @@ def _text_lines(layout: SheetLayout, card: CardPlacement) -> list[tuple[float, s
     return lines
 
 
-def _svg_page(layout: SheetLayout, page: int, discs: dict[int, list[Annulus]], grey: int) -> str:
+def _svg_page(layout: SheetLayout, page: int, family: TagFamily, grey: int) -> str:
     w, h = layout.page_size
     f = _fmt
+    cards = [c for c in layout.cards if c.page == page]
+    radius = layout.diameter / 2.0
+    code_radius = family.rim_inner * radius
     parts = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{f(w)}mm" height="{f(h)}mm" '
         f'viewBox="0 0 {f(w)} {f(h)}">',
         f"<!-- {_SVG_SIGNATURE}, disc diameter {f(layout.diameter)} mm; user units are millimetres. "
         "Print at 100 % (no fit-to-page). -->",
-        '<rect x="0" y="0" width="100%" height="100%" fill="#ffffff"/>',
+        "<defs>",
     ]
-    for card in (c for c in layout.cards if c.page == page):
+    # One gradient per value on the page: its stops span the code circle's bounding box, centre
+    # to edge (r = 0.5 of it), interpolated in sRGB, the space the greys are coded in.
+    for value in sorted({c.value for c in cards}):
+        stops = "".join(f'<stop offset="{o:.5f}" stop-color="#{g:02x}{g:02x}{g:02x}"/>'
+                        for o, g in svg_gradient_stops(value, family=family))
+        parts.append(f'<radialGradient id="code-{value}" cx="0.5" cy="0.5" r="0.5">{stops}</radialGradient>')
+    parts += ["</defs>", '<rect x="0" y="0" width="100%" height="100%" fill="#ffffff"/>']
+    for card in cards:
         cx, cy = card.center
         half = layout.card_side / 2.0
         parts.append(f'<g class="tag" data-value="{card.value}">')
@@ -462,10 +440,9 @@ def _svg_page(layout: SheetLayout, page: int, discs: dict[int, list[Annulus]], g
                      f'stroke-width="{f(_CUT_LINE_MM)}"/>')
         parts.append(f'<rect class="card" x="{f(cx - half)}" y="{f(cy - half)}" width="{f(2 * half)}" '
                      f'height="{f(2 * half)}" fill="#{grey:02x}{grey:02x}{grey:02x}"/>')
-        for k, ann in enumerate(discs[card.value]):
-            cls = ' class="disc"' if k == 0 else ""
-            parts.append(f'<circle{cls} cx="{f(cx)}" cy="{f(cy)}" r="{f(ann.radius_mm)}" '
-                         f'fill="#{ann.grey:02x}{ann.grey:02x}{ann.grey:02x}"/>')
+        parts.append(f'<circle class="disc" cx="{f(cx)}" cy="{f(cy)}" r="{f(radius)}" fill="#000000"/>')
+        parts.append(f'<circle class="code" cx="{f(cx)}" cy="{f(cy)}" r="{f(code_radius)}" '
+                     f'fill="url(#code-{card.value})"/>')
         for y_text, text, size, bold in _text_lines(layout, card):
             weight = ' font-weight="bold"' if bold else ""
             parts.append(f'<text x="{f(cx)}" y="{f(y_text)}" font-family="DejaVu Sans, Helvetica, Arial, sans-serif" '

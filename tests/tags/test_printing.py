@@ -14,11 +14,11 @@ from hri_sim.tags.printing import (
     MIN_DIAMETER_MM,
     card_half_side,
     code_profile_samples,
-    disc_annuli,
     max_diameter_mm,
     page_paths,
     print_sheet,
     sheet_layout,
+    svg_gradient_stops,
 )
 
 SVG_NS = {"s": "http://www.w3.org/2000/svg"}
@@ -63,52 +63,84 @@ def test_svg_disc_measures_its_diameter(tmp_path):
     assert card.get("fill") == "#808080"  # surround grey 0.5
 
 
-def _printed_profile(circles, cx, cy, radius, rho):
-    """Grey in [0, 1] at normalised radii ``rho`` painted by concentric circles (largest first)."""
-    out = np.full(rho.shape, np.nan)
-    for c in circles:
-        assert float(c.get("cx")) == cx and float(c.get("cy")) == cy
-        r = float(c.get("r")) / radius
-        out = np.where(rho < r, int(c.get("fill")[1:3], 16) / 255.0, out)
-    return out
+def _printed_profile(root, value, rho):
+    """Grey in [0, 1] at normalised radii ``rho`` painted by the SVG's black rim disc and its
+    code circle's radial gradient (linear between stops, the end stops' greys beyond them)."""
+    disc = root.find(f".//s:g[@data-value='{value}']/s:circle[@class='disc']", SVG_NS)
+    code = root.find(f".//s:g[@data-value='{value}']/s:circle[@class='code']", SVG_NS)
+    assert disc.get("fill") == "#000000" and (disc.get("cx"), disc.get("cy")) == (code.get("cx"), code.get("cy"))
+    assert code.get("fill") == f"url(#code-{value})"
+    grad = root.find(f".//s:radialGradient[@id='code-{value}']", SVG_NS)
+    assert (grad.get("cx"), grad.get("cy"), grad.get("r")) == ("0.5", "0.5", "0.5")  # centre to edge
+    stops = grad.findall("s:stop", SVG_NS)
+    offsets = np.array([float(st.get("offset")) for st in stops])
+    greys = np.array([int(st.get("stop-color")[1:3], 16) / 255.0 for st in stops])
+    inner = float(code.get("r")) / float(disc.get("r"))
+    return np.where(rho < inner, np.interp(rho / inner, offsets, greys), np.where(rho < 1.0, 0.0, np.nan))
 
 
 @pytest.mark.parametrize("value", [210, 0, 255, 0b10101010])
 def test_svg_profile_carries_the_payload(tmp_path, value):
     out = tmp_path / "t.svg"
     print_sheet([value], out, diameter_mm=80)
-    circles = _svg_root(out).findall(".//s:circle", SVG_NS)
-    cx, cy, radius = float(circles[0].get("cx")), float(circles[0].get("cy")), float(circles[0].get("r"))
+    root = _svg_root(out)
     fam = DEFAULT_FAMILY
     # Fit the family's basis to the printed code region, weighting by area (2u du).
     u = (np.arange(20000) + 0.5) / 20000
-    printed = _printed_profile(circles, cx, cy, radius, u * fam.rim_inner)
+    printed = _printed_profile(root, value, u * fam.rim_inner)
     X = np.column_stack([np.ones_like(u), fam.basis(u)])
     w = np.sqrt(2 * u)
     beta, *_ = np.linalg.lstsq(X * w[:, None], printed * w, rcond=None)
     assert beta[0] == pytest.approx(fam.grey, abs=0.005)
     # The basis is scaled to each bit's amplitude: the fit is the bits themselves.
-    np.testing.assert_allclose(beta[1:], fam.bits_of(value), atol=0.03)
-    # The rim is black from rim_inner to 1 and the profile matches the family's everywhere.
+    np.testing.assert_allclose(beta[1:], fam.bits_of(value), atol=0.01)
+    # The rim is black from rim_inner to 1 and the profile is the family's everywhere, within
+    # the 8-bit rounding of the stops.
     rho = np.linspace(0.0, 0.999, 5000)
-    np.testing.assert_allclose(_printed_profile(circles, cx, cy, radius, rho), fam.profile(value, rho), atol=0.06)
+    np.testing.assert_allclose(_printed_profile(root, value, rho), fam.profile(value, rho), atol=0.6 / 255)
 
 
-def test_annuli_resolve_the_highest_frequency():
-    ann = disc_annuli(210, 100.0)
-    assert ann[0].grey == 0 and ann[0].radius_mm == 50.0
-    code_radius = DEFAULT_FAMILY.rim_inner * 50.0
-    # Every edge lies on a grid of at least 64 annuli per cycle of the highest frequency;
-    # only neighbours of equal 8-bit grey are merged.
-    n = math.ceil(64 * DEFAULT_FAMILY.frequencies.max())
-    step = code_radius / n
-    assert step <= code_radius / DEFAULT_FAMILY.frequencies.max() / 64
-    radii = np.array([a.radius_mm for a in ann[1:]])
-    assert radii[0] == pytest.approx(code_radius)
-    k = radii / step
-    np.testing.assert_allclose(k, np.round(k), atol=1e-6)
-    greys = [a.grey for a in ann[1:]]
-    assert all(a != b for a, b in zip(greys, greys[1:]))
+def test_svg_gradient_stops_are_the_profile_samples_at_8_bits():
+    for value in (210, 0, 255):
+        samples = np.round(code_profile_samples(value) * 255)
+        stops = svg_gradient_stops(value)
+        offsets = np.array([o for o, _ in stops])
+        greys = np.array([g for _, g in stops])
+        assert offsets[0] == 0.0 and offsets[-1] == 1.0 and (np.diff(offsets) > 0).all()
+        # Leaving out a stop between two of its grey changes nothing: the gradient is the samples.
+        u = np.linspace(0.0, 1.0, len(samples))
+        np.testing.assert_allclose(np.interp(u, offsets, greys), samples, atol=1e-9)
+    assert len(svg_gradient_stops(0)) < 10  # the flat code region of value 0 needs few stops
+
+
+def _svg_raster(path, dpi: float) -> np.ndarray:
+    """The SVG page at ``path`` rasterised by resvg in grey at ``dpi``."""
+    import cv2
+    import resvg_py
+
+    png = bytes(resvg_py.svg_to_bytes(svg_path=str(path), dpi=dpi, background="#ffffff"))
+    return cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_GRAYSCALE)
+
+
+def test_svg_discs_read_at_48_dpi(tmp_path):
+    # 20 mm discs are 38 px across at 48 dpi. Drawn as stacked circles, each circle's edge
+    # anti-aliased on its own, 30, 39, 42, 43, 46 and 47 of this page did not read in resvg.
+    from hri_sim.tags import TagDetector
+
+    values = list(range(28, 56))
+    out = tmp_path / "small.svg"
+    assert print_sheet(values, out, diameter_mm=20) == 1
+    dpi = 48
+    img = _svg_raster(out, dpi)
+    layout = sheet_layout(values, diameter_mm=20)
+    assert img.shape[1] == round(layout.page_size[0] / 25.4 * dpi)
+    found = TagDetector().detect(img)
+    px = img.shape[1] / layout.page_size[0]
+    for card in layout.cards:
+        at = [d for d in found if math.dist(d.center, (card.center[0] * px, card.center[1] * px)) < 2]
+        assert [d.value for d in at] == [card.value]
+        assert at[0].radius == pytest.approx(10 * px, abs=1)
+    assert len(found) == len(values)
 
 
 def _pdf_pages(data: bytes) -> int:
