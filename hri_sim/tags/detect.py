@@ -787,7 +787,8 @@ class TagDetector:
         """``(n, (runs, start), stats)``: the 8-connected components of the 0/255 mask ``dark``
         (pyramid ``level``) as runs (:func:`hri_sim.tags._kernels.label_components`), with the
         components, numbering and statistics that ``cv2.connectedComponentsWithStatsWithAlgorithm(
-        dark, 8, cv2.CV_32S, cv2.CCL_BBDT)`` gives, in half its time (the mask's empty stretches
+        dark, 8, cv2.CV_32S, cv2.CCL_BBDT)`` gives, in about half its time (0.35-0.57 against
+        0.95-1.27 ms on the bench's 640x480 top-hat masks, one core; the mask's empty stretches
         skipped eight pixels at a time, no label image written). Each level's run arrays are kept
         per thread, and the runs read until the frame is done (the hole search comes last)."""
         h, w = dark.shape
@@ -858,7 +859,7 @@ class TagDetector:
         ringed = idx[flags == 1]
         idx = idx[flags > 0]
         # Each component's ellipse, from the area moments of the convex hull of its pixels' row
-        # extremes (one compiled pass over each box), and the ellipse and circle through the
+        # extremes (one compiled pass over each component's runs), and the ellipse and circle through the
         # hull's vertices, which give the disc of a rim cut into arcs (_cut_rims).
         fits = np.empty((len(idx), 14))
         _kernels.outline_ellipses(*runs, stats, np.ascontiguousarray(idx, np.int64), fits)
@@ -922,7 +923,7 @@ class TagDetector:
         """
         k = 2.0 ** level
         comps = np.concatenate([ringed, joined]) if len(joined) else ringed
-        # Every component's holes in one compiled pass (their boxes are scanned once), then the
+        # Every component's holes in one compiled pass (the gaps between its runs), then the
         # few holes of a plausible size are sorted out by what is already read.
         holes = np.empty((len(comps), 7))
         m = _kernels.component_holes(*runs, stats, np.ascontiguousarray(comps, np.int64), 4.0, holes)
