@@ -120,6 +120,7 @@ def register(sub) -> None:
                   "hri-sim tag decode dive.mp4 --json --max-frames 300",
                   "hri-sim tag decode frame.png --plot decode.png",
                   "hri-sim tag decode dive.mp4 --annotate dive_tags.mp4",
+                  "hri-sim tag decode dive.mp4 --track   # bits fused across frames, values accepted",
                   "hri-sim tag decode --camera 0 --intrinsics 600,600,320,240 --diameter-m 0.2"))
     d.add_argument("sources", nargs="*", metavar="SOURCE",
                    help="image or video files, read in turn (frames are numbered within each)")
@@ -140,6 +141,15 @@ def register(sub) -> None:
                         "also gets its 3-D pose")
     d.add_argument("--diameter-m", type=_number, default=None, metavar="M",
                    help="diameter of the coded disc, metres, at most 1000 (for the pose)")
+    d.add_argument("--track", action="store_true",
+                   help="also follow each tag from frame to frame and fuse its bits (the robot's "
+                        "tracker): each frame lists the tracks, the bits fused so far and any value "
+                        "accepted; a video or a camera is one sequence, still images given in turn "
+                        "another")
+    d.add_argument("--fps", type=_number, default=None, metavar="F",
+                   help="frames per second of images, a camera or a video whose header does not "
+                        "say (default 10), or overriding the header's: the clock of --track and "
+                        "the frame rate of an --annotate video")
     d.set_defaults(func=_decode)
 
 
@@ -419,13 +429,12 @@ def _opencv_quiet():
             os.environ.pop(key, None)
 
 
-def _pose_options(args):
-    """``detection -> PoseEstimate`` for --intrinsics and --diameter-m, or None without them."""
+def _camera_options(args) -> tuple[tuple[float, float, float, float], float] | None:
+    """``(intrinsics, disc diameter m)`` from --intrinsics and --diameter-m, or None without them."""
     if (args.intrinsics is None) != (args.diameter_m is None):
         raise ValueError("give both --intrinsics FX,FY,CX,CY and --diameter-m M for poses, or neither")
     if args.intrinsics is None:
         return None
-    from hri_sim.perception import estimate_pose
     from hri_sim.perception.geometry import MAX_CARD_DIAMETER_M, check_card_diameter, check_intrinsics
 
     try:
@@ -442,8 +451,115 @@ def _pose_options(args):
     except ValueError:  # the same test, its message naming the option
         raise ValueError(f"--diameter-m must be a length in metres in (0, {MAX_CARD_DIAMETER_M:g}], "
                          f"got {_as_typed(args.diameter_m)}") from None
-    diameter = float(args.diameter_m)
+    return k, float(args.diameter_m)
+
+
+def _pose_options(camera):
+    """``detection -> PoseEstimate`` for :func:`_camera_options`' ``camera``, or None without it."""
+    if camera is None:
+        return None
+    from hri_sim.perception import estimate_pose
+
+    k, diameter = camera
     return lambda d: estimate_pose(d, k, card_diameter=diameter)
+
+
+#: Frames per second of still images, a camera, or a video whose header does not say, without --fps.
+DEFAULT_FPS = 10.0
+#: Largest --fps taken.
+MAX_FPS = 1000.0
+
+
+def _check_fps(args) -> None:
+    """--fps: a frame rate in (0, MAX_FPS], and only where something uses it."""
+    if args.fps is None:
+        return
+    if not (math.isfinite(args.fps) and 0.0 < args.fps <= MAX_FPS):
+        raise ValueError(f"--fps must be a frame rate in (0, {MAX_FPS:g}] frames per second, got {_as_typed(args.fps)}")
+    if not (args.track or args.annotate):
+        raise ValueError("--fps sets the clock of --track and the frame rate of an --annotate video; "
+                         "give one of them with it")
+
+
+def _header_rate(path: Path) -> float | None:
+    """Frames per second a video file's header gives (1 to 240), or None."""
+    import cv2
+
+    if path.suffix.lower() in IMAGE_SUFFIXES or not path.is_file():
+        return None
+    with _opencv_quiet():  # a file it cannot open is reported when it is read
+        cap = cv2.VideoCapture(str(path))
+        fps = cap.get(cv2.CAP_PROP_FPS) if cap.isOpened() else 0.0
+        cap.release()
+    return float(fps) if math.isfinite(fps) and 1.0 <= fps <= 240.0 else None
+
+
+class _Tracking:
+    """``--track``: the frames through the robot's :class:`~hri_sim.perception.TagTracker`, one
+    tracker per sequence (a video file, the camera, or the still images given in turn), timed at
+    the sequence's frame rate (--fps, else a video's header, else :data:`DEFAULT_FPS`). A new
+    tracker starts where the sequence or the frame size changes. Without --intrinsics and
+    --diameter-m the tracker's camera is a nominal one of the frame's size (focal length its
+    larger side, the centre at the middle), which its association and fusion, in pixels, do not
+    use; ranges are then not reported."""
+
+    def __init__(self, args, camera) -> None:
+        self.args = args
+        self.camera = camera
+        self.key = None
+        self.tracker = None
+        self.frames = 0
+        self.rate = DEFAULT_FPS
+        self.accepted: list[tuple[str, int, object]] = []  # (source, frame, AcceptedValue)
+
+    def update(self, name: str, index: int, frame, detections):
+        from hri_sim.perception import TagTracker
+
+        h, w = frame.shape[:2]
+        image = self.args.camera is None and Path(name).suffix.lower() in IMAGE_SUFFIXES
+        key = ("images" if image else name, h, w)
+        if key != self.key:
+            self.key = key
+            if self.args.fps is not None:
+                self.rate = float(self.args.fps)
+            else:
+                self.rate = (None if image or self.args.camera is not None else _header_rate(Path(name))) or DEFAULT_FPS
+            k, diameter = self.camera if self.camera is not None else ((float(max(w, h)),) * 2 + (w / 2.0, h / 2.0), 0.2)
+            self.tracker = TagTracker(card_diameter=diameter, intrinsics=k)
+            self.frames = 0
+        out = self.tracker.update(self.frames / self.rate, detections)
+        self.frames += 1
+        self.accepted += [(name, index, a) for a in out.accepted]
+        return out
+
+    def json(self, out) -> dict:
+        def track(tr) -> dict:
+            obj = {"id": tr.track_id, "center": [round(tr.center[0], 3), round(tr.center[1], 3)],
+                   "radius": round(tr.radius, 3), "bits": tr.fused_bits,
+                   "confidence": [round(c, 6) for c in tr.fused_confidence], "value": tr.value,
+                   "confirmed": tr.confirmed, "seen": tr.detected}
+            return obj | ({"range_m": round(tr.range_m, 4)} if self.camera is not None else {})
+
+        return {"tracks": [track(tr) for tr in out.tracks],
+                "accepted": [{"id": a.track_id, "value": a.value} for a in out.accepted]}
+
+    def text(self, out) -> list[str]:
+        lines = []
+        for tr in out.tracks:
+            if not tr.confirmed:
+                continue
+            where = f" at {tr.range_m:.2f} m" if self.camera is not None else ""
+            state = "" if tr.detected else " (not seen this frame)"
+            lines.append(f"  track {tr.track_id}: fused bits={tr.fused_bits or '-'}"
+                         + (f" value={tr.value}" if tr.value is not None else "") + where + state)
+        lines += [f"  accepted value {a.value} (track {a.track_id})" for a in out.accepted]
+        return lines
+
+    def summary(self) -> str:
+        if not self.accepted:
+            return "values accepted: none"
+        return "values accepted: " + ", ".join(f"{a.value} ({name} frame {i}, track {a.track_id})"
+                                               for name, i, a in self.accepted)
 
 
 def _pose_json(est) -> dict:
@@ -494,19 +610,12 @@ def _frames_from_capture(cap, name: str | None = None, *, read: int = 0):
 
 
 def _frame_rate(args) -> float:
-    """Frames per second of the annotated video: the first source's if it is a video file that
-    says, else 10."""
-    import cv2
-
-    first = Path(args.sources[0]) if args.sources else None
-    if first is not None and first.suffix.lower() not in IMAGE_SUFFIXES and first.is_file():
-        with _opencv_quiet():  # a file it cannot open is reported when it is read
-            cap = cv2.VideoCapture(str(first))
-            fps = cap.get(cv2.CAP_PROP_FPS) if cap.isOpened() else 0.0
-            cap.release()
-        if math.isfinite(fps) and 1.0 <= fps <= 240.0:
-            return float(fps)
-    return 10.0
+    """Frames per second of the annotated video: --fps, else the first source's if it is a video
+    file whose header says, else :data:`DEFAULT_FPS`."""
+    if args.fps is not None:
+        return float(args.fps)
+    first = _header_rate(Path(args.sources[0])) if args.sources else None
+    return first if first is not None else DEFAULT_FPS
 
 
 class _Annotations:
@@ -601,7 +710,9 @@ def _decode(args) -> int:
 
     # Every option and output is checked first, then the inputs (every file exists, the camera
     # opens), and only then is an output made (--annotate's folder).
-    pose = _pose_options(args)
+    camera_options = _camera_options(args)
+    pose = _pose_options(camera_options)
+    _check_fps(args)
     check_named(args.plot, option="--plot", what="a .png file")  # else an empty name would skip the output
     check_named(args.annotate, option="--annotate", what="a .mp4 file or a folder")
     if args.plot:
@@ -631,6 +742,7 @@ def _decode(args) -> int:
     try:
         several = len(sources) > 1
         det = TagDetector()
+        tracking = _Tracking(args, camera_options) if args.track else None
         last = None
         # --max-frames counts the frames of all the sources (and a source after the last frame
         # wanted is never opened).
@@ -641,21 +753,28 @@ def _decode(args) -> int:
             if annotate is not None:
                 annotate.add(name, i, frame, found)
             poses = [pose(d) for d in found] if pose else [None] * len(found)
+            tracked = tracking.update(name, i, frame, found) if tracking is not None else None
             if args.json:
                 objs = [d.to_json() | ({"pose": _pose_json(e)} if e is not None else {})
                         for d, e in zip(found, poses)]
                 head = {"source": name} if several else {}
-                print(json.dumps(head | {"frame": i, "detections": objs}), flush=True)
+                extra = tracking.json(tracked) if tracking is not None else {}
+                print(json.dumps(head | {"frame": i, "detections": objs} | extra), flush=True)
             else:
                 desc = "; ".join(
                     f"({d.center[0]:.1f}, {d.center[1]:.1f}) r={d.radius:.1f} bits={d.bits or '-'}"
                     + (f" value={d.value}" if d.value is not None else "") + _pose_text(e)
                     for d, e in zip(found, poses)) or "no tag"
                 print(f"{name} frame {i}: {desc}", flush=True)
+                if tracking is not None:
+                    for line in tracking.text(tracked):
+                        print(line, flush=True)
     finally:
         if annotate is not None:
             annotate.close()
     status = 2 if unreadable else 0
+    if tracking is not None and not args.json:
+        print(tracking.summary())
     if annotate is not None and not args.json:
         print(f"wrote {annotate.describe()}")
     if args.plot:

@@ -563,3 +563,84 @@ def test_a_video_cut_short_whose_index_was_at_its_end_is_said_to_be_incomplete(t
     r = run("tag", "decode", str(mkv))
     assert r.returncode == 2 and r.stderr == (f"hri-sim tag decode: error: cannot read {mkv}: a damaged or incomplete "
                                               "Matroska/WebM video file that OpenCV cannot decode\n"), r.stderr
+
+
+def _receding_tag_video(path, value: int, *, frames: int = 36, fps: float = 10.0):
+    """An MP4 of one tag moving away from the camera: a 48 px disc shrinking to 13 px, drifting,
+    on a shaded ground, blurred and noisy (seeded)."""
+    import imageio.v2 as imageio
+
+    from hri_sim.tags import render_tag
+
+    rng = np.random.default_rng(3)
+    h, w = 120, 160
+    with imageio.get_writer(path, fps=fps, codec="libx264", quality=9, macro_block_size=8) as out:
+        for k in range(frames):
+            size = round(48 - k * 35 / (frames - 1))
+            tag = render_tag(value, size, margin=size // 2).astype(float)
+            img = np.full((h, w), 90.0) + 20 * np.sin(np.arange(w) / 9.0)[None, :]
+            y0, x0 = h // 2 - tag.shape[0] // 2 + k % 3 - 1, w // 2 - tag.shape[1] // 2 + k // 4
+            img[y0:y0 + tag.shape[0], x0:x0 + tag.shape[1]] = 40 + 0.6 * tag
+            img = cv2.GaussianBlur(img, (0, 0), 0.8) + rng.normal(0, 2.0, img.shape)
+            out.append_data(np.repeat(np.clip(img, 0, 255).astype(np.uint8)[:, :, None], 3, 2))
+
+
+def test_track_holds_a_receding_tags_value_and_accepts_it_once(tmp_path, capsys):
+    # Close up the frames read all 8 bits; far away only the high ones. The tracker fuses them
+    # (every fused prefix the truth's), keeps the whole value once the card recedes, and accepts
+    # it once.
+    value, truth = 173, format(173, "08b")
+    path = tmp_path / "away.mp4"
+    _receding_tag_video(path, value)
+    assert main(["tag", "decode", str(path), "--track", "--json"]) == 0
+    objs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert len(objs) == 36 and [o["frame"] for o in objs] == list(range(36))
+    per_frame = [o["detections"][0]["bits"] if o["detections"] else "" for o in objs]
+    assert per_frame[0] == truth and len(per_frame[-1]) < 8  # far away, a prefix only
+    tracks = [o["tracks"] for o in objs]
+    assert all(len(t) == 1 and t[0]["id"] == 1 for t in tracks)
+    fused = [t[0]["bits"] for t in tracks]
+    assert all(truth.startswith(b) for b in fused)
+    assert fused[0] == "" and not tracks[0][0]["confirmed"]  # one frame is no evidence yet
+    assert fused[-1] == truth and tracks[-1][0]["value"] == value and tracks[-1][0]["seen"]
+    accepted = [(o["frame"], a) for o in objs for a in o["accepted"]]
+    assert [a for _, a in accepted] == [{"id": 1, "value": value}]
+    # The text says the same, and the accepted values last.
+    assert main(["tag", "decode", str(path), "--track"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert f"  accepted value {value} (track 1)" in lines
+    assert lines[-1] == f"values accepted: {value} ({path} frame {accepted[0][0]}, track 1)"
+    assert any(line == f"  track 1: fused bits={truth} value={value}" for line in lines)
+
+
+def test_track_over_still_images_runs_at_the_fps_given(tmp_path, capsys):
+    # Still images given in turn are one sequence. A value is accepted once held for 0.5 s and
+    # three frames: four images at the default 10 frames a second span 0.3 s, at --fps 4 0.75 s.
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "77", "--size", "48", "-o", str(png)]) == 0
+    images = []
+    for k in range(4):
+        images.append(tmp_path / f"f{k}.png")
+        images[-1].write_bytes(png.read_bytes())
+    capsys.readouterr()
+    assert main(["tag", "decode", *map(str, images), "--track", "--json"]) == 0
+    objs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [o["tracks"][0]["value"] for o in objs] == [None, 77, 77, 77]  # fused across the files
+    assert not any(o["accepted"] for o in objs)
+    assert main(["tag", "decode", *map(str, images), "--track", "--json", "--fps", "4"]) == 0
+    objs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [o["accepted"] for o in objs][-1] == [{"id": 1, "value": 77}]
+    assert sum(len(o["accepted"]) for o in objs) == 1
+
+
+def test_fps_is_checked_by_name(tmp_path, capsys):
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "77", "--size", "48", "-o", str(png)]) == 0
+    for fps, message in [("0", "--fps must be a frame rate in (0, 1000] frames per second, got 0"),
+                         ("nan", "got nan"), ("1e400", "got 1e400"), ("-5", "got -5")]:
+        capsys.readouterr()
+        assert main(["tag", "decode", str(png), "--track", "--fps", fps]) == 2
+        err = capsys.readouterr().err
+        assert message in err and "Traceback" not in err
+    assert main(["tag", "decode", str(png), "--fps", "20"]) == 2  # nothing would use it
+    assert "--fps sets the clock of --track and the frame rate of an --annotate video" in capsys.readouterr().err
