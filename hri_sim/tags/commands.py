@@ -144,12 +144,12 @@ def register(sub) -> None:
     d.add_argument("--track", action="store_true",
                    help="also follow each tag from frame to frame and fuse its bits (the robot's "
                         "tracker): each frame lists the tracks, the bits fused so far and any value "
-                        "accepted; a video or a camera is one sequence, still images given in turn "
-                        "another")
+                        "accepted; each video and the camera is a sequence of its own, the still "
+                        "images given in turn another (a new one where their size changes)")
     d.add_argument("--fps", type=_number, default=None, metavar="F",
-                   help="frames per second of images, a camera or a video whose header does not "
-                        "say (default 10), or overriding the header's: the clock of --track and "
-                        "the frame rate of an --annotate video")
+                   help="frames per second, 0.01 to 1000, of images, a camera or a video whose "
+                        "header does not say (default 10), or overriding the header's: the clock "
+                        "of --track and the frame rate of an --annotate video")
     d.set_defaults(func=_decode)
 
 
@@ -466,23 +466,25 @@ def _pose_options(camera):
 
 #: Frames per second of still images, a camera, or a video whose header does not say, without --fps.
 DEFAULT_FPS = 10.0
-#: Largest --fps taken.
-MAX_FPS = 1000.0
+#: Frame rates taken, from --fps or a video's header: a frame every 100 s (a time-lapse) to 1000
+#: a second (a high-speed camera).
+MIN_FPS, MAX_FPS = 0.01, 1000.0
 
 
 def _check_fps(args) -> None:
-    """--fps: a frame rate in (0, MAX_FPS], and only where something uses it."""
+    """--fps: a frame rate in [MIN_FPS, MAX_FPS], and only where something uses it."""
     if args.fps is None:
         return
-    if not (math.isfinite(args.fps) and 0.0 < args.fps <= MAX_FPS):
-        raise ValueError(f"--fps must be a frame rate in (0, {MAX_FPS:g}] frames per second, got {_as_typed(args.fps)}")
-    if not (args.track or args.annotate):
-        raise ValueError("--fps sets the clock of --track and the frame rate of an --annotate video; "
+    if not (math.isfinite(args.fps) and MIN_FPS <= args.fps <= MAX_FPS):
+        raise ValueError(f"--fps must be a frame rate in [{MIN_FPS:g}, {MAX_FPS:g}] frames per second, "
+                         f"got {_as_typed(args.fps)}")
+    if not (args.track or (args.annotate and Path(args.annotate).suffix.lower() == ".mp4")):
+        raise ValueError("--fps sets the clock of --track and the frame rate of an --annotate video (.mp4); "
                          "give one of them with it")
 
 
 def _header_rate(path: Path) -> float | None:
-    """Frames per second a video file's header gives (1 to 240), or None."""
+    """Frames per second a video file's header gives (within [MIN_FPS, MAX_FPS]), or None."""
     import cv2
 
     if path.suffix.lower() in IMAGE_SUFFIXES or not path.is_file():
@@ -491,14 +493,15 @@ def _header_rate(path: Path) -> float | None:
         cap = cv2.VideoCapture(str(path))
         fps = cap.get(cv2.CAP_PROP_FPS) if cap.isOpened() else 0.0
         cap.release()
-    return float(fps) if math.isfinite(fps) and 1.0 <= fps <= 240.0 else None
+    return float(fps) if math.isfinite(fps) and MIN_FPS <= fps <= MAX_FPS else None
 
 
 class _Tracking:
     """``--track``: the frames through the robot's :class:`~hri_sim.perception.TagTracker`, one
-    tracker per sequence (a video file, the camera, or the still images given in turn), timed at
-    the sequence's frame rate (--fps, else a video's header, else :data:`DEFAULT_FPS`). A new
-    tracker starts where the sequence or the frame size changes. Without --intrinsics and
+    tracker per sequence (each video file given, the camera, or the still images given in turn),
+    timed at the sequence's frame rate (--fps, else a video's header, else :data:`DEFAULT_FPS`).
+    A new tracker (its track ids from 1 again) starts with each video, and where a still image's
+    size differs from the one before. Without --intrinsics and
     --diameter-m the tracker's camera is a nominal one of the frame's size (focal length its
     larger side, the centre at the middle), which its association and fusion, in pixels, do not
     use; ranges are then not reported."""
@@ -517,8 +520,10 @@ class _Tracking:
 
         h, w = frame.shape[:2]
         image = self.args.camera is None and Path(name).suffix.lower() in IMAGE_SUFFIXES
-        key = ("images" if image else name, h, w)
-        if key != self.key:
+        # A video's frames are numbered from 0: its first frame starts its sequence, also where
+        # the same file is given twice.
+        key = ("images", h, w) if image else (name, h, w)
+        if key != self.key or (not image and index == 0):
             self.key = key
             if self.args.fps is not None:
                 self.rate = float(self.args.fps)

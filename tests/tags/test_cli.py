@@ -636,11 +636,33 @@ def test_track_over_still_images_runs_at_the_fps_given(tmp_path, capsys):
 def test_fps_is_checked_by_name(tmp_path, capsys):
     png = tmp_path / "t.png"
     assert main(["tag", "render", "77", "--size", "48", "-o", str(png)]) == 0
-    for fps, message in [("0", "--fps must be a frame rate in (0, 1000] frames per second, got 0"),
-                         ("nan", "got nan"), ("1e400", "got 1e400"), ("-5", "got -5")]:
+    for fps, message in [("0", "--fps must be a frame rate in [0.01, 1000] frames per second, got 0"),
+                         ("nan", "got nan"), ("1e400", "got 1e400"), ("-5", "got -5"), ("1e-10", "got 1e-10"),
+                         ("1001", "got 1001")]:
         capsys.readouterr()
         assert main(["tag", "decode", str(png), "--track", "--fps", fps]) == 2
         err = capsys.readouterr().err
         assert message in err and "Traceback" not in err
-    assert main(["tag", "decode", str(png), "--fps", "20"]) == 2  # nothing would use it
-    assert "--fps sets the clock of --track and the frame rate of an --annotate video" in capsys.readouterr().err
+    # Nothing would use it: no --track, and no --annotate video (a folder of PNGs has no rate).
+    for extra in ([], ["--annotate", str(tmp_path / "pngs")]):
+        assert main(["tag", "decode", str(png), "--fps", "20", *extra]) == 2
+        assert "--fps sets the clock of --track and the frame rate of an --annotate video (.mp4)" in \
+            capsys.readouterr().err
+    assert not (tmp_path / "pngs").exists()
+
+
+def test_track_starts_anew_with_each_video_and_keeps_a_header_s_rate(tmp_path, capsys):
+    # The same video given twice is two sequences: two acceptances, each from its own track 1.
+    path = tmp_path / "away.mp4"
+    _receding_tag_video(path, 173)
+    assert main(["tag", "decode", str(path), str(path), "--track"]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert last.count("173 (") == 2 and last.count("track 1)") == 2, last
+    # A high-speed clip's header rate is its clock: 36 frames at 300 a second span 0.12 s, less
+    # than the 0.5 s a value is held before it is accepted.
+    fast = tmp_path / "fast.mp4"
+    _receding_tag_video(fast, 173, fps=300.0)
+    assert main(["tag", "decode", str(fast), "--track"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == "values accepted: none"
+    assert main(["tag", "decode", str(fast), "--track", "--fps", "10"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1].startswith("values accepted: 173 (")
