@@ -140,7 +140,8 @@ def register(sub) -> None:
                    help="camera intrinsics, px (undistorted frames); with --diameter-m each detection "
                         "also gets its 3-D pose")
     d.add_argument("--diameter-m", type=_number, default=None, metavar="M",
-                   help="diameter of the coded disc, metres, at most 1000 (for the pose)")
+                   help="diameter of the coded disc, metres, at most 1000 (for the pose, and "
+                        "with --track each track's range)")
     d.add_argument("--track", action="store_true",
                    help="also follow each tag from frame to frame and fuse its bits (the robot's "
                         "tracker): each frame lists the tracks, the bits fused so far and any value "
