@@ -917,10 +917,10 @@ def _byte_runs() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 _RUN_COUNT, _RUN_FIRST, _RUN_LAST = _byte_runs()
 
 
-def label_scratch(h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(work, runs)`` for :func:`label_components` on an ``h`` x ``w`` mask: room for every run
-    a mask of that size can hold (each row has at most ``(w + 1) // 2``)."""
-    cap = h * ((w + 1) // 2) + 1
+def label_scratch(runs: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(work, runs)`` for :func:`label_components` on a mask of at most ``runs`` runs (a mask
+    has no more runs than set pixels, nor more than ``(w + 1) // 2`` a row)."""
+    cap = max(int(runs), 1) + 1
     return np.empty((5, cap), np.int32), np.empty((3, cap), np.int32)
 
 

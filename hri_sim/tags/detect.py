@@ -795,9 +795,14 @@ class TagDetector:
         scratch = getattr(self._call, "runs", None)
         if scratch is None:
             scratch = self._call.runs = {}
+        # Room for as many runs as the mask has set pixels (at most that many runs), grown by
+        # doubling: a top-hat mask sets a few per cent of its pixels, and room for the most runs a
+        # frame could hold would be 8 bytes for every one of its pixels (a gigabyte at 8192 px).
+        need = min(cv2.countNonZero(dark), h * ((w + 1) // 2))
         kept = scratch.get(level)
-        if kept is None or kept[0].shape[1] != h * ((w + 1) // 2) + 1:
-            kept = scratch[level] = _kernels.label_scratch(h, w)
+        if kept is None or kept[0].shape[1] <= need:
+            grown = max(need, 2 * (kept[0].shape[1] - 1)) if kept is not None else need
+            kept = scratch[level] = _kernels.label_scratch(min(grown, h * ((w + 1) // 2)))
         work, runs = kept
         if w % 8:
             padded = np.zeros((h, -(-w // 8) * 8), np.uint8)
