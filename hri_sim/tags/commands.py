@@ -526,12 +526,14 @@ class _Tracking:
         key = ("images", h, w) if image else (name, h, w)
         if key != self.key or (not image and index == 0):
             self.key = key
-            if self.args.fps is not None:
-                self.rate = float(self.args.fps)
-            else:
-                self.rate = (None if image or self.args.camera is not None else _header_rate(Path(name))) or DEFAULT_FPS
-            k, diameter = self.camera if self.camera is not None else ((float(max(w, h)),) * 2 + (w / 2.0, h / 2.0), 0.2)
-            self.tracker = TagTracker(card_diameter=diameter, intrinsics=k)
+            header = None if image or self.args.camera is not None else _header_rate(Path(name))
+            self.rate = float(self.args.fps) if self.args.fps is not None else header or DEFAULT_FPS
+            if self.camera is not None:
+                k, diameter = self.camera
+                self.tracker = TagTracker(card_diameter=diameter, intrinsics=k)
+            else:  # the tracker's own card diameter: no range is reported without one
+                f = float(max(w, h))
+                self.tracker = TagTracker(intrinsics=(f, f, w / 2.0, h / 2.0))
             self.frames = 0
         out = self.tracker.update(self.frames / self.rate, detections)
         self.frames += 1

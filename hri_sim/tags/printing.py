@@ -203,8 +203,7 @@ def svg_gradient_stops(value: int, *, family: TagFamily = DEFAULT_FAMILY) -> lis
     list of (offset, grey)
         Offsets in [0, 1], increasing; greys 8-bit (0 black, 255 white).
     """
-    samples = code_profile_samples(value, family=family)
-    greys = np.clip(np.round(samples * 255.0), 0, 255).astype(int).tolist()
+    greys = [_grey8(x) for x in code_profile_samples(value, family=family)]
     n = len(greys)
     return [(k / (n - 1), g) for k, g in enumerate(greys)
             if k in (0, n - 1) or not greys[k - 1] == g == greys[k + 1]]
