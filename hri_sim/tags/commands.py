@@ -517,14 +517,14 @@ class _Tracking:
         self.accepted: list[tuple[str, int, object]] = []  # (source, frame, AcceptedValue)
 
     def update(self, name: str, index: int, frame, detections):
-        from hri_sim.perception import TagTracker
-
         h, w = frame.shape[:2]
         image = self.args.camera is None and Path(name).suffix.lower() in IMAGE_SUFFIXES
         # A video's frames are numbered from 0: its first frame starts its sequence, also where
         # the same file is given twice.
         key = ("images", h, w) if image else (name, h, w)
         if key != self.key or (not image and index == 0):
+            from hri_sim.perception import TagTracker
+
             self.key = key
             header = None if image or self.args.camera is not None else _header_rate(Path(name))
             self.rate = float(self.args.fps) if self.args.fps is not None else header or DEFAULT_FPS
