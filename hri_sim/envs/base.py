@@ -237,6 +237,16 @@ class UnderwaterEnv(gym.Env):
         view = np.hstack([chase, self._frame.image])
         return np.repeat(np.repeat(view, _RENDER_ZOOM, axis=0), _RENDER_ZOOM, axis=1)
 
+    def __getstate__(self) -> dict:
+        # Before reset an env is its arguments, and pickles (a vector env's workers are made from
+        # them); after it, its world holds a MuJoCo model and an OpenGL context bound to the
+        # thread that made it, which neither pickle nor copy.deepcopy can take.
+        if self.world is not None:
+            raise TypeError(f"a {type(self).__name__} cannot be pickled or copied after reset(): its world "
+                            "holds a MuJoCo renderer bound to the thread that made it; pickle or copy the env "
+                            "before its first reset, or make another with gymnasium.make")
+        return self.__dict__.copy()
+
     def close(self) -> None:
         if self.world is not None:
             self.world.close()
@@ -245,11 +255,13 @@ class UnderwaterEnv(gym.Env):
 
     # ------------------------------------------------------------------ observation
     def _observation(self, frame: SensedFrame):
+        # The image a copy: the env keeps its frame for render(), which an observation edited in
+        # place (a wrapper normalising it, say) must not change.
         if self.obs_mode == "features":
             return self._task_features(frame)
         if self.obs_mode == "image":
-            return frame.image
-        return {"features": self._task_features(frame), "image": frame.image}
+            return frame.image.copy()
+        return {"features": self._task_features(frame), "image": frame.image.copy()}
 
     def _info(self, frame: SensedFrame) -> dict:
         p = frame.primary

@@ -92,10 +92,18 @@ def _train(args) -> int:
     import hri_sim  # noqa: F401, PLC0415  (registers the ids)
     from hri_sim._checks import is_finite_real, output_folder  # noqa: PLC0415
     from hri_sim.envs.policies import policies_dir, policy_slug  # noqa: PLC0415
-    from hri_sim.envs.train import CemConfig, baselines, compare, save_artifacts, train_cem  # noqa: PLC0415
+    from hri_sim.envs.train import (  # noqa: PLC0415
+        CemConfig,
+        baselines,
+        check_env_kwargs,
+        compare,
+        save_artifacts,
+        train_cem,
+    )
 
     _check_env_id(args.env_id)
     env_kwargs = _env_kwargs_option(args.env_kwargs)
+    check_env_kwargs(args.env_id, env_kwargs)
     if not is_finite_real(args.init_std) or args.init_std <= 0:  # named as the option, not the config field
         raise ValueError(f"--init-std must be a finite number > 0, got {args.init_std!r}")
     if args.elite > args.population:  # named as the options are, before the config's own check
@@ -181,7 +189,7 @@ def _eval(args) -> int:
 
     import hri_sim  # noqa: F401, PLC0415
     from hri_sim.envs.policies import LinearPolicy, load_policy  # noqa: PLC0415
-    from hri_sim.envs.train import baselines, compare  # noqa: PLC0415
+    from hri_sim.envs.train import baselines, check_env_kwargs, compare  # noqa: PLC0415
 
     _check_env_id(args.env_id)
     # "scripted" means the env's scripted policy file when there is one, as in the baselines.
@@ -196,6 +204,10 @@ def _eval(args) -> int:
         name = Path(args.policy).name
     # The env the policy was trained on: every row runs on it, so that they compare alike.
     env_kwargs = _recorded_env_kwargs(policy, args.policy)
+    try:
+        check_env_kwargs(args.env_id, env_kwargs)
+    except ValueError as exc:
+        raise ValueError(f"{args.policy}: {exc}") from None
     others = {k: v for k, v in baselines(args.env_id, args.seed).items() if k != name}
     scores = compare(args.env_id, {name: policy, **others}, episodes=args.episodes, seed=args.seed,
                      env_kwargs=env_kwargs)

@@ -89,7 +89,9 @@ class DiverCommandEnv(UnderwaterEnv):
     - ``reward_command``: when a command ends, ``+command_reward`` if it is the next expected
       command (same label), completed (``done``, not timed out or interrupted) and with the
       right effect (``forward``/``backward``: at least 0.3 m along the start heading in the right
-      sense; ``hover``/``take_picture``/``stop``: at most 0.3 m of drift); otherwise
+      sense, or, for a ``forward``, ending less than the controller's ``safety_distance`` + 0.3 m
+      from the card where the diver last showed it: the controller stops a forward short of the
+      diver; ``hover``/``take_picture``/``stop``: at most 0.3 m of drift); otherwise
       ``-wrong_penalty`` (a misread or unexpected command, one not carried out);
     - ``reward_tracking``: ``-tracking_weight * (e_yaw^2 + e_depth^2 + e_surge^2 + e_sway^2)``, the
       errors of the new state from the previous step's set-point (rad, m, m/s);
@@ -236,6 +238,7 @@ class DiverCommandEnv(UnderwaterEnv):
         self._tokens: list[str] = []
         self._pictures = 0
         self._positions: list[tuple[float, np.ndarray]] = []
+        self._card_shown: list[tuple[float, np.ndarray]] = []
         self._light = False
         self._steps = 0
         self._update_language_and_controller(frame)
@@ -270,6 +273,8 @@ class DiverCommandEnv(UnderwaterEnv):
         handle(interp.poll(t))
         state = frame.robot  # sensed at time t
         self._positions.append((t, state.position.copy()))
+        if world.card_value() is not None:  # ground truth, for judging a forward only
+            self._card_shown.append((t, world.card_position()))
         out = ctl.update(t, state, target, sentence_open=interp.in_sentence)
         if out.light != self._light:
             world.set_light(out.light)
@@ -291,6 +296,12 @@ class DiverCommandEnv(UnderwaterEnv):
         # Positions are recorded every frame; commands start and end on frames.
         return min(self._positions, key=lambda p: abs(p[0] - t))[1]
 
+    def _card_at(self, t: float) -> np.ndarray | None:
+        """Where the diver's card was last shown at or before time ``t`` (ground truth, recorded
+        every frame), or None before any card was shown."""
+        shown = [pos for tp, pos in self._card_shown if tp <= t + 1e-9]
+        return shown[-1] if shown else None
+
     def _judge(self, ec, index: int) -> bool:
         if index >= len(self.expected) or ec.label != self.expected[index] or ec.status != "done":
             return False
@@ -298,7 +309,15 @@ class DiverCommandEnv(UnderwaterEnv):
         moved = self._position_at(ec.t_end)[:2] - self._position_at(ec.t_start)[:2]
         if name in ("forward", "backward"):
             along = float(moved @ np.array([math.cos(ec.yaw_start), math.sin(ec.yaw_start)]))
-            return along >= _MOVE_MIN if name == "forward" else -along >= _MOVE_MIN
+            if name == "backward":
+                return -along >= _MOVE_MIN
+            # A forward never swims into the diver: the controller stops it short of its
+            # safety_distance from the card (where it was last shown, once put away), and
+            # stopping there, where _MOVE_MIN more would have taken it inside, is its right effect.
+            card = self._card_at(ec.t_end)
+            near = card is not None and float(np.linalg.norm(self._position_at(ec.t_end) - card)) < (
+                self._ctl.config.safety_distance + _MOVE_MIN)
+            return along >= _MOVE_MIN or near
         if name in _STILL:
             return float(np.hypot(*moved)) <= _STILL_MAX
         return True

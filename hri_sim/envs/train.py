@@ -28,7 +28,7 @@ from hri_sim._checks import check_count, check_number
 from hri_sim.envs.policies import LinearPolicy, RandomPolicy, ScriptedPolicy, evaluate, run_episode
 
 __all__ = ["CemConfig", "TrainResult", "train_cem", "imitation_start", "save_artifacts", "summarise",
-           "INIT_MODES", "env_kwargs_text"]
+           "INIT_MODES", "env_kwargs_text", "check_env_kwargs", "make_features_env"]
 
 #: How the search starts: from a behaviour-cloned policy or from zeros.
 INIT_MODES = ("imitation", "zeros")
@@ -135,6 +135,37 @@ class TrainResult:
     selection: dict = field(default_factory=dict)
 
 
+def check_env_kwargs(env_id: str, env_kwargs: dict) -> None:
+    """Raise ValueError, naming it and the env's arguments, for a name of ``env_kwargs`` that the
+    class registered as ``env_id`` does not take (its own ``TypeError`` would come from deep
+    inside Gymnasium, after the caller may have made files)."""
+    import inspect
+
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    spec = gym.spec(env_id)
+    entry = spec.entry_point if callable(spec.entry_point) else load_env_creator(spec.entry_point)
+    params = inspect.signature(entry).parameters
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return
+    named = [n for n, p in params.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    unknown = [k for k in env_kwargs if k not in named]
+    if unknown:
+        raise ValueError(f"env_kwargs: {env_id} takes no argument {', '.join(map(repr, unknown))}; "
+                         f"its arguments are {', '.join(named)}")
+
+
+def make_features_env(env_id: str, env_kwargs: dict | None = None):
+    """``gymnasium.make(env_id, **env_kwargs, obs_mode="features")``, the names of ``env_kwargs``
+    checked first (:func:`check_env_kwargs`)."""
+    import gymnasium as gym
+
+    kwargs = dict(env_kwargs or {}, obs_mode="features")
+    check_env_kwargs(env_id, kwargs)
+    return gym.make(env_id, **kwargs)
+
+
 def _recordable(name: str, value):
     """``value`` as the policy file's JSON records it (a path as its string, NumPy arrays and
     scalars as lists and numbers); a ValueError naming ``name`` where JSON cannot hold it."""
@@ -170,7 +201,6 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
     progress : bool, keyword-only
         Show a tqdm progress bar (one tick per episode) on stderr.
     """
-    import gymnasium as gym  # noqa: PLC0415
     from tqdm import tqdm  # noqa: PLC0415
 
     if not isinstance(config, CemConfig):
@@ -180,7 +210,7 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
     # As the policy file will record them, checked before any training.
     kwargs = {k: _recordable(f"env_kwargs[{k!r}]", v) for k, v in (env_kwargs or {}).items()}
     kwargs["obs_mode"] = "features"
-    env = gym.make(env_id, **kwargs)
+    env = make_features_env(env_id, kwargs)
     names = tuple(f.name for f in env.unwrapped.features)
     n = LinearPolicy.size(len(names))
     rng = np.random.default_rng(config.seed)
@@ -291,10 +321,9 @@ def summarise(results) -> dict:
 def compare(env_id: str, policies: dict, *, episodes: int, seed: int, env_kwargs: dict | None = None,
             progress: bool = False) -> dict:
     """:func:`summarise` of each named policy over the same ``episodes`` seeds from ``seed``."""
-    import gymnasium as gym  # noqa: PLC0415
     from tqdm import tqdm  # noqa: PLC0415
 
-    env = gym.make(env_id, **dict(env_kwargs or {}, obs_mode="features"))
+    env = make_features_env(env_id, env_kwargs)
     out = {}
     try:
         for name, pol in tqdm(policies.items(), desc="eval", unit="policy", disable=not progress):

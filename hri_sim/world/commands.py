@@ -37,7 +37,9 @@ def register(subparsers) -> None:
                    help="robot (default), chase, or any camera of the model")
     p.add_argument("--no-water", action="store_true",
                    help="skip the underwater image model (clean render)")
-    p.add_argument("--seed", type=int_at_least(0), default=0, metavar="N", help="camera noise seed, default 0")
+    p.add_argument("--seed", type=int_at_least(0), default=None, metavar="N",
+                   help="camera-noise seed (default: the scenario's [scenario] seed; 0 for a file of world "
+                        "tables alone)")
     p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="image file to write")
     p.set_defaults(func=_main)
 
@@ -57,29 +59,29 @@ def load_world_config(path: str | Path):
 
 
 def _scenario_world(path: str | Path):
-    """The world of a scenario file and the scenario's duration in s (None for a file of world
-    tables alone)."""
+    """The world of a scenario file, the scenario's duration in s and its seed (None and 0 for a
+    file of world tables alone)."""
     try:
         from hri_sim.scenario import load_scenario  # noqa: PLC0415
     except ImportError as exc:
         if exc.name not in ("hri_sim.scenario", "hri_sim.scenario.spec"):
             raise
-        return load_world_config(path), None
+        return load_world_config(path), None, 0
     from hri_sim.scenario.spec import scenario_path  # noqa: PLC0415
 
     scenario = load_scenario(scenario_path(path))
-    return scenario.world, scenario.duration
+    return scenario.world, scenario.duration, scenario.seed
 
 
 def render_scenario(path: str | Path, *, time: float = 0.0, camera: str = "robot", water: bool = True,
-                    seed: int = 0):
+                    seed: int | None = None):
     """The frame ``hri-sim render`` writes: ``(H, W, 3)`` uint8 RGB, at ``time`` rounded to the
     world's physics step (:func:`render_scenario_at` also says the time rendered)."""
     return render_scenario_at(path, time=time, camera=camera, water=water, seed=seed)[0]
 
 
 def render_scenario_at(path: str | Path, *, time: float = 0.0, camera: str = "robot", water: bool = True,
-                       seed: int = 0):
+                       seed: int | None = None):
     """The frame ``hri-sim render`` writes and the simulated time it shows.
 
     Parameters
@@ -93,8 +95,9 @@ def render_scenario_at(path: str | Path, *, time: float = 0.0, camera: str = "ro
         ``"robot"``, ``"chase"`` or any camera of the model.
     water : bool
         Apply the underwater image model.
-    seed : int
-        Camera noise seed.
+    seed : int or None
+        Camera-noise seed; None (the default): the scenario's ``[scenario] seed`` (0 for a file of
+        world tables alone), as ``hri-sim run`` takes it.
 
     Returns
     -------
@@ -109,10 +112,10 @@ def render_scenario_at(path: str | Path, *, time: float = 0.0, camera: str = "ro
 
     if not is_finite_real(time) or time < 0:
         raise ValueError(f"--time must be a finite number of seconds >= 0, got {time!r}")
-    config, duration = _scenario_world(path)
+    config, duration, own_seed = _scenario_world(path)
     if duration is not None and time > duration:
         raise ValueError(f"--time must be within the scenario's duration, [0, {duration:g}] s, got {time!r}")
-    world = UnderwaterWorld(config, seed=seed)
+    world = UnderwaterWorld(config, seed=own_seed if seed is None else seed)
     try:
         world.camera_id(camera)  # fail on a bad camera name before simulating
         steps = round(time / config.timestep)

@@ -64,6 +64,26 @@ def test_scripted_policy_reads_the_sentence_and_carries_it_out():
     assert total > 9.0  # two commands at +5 each, small tracking and control costs
 
 
+def test_a_forward_that_stops_short_of_the_diver_is_judged_right():
+    # forward_card_away: "start forward repeat 3 go", the card put away after "go". The controller
+    # stops the second and third forward short of where the card was last seen (its
+    # safety_distance), which is what the scenario expects of it, not a command left undone.
+    env = gym.make(ID, scenario="forward_card_away", start_noise=0.0)
+    pol = ScriptedPolicy()
+    obs, _ = env.reset(seed=0)
+    pol.reset(env)
+    closest, info = np.inf, {}
+    for _ in range(400):
+        obs, _, term, trunc, info = env.step(pol.act(obs))
+        closest = min(closest, info["distance_to_diver"])
+        if term or trunc:
+            break
+    env.close()
+    assert info["commands"] == ["forward:ok"] * 3
+    assert term and info["is_success"] and info["outcome"] == "success"
+    assert closest > 0.7  # it never swam into the diver to earn them
+
+
 def test_scenario_errors_name_the_file_or_the_parameter(tmp_path):
     with pytest.raises(FileNotFoundError, match="imperative_close"):
         DiverCommandEnv(scenario="no_such_scenario")

@@ -199,3 +199,30 @@ def test_reset_reports_the_keys_a_step_reports():
     assert start["is_success"] is False and start["outcome"] is None
     assert all(start[k] == 0.0 for k in start if k.startswith("reward_"))
     env.close()
+
+
+def test_an_observation_is_the_callers_to_edit():
+    # The image is a copy of the env's frame: editing it in place changes neither render() nor
+    # the next observation's features.
+    env = gym.make(ID, obs_mode="both", render_mode="rgb_array", **SMALL)
+    obs, _ = env.reset(seed=0)
+    shown = env.render()
+    obs["image"][:] = 0
+    np.testing.assert_array_equal(env.render()[:, -2 * 96:], shown[:, -2 * 96:])  # the robot's half
+    env.close()
+
+
+def test_an_env_pickles_before_reset_and_says_why_not_after():
+    import copy
+    import pickle
+
+    env = gym.make(ID, **SMALL)
+    again = pickle.loads(pickle.dumps(env))  # its arguments only: how a vector env's workers are made
+    assert again.unwrapped.camera_size == env.unwrapped.camera_size
+    copy.deepcopy(env).close()
+    env.reset(seed=0)
+    for how in (pickle.dumps, copy.deepcopy):
+        with pytest.raises(TypeError, match=r"^a TagApproachEnv cannot be pickled or copied after reset\(\): "):
+            how(env)
+    env.close()
+    again.close()

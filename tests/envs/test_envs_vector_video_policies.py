@@ -348,3 +348,22 @@ def test_cli_train_takes_env_kwargs_as_a_json_object(tmp_path, capsys):
         assert err.startswith("hri-sim train: error: --env-kwargs must be a JSON object of env arguments, "
                               "e.g. '{\"camera_size\": [96, 96]}'") and err.endswith(f"got {text!r}"), err
     assert not out.parent.exists()  # refused before anything was made
+
+
+def test_an_unknown_env_argument_is_refused_by_name_by_train_and_eval(tmp_path, capsys):
+    from hri_sim.cli import main
+
+    out = tmp_path / "not_made" / "never.json"
+    assert main(["train", ID, "--env-kwargs", '{"camera_size": [96, 96], "foo": 1}', "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"hri-sim train: error: env_kwargs: {ID} takes no argument 'foo'; its arguments are "
+                          "obs_mode, render_mode, camera_size,"), err
+    assert "\n" not in err and not out.parent.exists()
+    # A policy file that records an argument its env does not take (edited, or from another env).
+    shipped = json.loads((policies_dir() / "tag_approach_cem.json").read_text())
+    shipped["env_kwargs"] = {"scenario": "macro"}
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(shipped))
+    assert main(["eval", str(bad), "--env", ID, "--episodes", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"hri-sim eval: error: {bad}: env_kwargs: {ID} takes no argument 'scenario'"), err

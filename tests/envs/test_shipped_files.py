@@ -43,7 +43,7 @@ def test_the_commands_find_shipped_files_as_their_examples_spell_them_from_anywh
 
     monkeypatch.chdir(tmp_path)
     (tmp_path / "envs").mkdir()  # a folder of one's own by that name does not hide them
-    world, duration = _scenario_world("envs/preview.toml")
+    world, duration, _ = _scenario_world("envs/preview.toml")
     assert duration > 0 and world.cards
     assert load_policy("policies/tag_approach_cem.json").name == "linear"
     # A folder is named as one, not reported missing.

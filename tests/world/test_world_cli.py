@@ -138,3 +138,20 @@ def test_render_says_the_time_it_rendered(tmp_path, capsys, time, said):
     scenario.write_text("[world]\ncamera_width = 32\ncamera_height = 32\n")
     assert main(["render", str(scenario), "--time", time, "--no-water", "-o", str(tmp_path / "f.png")]) == 0
     assert capsys.readouterr().out.rstrip().endswith(said)
+
+
+def test_render_takes_the_scenarios_seed_unless_given_one(tmp_path):
+    # As `hri-sim run` does: the camera noise of the scenario's own seed, --seed overriding it.
+    scenario = ROOT / "envs" / "imperative_close.toml"
+    text = scenario.read_text()
+    assert "\nseed = 0\n" in text
+    seeded = tmp_path / "seeded.toml"
+    seeded.write_text(text.replace("\nseed = 0\n", "\nseed = 1\n", 1))
+    frames = {}
+    for name, argv in (("own", [str(seeded)]), ("given 1", [str(scenario), "--seed", "1"]),
+                       ("given 0", [str(seeded), "--seed", "0"])):
+        out = tmp_path / f"{name}.png"
+        assert main(["render", *argv, "--time", "1", "-o", str(out)]) == 0
+        frames[name] = cv2.imread(str(out))
+    assert (frames["own"] == frames["given 1"]).all()
+    assert not (frames["own"] == frames["given 0"]).all()
