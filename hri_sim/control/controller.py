@@ -257,7 +257,8 @@ class ExecutedCommand:
     yaw_start, yaw_end : float
         Heading at both ends, rad.
     travel : float
-        Horizontal distance swum during it (dead-reckoned from the body velocity), m.
+        Horizontal distance from where it began to where it ended (dead-reckoned from the body
+        velocity; a path that comes back counts only its net displacement), m.
     """
 
     label: str

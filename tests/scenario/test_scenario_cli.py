@@ -256,3 +256,21 @@ def test_every_plot_against_time_spans_the_whole_episode(tmp_path, monkeypatch):
     monkeypatch.setattr(Figure, "savefig", record)
     assert write_plots(log, tmp_path) == ["bits.png", "range.png"]
     assert spans == {"bits.png": (0.0, 16.0), "range.png": (0.0, 16.0)}
+
+
+def test_the_readmes_scenario_of_every_table_runs_and_passes(tmp_path, capsys):
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    head = "A scenario that uses every table"
+    assert head in readme
+    block = readme.split(head, 1)[1].split("```toml\n", 1)[1].split("```", 1)[0]
+    path = tmp_path / "every_table.toml"
+    path.write_text(block)
+    assert main(["run", str(path), "--no-video", "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "expected outcome: PASSED" in out, out
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    # Every check the block writes was made, and held.
+    assert {c["name"] for c in report["checks"]} >= {
+        "commands", "tokens", "unattended_tokens", "rejected", "rejections", "pictures", "depth", "range",
+        "min_range", "approach_within", "parameters", "all_done"}
+    assert all(c["passed"] for c in report["checks"])
