@@ -10,6 +10,7 @@ backend (:class:`hri_sim.world.gl.OffscreenGLError`, whose message names the OS 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import shutil
@@ -121,6 +122,13 @@ def main(argv: list[str] | None = None) -> int:
         # point stdout at /dev/null so the interpreter's final flush does not fail again.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as exc:
+        # A write the system refused (stdout on a full disk, an output file on a device that went
+        # away): one line, and stdout pointed at /dev/null so the final flush does not fail again.
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 2
 
 
 def _is_gl_error(exc: BaseException) -> bool:

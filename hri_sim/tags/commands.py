@@ -25,7 +25,23 @@ __all__ = ["register"]
 
 #: The largest camera index taken (OpenCV's device index is a C int).
 MAX_CAMERA_INDEX = 2 ** 31 - 1
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm", ".webp")
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".jpe", ".jfif", ".jif", ".bmp", ".tif", ".tiff", ".pgm", ".ppm",
+                  ".webp")
+# The first bytes of a JPEG or PNG file: read as an image whatever its name (a JPEG's table then
+# guards its readings as under a .jpg name).
+_IMAGE_SIGNATURES = (b"\xff\xd8\xff", b"\x89PNG\r\n\x1a\n")
+
+
+def _is_image(path: Path) -> bool:
+    """Whether ``path`` is read as an image (else as a video): by its suffix, or by its first bytes."""
+    if path.suffix.lower() in IMAGE_SUFFIXES:
+        return True
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8)
+    except OSError:
+        return False  # said by the video reader's own error
+    return head.startswith(_IMAGE_SIGNATURES)
 
 
 class _Typed(float):
@@ -301,7 +317,7 @@ def _file_frames(source: str):
 
     path = Path(source)
     said: list[str] = []
-    if path.suffix.lower() in IMAGE_SUFFIXES:
+    if _is_image(path):
         with _native_stderr(said):
             img = cv2.imread(str(path), cv2.IMREAD_COLOR)  # turned by its EXIF orientation, as file_steps assumes
         if img is None:
@@ -488,7 +504,7 @@ def _header_rate(path: Path) -> float | None:
     """Frames per second a video file's header gives (within [MIN_FPS, MAX_FPS]), or None."""
     import cv2
 
-    if path.suffix.lower() in IMAGE_SUFFIXES or not path.is_file():
+    if not path.is_file() or _is_image(path):
         return None
     with _opencv_quiet():  # a file it cannot open is reported when it is read
         cap = cv2.VideoCapture(str(path))
@@ -515,10 +531,13 @@ class _Tracking:
         self.frames = 0
         self.rate = DEFAULT_FPS
         self.accepted: list[tuple[str, int, object]] = []  # (source, frame, AcceptedValue)
+        self._image: dict[str, bool] = {}
 
     def update(self, name: str, index: int, frame, detections):
         h, w = frame.shape[:2]
-        image = self.args.camera is None and Path(name).suffix.lower() in IMAGE_SUFFIXES
+        if name not in self._image:  # each source's kind looked up once, not on every frame
+            self._image[name] = self.args.camera is None and _is_image(Path(name))
+        image = self._image[name]
         # A video's frames are numbered from 0: its first frame starts its sequence, also where
         # the same file is given twice.
         key = ("images", h, w) if image else (name, h, w)
@@ -644,9 +663,12 @@ class _Annotations:
             raise ValueError(f"--annotate: {self.path} is a file, expected a .mp4 file name or a folder")
         self.fps = fps
         self.frames = 0
+        self.left_out = 0  # frames of another size than a video's first (decoded, not annotated)
         self._writer = None
         self._size = None
         self._names: dict[str, str] = {}
+        self._taken: set[str] = set()
+        self._misfits: set[str] = set()
 
     def make(self) -> None:
         """Make the folder of PNGs (and its parents) if need be, and check that it takes files."""
@@ -678,22 +700,29 @@ class _Annotations:
                                                   pixelformat="yuv420p", macro_block_size=1,
                                                   output_params=["-movflags", "+faststart"])
             elif (h, w) != self._size:
-                raise ValueError(f"--annotate {self.path}: frame {index} of {source} is {w}x{h}, the first "
-                                 f"was {self._size[1]}x{self._size[0]}; a video needs one size (give a folder)")
+                # Said once a source; its frames are still decoded and reported.
+                if source not in self._misfits:
+                    self._misfits.add(source)
+                    print(f"hri-sim tag decode: error: --annotate {self.path}: frame {index} of {source} is "
+                          f"{w}x{h}, the video's are {self._size[1]}x{self._size[0]}; its frames of that size "
+                          "are decoded but not annotated (give a folder to annotate every size)",
+                          file=sys.stderr, flush=True)
+                self.left_out += 1
+                return
             # H.264 in yuv420p needs an even width and height: repeat the last row or column.
             img = np.pad(img, ((0, h % 2), (0, w % 2), (0, 0)), mode="edge")
             self._writer.append_data(img)
         else:
-            if source not in self._names:
+            if index == 0 or source not in self._names:  # a file given twice gets a name of its own
                 self._names[source] = self._unique(re.sub(r"[^\w.-]+", "_", Path(source).stem))
             imageio.imwrite(self.path / f"{self._names[source]}_{index:05d}.png", img)
         self.frames += 1
 
     def _unique(self, stem: str) -> str:
-        taken = set(self._names.values())
         name, k = stem, 2
-        while name in taken:
+        while name in self._taken:
             name, k = f"{stem}_{k}", k + 1
+        self._taken.add(name)
         return name
 
     def close(self) -> None:
@@ -701,8 +730,11 @@ class _Annotations:
             self._writer.close()
 
     def describe(self) -> str:
-        return f"{self.path} ({self.frames} annotated frame(s))" if self.video else \
-            f"{self.frames} annotated frame(s) to {self.path}/"
+        if self.video and not self.frames:
+            return f"no frame decoded: {self.path} not written"
+        left = f"; {self.left_out} of another size left out" if self.left_out else ""
+        return f"wrote {self.path} ({self.frames} annotated frame(s){left})" if self.video else \
+            f"wrote {self.frames} annotated frame(s) to {self.path}/"
 
 
 def _check_plot(path: str) -> None:
@@ -711,6 +743,21 @@ def _check_plot(path: str) -> None:
     if not Path(path).is_dir() and Path(path).suffix.lower() != ".png":
         raise ValueError(f"--plot must end in .png (the figure is a PNG), got {path!r}")
     output_file(path, option="--plot")  # a folder, a folder that does not exist, one that takes no files
+
+
+def _check_not_a_source(args, annotate) -> None:
+    """Refuse a ``--plot`` or ``--annotate`` video that is one of the SOURCE files (it would be
+    overwritten with the output), before any frame is read."""
+    outs = [("--plot", args.plot)] if args.plot else []
+    if annotate is not None and annotate.video:
+        outs.append(("--annotate", args.annotate))
+    for option, out in outs:
+        if not Path(out).is_file():
+            continue
+        for source in args.sources:
+            if os.path.samefile(out, source):
+                raise ValueError(f"{option} {out} is the SOURCE file {source}; give another file name "
+                                 "(the output would overwrite it)")
 
 
 def _decode(args) -> int:
@@ -727,6 +774,8 @@ def _decode(args) -> int:
         _check_plot(args.plot)
     annotate = _Annotations(args.annotate, _frame_rate(args)) if args.annotate else None
     sources, camera = _open_sources(args)
+    if camera is None:
+        _check_not_a_source(args, annotate)
     if annotate is not None:
         try:
             annotate.make()
@@ -780,11 +829,11 @@ def _decode(args) -> int:
     finally:
         if annotate is not None:
             annotate.close()
-    status = 2 if unreadable else 0
+    status = 2 if unreadable or (annotate is not None and annotate.left_out) else 0
     if tracking is not None and not args.json:
         print(tracking.summary())
     if annotate is not None and not args.json:
-        print(f"wrote {annotate.describe()}")
+        print(annotate.describe())
     if args.plot:
         if last is None:
             print(f"hri-sim tag decode: no tag found, no plot written to {args.plot}", file=sys.stderr)

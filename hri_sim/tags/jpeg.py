@@ -252,13 +252,14 @@ def file_steps(source, *, oriented: bool = True) -> np.ndarray | None:
     -------
     (8, 8) float array or None
         The table of the frame's first component (the luminance of a YCbCr or grey JPEG, which
-        is what the detector's grey is: the chroma's errors cancel in it), indexed ``[u, v]``
+        is what the detector's grey is: the chroma's errors cancel in it); for a JPEG coded as
+        RGB (Adobe's transform 0), CMYK or YCCK, whose every channel goes into the grey, the
+        largest step of any channel's table at each frequency. Indexed ``[u, v]``
         (vertical, horizontal frequency) as the decoded frame's blocks, from its origin, hold
         them; :meth:`hri_sim.tags.TagDetector.detect` takes it as ``jpeg_steps``. None where the
-        bytes hold no such table: not a JPEG, a header cut short or damaged, a colour JPEG coded as RGB
-        (Adobe's transform 0), more than 8 bits a sample, or an orientation that turns the frame
-        so that its blocks no longer start at its origin (a mirrored side whose length is not a
-        multiple of 8).
+        bytes hold no such table: not a JPEG, a header cut short or damaged, more than 8 bits a
+        sample, or an orientation that turns the frame so that its blocks no longer start at its
+        origin (a mirrored side whose length is not a multiple of 8).
 
     Raises
     ------
@@ -284,11 +285,15 @@ def file_steps(source, *, oriented: bool = True) -> np.ndarray | None:
         return None
     if header is None:
         return None
-    tables, table_id, precision, n_components, (height, width), adobe_transform, orientation = header
-    if table_id not in tables or precision != 8 or n_components not in (1, 3) or \
-            (n_components == 3 and adobe_transform == 0):
+    tables, table_ids, precision, n_components, (height, width), adobe_transform, orientation = header
+    if precision != 8 or n_components not in (1, 3, 4) or not all(t in tables for t in table_ids):
         return None
-    steps = tables[table_id]
+    if n_components == 1 or (n_components == 3 and adobe_transform != 0):
+        steps = tables[table_ids[0]]  # grey, or YCbCr: the luminance's
+    else:
+        # RGB (Adobe's transform 0), CMYK or YCCK: every channel goes into the grey, so a
+        # coefficient is taken as kept only where every channel's step keeps it.
+        steps = np.max([tables[t] for t in table_ids], axis=0)
     if steps.min() < 1:  # a step of 0 is no table (the file is damaged)
         return None
     if not oriented or orientation not in range(2, 9):
@@ -301,9 +306,9 @@ def file_steps(source, *, oriented: bool = True) -> np.ndarray | None:
 
 
 def _read_header(data: bytes):
-    """The segments of a JPEG header up to its first scan: ``(tables by id, the first
-    component's table id, sample precision, components, (height, width), Adobe transform or
-    None, EXIF orientation or None)``, or None where ``data`` is no JPEG with a frame header."""
+    """The segments of a JPEG header up to its first scan: ``(tables by id, each component's
+    table id, sample precision, components, (height, width), Adobe transform or None, EXIF
+    orientation or None)``, or None where ``data`` is no JPEG with a frame header."""
     if data[:2] != b"\xff\xd8":
         return None
     tables: dict[int, np.ndarray] = {}
@@ -340,7 +345,9 @@ def _read_header(data: bytes):
                 j += 1 + size
         elif marker in _SOF_MARKERS:
             precision, height, width, n_components = struct.unpack(">BHHB", body[:6])
-            frame = (body[8], precision, n_components, (height, width))  # the first component's table
+            # Each component's table id (the first component's is the luminance of a YCbCr frame).
+            ids = tuple(body[8 + 3 * k] for k in range(n_components))
+            frame = (ids, precision, n_components, (height, width))
         elif marker == 0xEE and body[:5] == b"Adobe" and len(body) >= 12:
             adobe_transform = body[11]
         elif marker == 0xE1 and body[:6] == b"Exif\x00\x00" and orientation is None:

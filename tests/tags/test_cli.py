@@ -666,3 +666,76 @@ def test_track_starts_anew_with_each_video_and_keeps_a_header_s_rate(tmp_path, c
     assert capsys.readouterr().out.splitlines()[-1] == "values accepted: none"
     assert main(["tag", "decode", str(fast), "--track", "--fps", "10"]) == 0
     assert capsys.readouterr().out.splitlines()[-1].startswith("values accepted: 173 (")
+
+
+def test_an_output_that_is_a_source_is_refused_and_the_source_kept(tmp_path, capsys):
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "12", "--size", "32", "--margin", "16", "-o", str(png)]) == 0
+    before = png.read_bytes()
+    video = tmp_path / "clip.mp4"
+    assert main(["tag", "decode", str(png), "--annotate", str(video)]) == 0
+    clip = video.read_bytes()
+    capsys.readouterr()
+    for argv, option, out in ((["--plot", str(png)], "--plot", png),
+                              (["--annotate", str(video)], "--annotate", video),
+                              (["--plot", str(tmp_path / "." / "t.png")], "--plot", tmp_path / "." / "t.png")):
+        source = video if option == "--annotate" else png
+        assert main(["tag", "decode", str(source), *argv]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err == (f"hri-sim tag decode: error: {option} {out} is the SOURCE file {source}; give another "
+                       "file name (the output would overwrite it)"), err
+    assert png.read_bytes() == before and video.read_bytes() == clip
+
+
+def test_a_jpeg_is_read_as_one_whatever_its_name(tmp_path, capsys):
+    # Value 12 (00001100) at 32 px, JPEG quality 20: its table erases the low bits, and under any
+    # name the readings stop where the table says (without it, 00001111 was vouched: value 15).
+    from hri_sim.tags import render_tag
+
+    ok, data = cv2.imencode(".jpg", render_tag(12, 32, margin=16), [cv2.IMWRITE_JPEG_QUALITY, 20])
+    assert ok
+    got = {}
+    for name in ("v.jpg", "v.jfif", "v.jpe", "v_without_suffix"):
+        (tmp_path / name).write_bytes(data.tobytes())
+        assert main(["tag", "decode", str(tmp_path / name), "--json"]) == 0
+        got[name] = [d["bits"] for d in json.loads(capsys.readouterr().out)["detections"]]
+    assert len(set(map(tuple, got.values()))) == 1, got
+    assert all("00001100".startswith(b) for b in got["v.jpg"]), got
+
+
+def test_annotations_keep_every_frame_and_every_source_is_decoded(tmp_path, capsys):
+    small, large = tmp_path / "small.png", tmp_path / "large.png"
+    assert main(["tag", "render", "12", "--size", "32", "--margin", "16", "-o", str(small)]) == 0
+    assert main(["tag", "render", "12", "--size", "40", "--margin", "16", "-o", str(large)]) == 0
+    capsys.readouterr()
+    # The same file twice into a folder: two PNGs, not one written over.
+    assert main(["tag", "decode", str(small), str(small), "--annotate", str(tmp_path / "dup")]) == 0
+    assert sorted(p.name for p in (tmp_path / "dup").iterdir()) == ["small_00000.png", "small_2_00000.png"]
+    capsys.readouterr()
+    # Frames of another size than a video's first: said, decoded, not annotated; the run goes on.
+    video = tmp_path / "mixed.mp4"
+    assert main(["tag", "decode", str(small), str(large), str(small), "--annotate", str(video)]) == 2
+    out, err = capsys.readouterr()
+    assert [ln.split(" frame ")[0] for ln in out.splitlines()[:3]] == [str(small), str(large), str(small)]
+    assert out.splitlines()[-1] == f"wrote {video} (2 annotated frame(s); 1 of another size left out)"
+    assert err.strip() == (f"hri-sim tag decode: error: --annotate {video}: frame 0 of {large} is 72x72, the "
+                           "video's are 64x64; its frames of that size are decoded but not annotated (give a "
+                           "folder to annotate every size)")
+    assert int(cv2.VideoCapture(str(video)).get(cv2.CAP_PROP_FRAME_COUNT)) == 2
+    # Nothing decoded: no video claimed.
+    junk = tmp_path / "junk.png"
+    junk.write_text("not an image")
+    none = tmp_path / "none.mp4"
+    assert main(["tag", "decode", str(junk), "--annotate", str(none)]) == 2
+    assert capsys.readouterr().out.strip() == f"no frame decoded: {none} not written" and not none.exists()
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+def test_a_full_disk_under_stdout_is_one_line(tmp_path):
+    png = tmp_path / "t.png"
+    assert main(["tag", "render", "12", "--size", "32", "-o", str(png)]) == 0
+    with open("/dev/full", "w") as full:
+        r = subprocess.run([sys.executable, "-m", "hri_sim.cli", "tag", "decode", str(png)], stdout=full,
+                           stderr=subprocess.PIPE, text=True)
+    assert r.returncode == 2
+    assert r.stderr.strip() == "hri-sim tag decode: error: [Errno 28] No space left on device", r.stderr

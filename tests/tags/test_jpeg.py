@@ -71,6 +71,30 @@ def test_file_steps_of_a_path_and_of_what_holds_no_table(tmp_path):
         file_steps(tmp_path / "missing.jpg")
 
 
+def test_file_steps_of_a_jpeg_whose_every_channel_goes_into_the_grey():
+    # A colour JPEG coded as RGB (Adobe's transform 0) quantises each channel with its own table,
+    # and every channel goes into the grey: each frequency takes the largest step of them.
+    colour = cv2.cvtColor(textured(), cv2.COLOR_GRAY2BGR)
+    ycc = encoded(colour, 30)
+    luma = file_steps(ycc)
+    adobe = b"\xff\xee" + struct.pack(">H", 14) + b"Adobe" + b"\x00\x64" + b"\x00\x00" * 2 + b"\x00"
+    rgb = ycc[:2] + adobe + ycc[2:]
+    steps = file_steps(rgb)
+    assert steps is not None and (steps >= luma).all() and (steps > luma).any()
+    # A CMYK JPEG (as print workflows write them) is read with its tables too, and the reading of
+    # a small disc at quality 20 stops where they say: without them 00001111 was vouched (15).
+    PIL = pytest.importorskip("PIL.Image")
+    import io
+
+    buf = io.BytesIO()
+    PIL.fromarray(render_tag(12, 32, margin=16)).convert("CMYK").save(buf, "JPEG", quality=20)
+    cmyk = buf.getvalue()
+    assert file_steps(cmyk) is not None
+    frame = cv2.cvtColor(cv2.imdecode(np.frombuffer(cmyk, np.uint8), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    (d,) = TagDetector().detect(frame, jpeg_steps=file_steps(cmyk))
+    assert "00001100".startswith(d.bits), d.bits
+
+
 def first_step(c):
     """The size of the smallest clearly non-zero coefficients ``c`` (median of those within 1.3
     times the smallest): one quantisation step, less the decoder's rounding."""
