@@ -90,7 +90,9 @@ def register(sub) -> None:
                    help="diameter of the coded disc, px, at least 8 (the image, --size + 2 * --margin px "
                         "square, at most 8192)")
     r.add_argument("--margin", type=int, default=None, metavar="PX",
-                   help="surround grey on each side, px (default: the family's surround)")
+                   help="surround grey on each side, px (default: the family's surround; less, such as "
+                        "0, is for compositing the disc onto a card of one's own: with too little of its "
+                        "surround around it the detector does not find it)")
     r.add_argument("-o", "--output", required=True, metavar="FILE.png", help="output PNG")
     r.set_defaults(func=_render)
 

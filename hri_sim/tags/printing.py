@@ -283,6 +283,16 @@ def sheet_layout(values: Sequence[int], *, diameter_mm: float, family: TagFamily
                        pages=(len(vals) + per_page - 1) // per_page, cards=tuple(cards))
 
 
+def _is_sheet_page(path: Path) -> bool:
+    """Whether ``path`` is a file this module wrote as a page of an SVG sheet (it opens with the
+    sheet's comment)."""
+    try:
+        with open(path, encoding="utf-8", errors="replace") as f:
+            return _SVG_SIGNATURE in f.read(400)
+    except OSError:
+        return False
+
+
 def stale_pages(path: str | Path, pages: int, *, remove: bool = False) -> list[Path]:
     """The SVG pages ``<stem>-<k>.svg`` beyond a sheet's ``pages`` that an earlier, longer sheet
     written to ``path`` left (consecutive from ``pages + 1``, each a file this module wrote: it
@@ -292,13 +302,8 @@ def stale_pages(path: str | Path, pages: int, *, remove: bool = False) -> list[P
     k = pages + 1
     while path.suffix.lower() == ".svg":
         old = path.with_name(f"{path.stem}-{k}{path.suffix}")
-        try:
-            with open(old, encoding="utf-8", errors="replace") as f:
-                head = f.read(400)
-        except OSError:  # none (or not a file): the earlier sheet ends here
-            break
-        if _SVG_SIGNATURE not in head:
-            break  # someone else's file: left alone
+        if not _is_sheet_page(old):
+            break  # none, or someone else's file (left alone): the earlier sheet ends here
         found.append(old)
         k += 1
     if remove:
@@ -375,10 +380,15 @@ def print_sheet(values: Sequence[int], path: str | Path, *, diameter_mm: float,
     if not path.parent.is_dir():
         raise FileNotFoundError(f"directory {str(path.parent)!r} for {str(path)!r} does not exist")
     outs = page_paths(path, layout.pages)
-    for out in outs:
+    for k, out in enumerate(outs):
         if out.is_dir():
-            raise ValueError(f"page {outs.index(out) + 1} of the sheet would be written to {str(out)!r}, which is a "
+            raise ValueError(f"page {k + 1} of the sheet would be written to {str(out)!r}, which is a "
                              f"directory")
+        if k and out.exists() and not _is_sheet_page(out):
+            # The later pages' names are the sheet's own choice, not the caller's: a file of that
+            # name that no sheet wrote is someone's, and is not written over.
+            raise ValueError(f"page {k + 1} of the sheet would be written to {str(out)!r}, a file that is "
+                             "not a page of an earlier sheet; move it, or give the sheet another name")
     grey = _grey8(family.grey)
     if suffix == ".svg":
         for k, out in enumerate(outs):

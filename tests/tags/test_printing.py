@@ -340,6 +340,13 @@ def test_many_tags_make_several_pages(tmp_path):
     with pytest.raises(ValueError, match="page 2 of the sheet would be written to .*dir-2.svg'?, which is a directory"):
         print_sheet(values, tmp_path / "dir.svg", diameter_mm=30)
     assert not (tmp_path / "dir.svg").exists()
+    # A later page's name taken by a file no sheet wrote: refused, that file and the sheet's first
+    # page untouched (the first page's name is the caller's own; the later ones are the sheet's).
+    (tmp_path / "logo-2.svg").write_text("<svg>mine</svg>")
+    with pytest.raises(ValueError, match=r"page 2 of the sheet would be written to .*logo-2.svg'?, a file that is "
+                                         r"not a page of an earlier sheet; move it, or give the sheet another name"):
+        print_sheet(values, tmp_path / "logo.svg", diameter_mm=30)
+    assert (tmp_path / "logo-2.svg").read_text() == "<svg>mine</svg>" and not (tmp_path / "logo.svg").exists()
     # Cards never overlap and stay inside the printable area.
     half = layout.card_side / 2
     for page in range(layout.pages):
@@ -423,3 +430,10 @@ def test_max_diameter_is_the_largest_that_fits_the_page(page, labels):
     assert max_diameter_mm(page.lower(), labels=labels is not None) == top
     with pytest.raises(ValueError, match="page must be one of"):
         max_diameter_mm("B7")
+
+
+def test_an_a4_page_takes_the_cards_the_readme_says():
+    # README, Printing: "an A4 page takes two cards of 60 mm discs, eight of 40 mm, fifteen of 30 mm".
+    for d, n in ((60, 2), (40, 8), (30, 15)):
+        layout = sheet_layout(list(range(n + 1)), diameter_mm=d)
+        assert layout.columns * layout.rows == n and layout.pages == 2, d
