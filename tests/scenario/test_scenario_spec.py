@@ -314,5 +314,5 @@ def test_the_readmes_scenario_file_example_loads_as_written():
     readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
     (block,) = re.findall(r"```toml\n(.*?)```", readme, flags=re.S)
     sc = parse_scenario(block, path="README.md")
-    assert sc.name == "imperative_close" and sc.duration == 24.0 and sc.expect.rejected == 1
+    assert sc.name == "every_table" and sc.duration == 18.0 and sc.expect.rejected == 0
     assert [c.value for c in sc.world.cards][:2] == [77, value_of("start")]
