@@ -417,7 +417,9 @@ class WorldConfig:
                              f"the card {-GRIP_Y:g} of its half-width below its centre and {-GRIP_Z:g} m behind "
                              f"its face, {reach:.3g} m from the right shoulder at {_xyz(SHOULDER_R)}, and the "
                              f"arm reaches {ARM_REACH:.3g} m (upper arm {UPPER_ARM:.3g} + forearm "
-                             f"{FOREARM:.3g}, assets/diver.xml); bring the card nearer the shoulder")
+                             f"{FOREARM:.3g}, assets/diver.xml); bring the card nearer the shoulder, or "
+                             f"make card_diameter ({self.card_diameter:g} m) smaller: the grip lies by the "
+                             f"card's edge")
         clear = card_body_clearance(show.offset, show.turn_deg, show.tilt_deg, half_width)
         if clear <= 0.0:
             raise ValueError(f"{where}offset {list(show.offset)} puts the card into the diver's body (its "
@@ -440,7 +442,9 @@ class WorldConfig:
         z = pos[2]
         if not lo <= z <= hi:
             raise ValueError(f"{name} z must be between {lo:.2f} and {hi:.2f} m (the whole body under water "
-                             f"and above the seabed at {-self.seabed_depth:g} m: {body}), got {z:g}")
+                             f"and above the seabed at {-self.seabed_depth:g} m: {body}), got {z:g}"
+                             + (f"; give the diver a z in that range, or a seabed_depth of at least "
+                                f"{-z - low:.2f} m" if z < lo else ""))
 
     def _check_swimmer(self, pos, name: str) -> None:
         """Raise ValueError unless the robot's position ``pos`` (x, y, z first) lies over the
@@ -450,7 +454,9 @@ class WorldConfig:
         z = pos[2]
         if not -self.seabed_depth + 0.5 <= z <= -0.5:
             raise ValueError(f"{name} z must be between -seabed_depth + 0.5 = {-self.seabed_depth + 0.5:g} and "
-                             f"-0.5 m (under water, above the seabed), got {z:g}")
+                             f"-0.5 m (under water, above the seabed), got {z:g}"
+                             + (f"; give it a z in that range, or a seabed_depth of at least {-z + 0.5:g} m"
+                                if z < -self.seabed_depth + 0.5 else ""))
 
     @classmethod
     def from_dict(cls, d: dict, *, source: str) -> "WorldConfig":

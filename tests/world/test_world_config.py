@@ -54,6 +54,15 @@ def test_from_dict_maps_every_table():
     ({"world": {"camera_width": 64.5}}, ["[world] camera_width must be an integer"]),
     ({"world": {"shadows": "yes"}}, ["[world] shadows must be true or false"]),
     ({"robot": {"pos": [0, 0, 1]}}, ["[robot] pos z must be between"]),
+    # A shallow seabed under the default poses: what to change, the seabed or the pose.
+    ({"world": {"seabed_depth": 3}}, ["[robot] pos z must be between -seabed_depth + 0.5 = -2.5 and -0.5 m",
+                                      "got -3; give it a z in that range, or a seabed_depth of at least 3.5 m"]),
+    ({"world": {"seabed_depth": 3}, "robot": {"pos": [0, 0, -2]}},
+     ["[diver] pos z must be between -1.48 and -0.58 m", "or a seabed_depth of at least 4.52 m"]),
+    # A card too large for the default grip: the card's size named as well as the offset.
+    ({"world": {"card_diameter": 0.75}, "diver": {"cards": [{"value": 3, "t_start": 0, "t_end": 2}]}},
+     ["offset [0.45, -0.12, 0.05] is beyond the diver's reach",
+      "bring the card nearer the shoulder, or make card_diameter (0.75 m) smaller"]),
     ({"robot": {"pos": [1e9, 0, -3]}}, ["[robot] pos x must be between -400 and 400 m (over the arena's seabed), got 1e+09"]),
     ({"diver": {"pos": [0, -401, -3]}}, ["[diver] pos y must be between -400 and 400 m", "got -401"]),
     ({"diver": {"cards": [{"value": 1, "t_start": 0, "t_end": 1, "diver_pos": [500, 0, -3]}]}},
