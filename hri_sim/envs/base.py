@@ -265,5 +265,7 @@ class UnderwaterEnv(gym.Env):
 
     def _info(self, frame: SensedFrame) -> dict:
         p = frame.primary
-        return {"time": self.world.time, "n_detections": frame.n_detections,
+        # The time as a decimal of the physics step's precision (240 steps of 0.1 s are 24.0 s,
+        # not the 23.99999999999951 MuJoCo's sum of steps holds), as the scenario runner logs it.
+        return {"time": round(self.world.time, 9), "n_detections": frame.n_detections,
                 "fused_bits": "" if p is None else p.fused_bits}

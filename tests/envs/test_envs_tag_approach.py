@@ -226,3 +226,15 @@ def test_an_env_pickles_before_reset_and_says_why_not_after():
             how(env)
     env.close()
     again.close()
+
+
+def test_info_time_is_the_steps_time():
+    env = TagApproachEnv(**SMALL, control_period=0.1)
+    _, info = env.reset(seed=0)
+    assert info["time"] == 0.0
+    for k in range(1, 31):
+        _, _, term, trunc, info = env.step(np.zeros(4, np.float32))
+        assert info["time"] == round(k * 0.1, 9), (k, info["time"])
+        if term or trunc:
+            break
+    env.close()
