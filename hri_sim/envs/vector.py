@@ -17,8 +17,8 @@ import os
 
 from hri_sim.world import gl  # no MuJoCo: the record of the OpenGL contexts made
 
-__all__ = ["make_async_spawn", "make_tag_approach_vec", "make_diver_command_vec", "note_render",
-           "check_not_forked_after_render"]
+__all__ = ["VECTOR_OPTIONS", "make_async_spawn", "make_tag_approach_vec", "make_diver_command_vec",
+           "note_render", "check_not_forked_after_render"]
 
 
 def note_render() -> None:
@@ -44,19 +44,30 @@ def check_not_forked_after_render() -> None:
             "gym.make_vec(id, num_envs=N, vectorization_mode='async', vector_kwargs={'context': 'spawn'})")
 
 
+#: Arguments of :class:`gymnasium.vector.AsyncVectorEnv` that :func:`make_async_spawn` takes
+#: among the env's own (Gymnasium's ``make_vec`` hands a vector entry point nothing else).
+VECTOR_OPTIONS = ("autoreset_mode", "shared_memory", "copy", "daemon", "observation_mode")
+
+
 def make_async_spawn(env_id: str, *, num_envs: int, max_episode_steps: int | None = None, **kwargs):
-    """An AsyncVectorEnv of ``num_envs`` copies of ``env_id`` in spawned worker processes."""
+    """An AsyncVectorEnv of ``num_envs`` copies of ``env_id`` in spawned worker processes.
+
+    ``kwargs`` are the env's arguments, but for those of :data:`VECTOR_OPTIONS`, which go to the
+    AsyncVectorEnv: ``gym.make_vec(id, num_envs=4, autoreset_mode=AutoresetMode.SAME_STEP)``.
+    Wrappers around each env take ``vectorization_mode="async"``, ``vector_kwargs={"context":
+    "spawn"}`` and ``wrappers=[...]`` (Gymnasium refuses them for a vector entry point)."""
     import gymnasium as gym  # noqa: PLC0415
 
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
+    vector_options = {k: kwargs.pop(k) for k in VECTOR_OPTIONS if k in kwargs}
 
     def make_one():
         import hri_sim  # noqa: F401, PLC0415  (registers the ids in the worker)
 
         return gym.make(env_id, max_episode_steps=max_episode_steps, **kwargs)
 
-    return gym.vector.AsyncVectorEnv([make_one] * num_envs, context="spawn")
+    return gym.vector.AsyncVectorEnv([make_one] * num_envs, context="spawn", **vector_options)
 
 
 def make_tag_approach_vec(num_envs: int = 1, **kwargs):

@@ -40,6 +40,24 @@ def test_async_vector_env_with_spawned_workers_steps():
         venv.close()
 
 
+def test_the_default_vector_env_steps_and_takes_the_vector_envs_options():
+    # gym.make_vec's default path (the ids' vector entry point): spawned workers, and the
+    # AsyncVectorEnv's own options among the env's arguments.
+    from gymnasium.vector import AutoresetMode
+
+    venv = gym.make_vec(ID, num_envs=2, camera_size=(96, 96), max_episode_steps=2,
+                        autoreset_mode=AutoresetMode.SAME_STEP)
+    try:
+        assert venv.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
+        obs, _ = venv.reset(seed=0)
+        for _ in range(2):
+            obs, _, _, trunc, info = venv.step(np.zeros((2, 4), np.float32))
+        # Truncated at the second step and reset in the same step: the final observation in info.
+        assert trunc.all() and "final_obs" in info and obs.shape == (2, 18)
+    finally:
+        venv.close()
+
+
 def test_vector_entry_point_spawns_and_forked_workers_of_a_rendering_parent_are_refused(monkeypatch):
     assert gym.spec(ID).vector_entry_point == "hri_sim.envs.vector:make_tag_approach_vec"
     with pytest.raises(ValueError, match="num_envs"):
