@@ -10,6 +10,9 @@ tag), the total of wrong vouched bits and the wrong full values. The truth is th
 
 * clipping: ``clip(round(render * gain + offset), 0, 255)`` for each ``(gain, offset)`` of
   :data:`CLIPS`;
+* clipping, then JPEG (the faults of a camera with a low offset that compresses its frames):
+  the render blurred by 0.8 px, through each ``(gain, offset)`` of :data:`CLIPPED_JPEG` with the
+  bench's sensor noise (sigma 3), clipped, then JPEG at its quality;
 * JPEG: OpenCV's encoder at each quality of :data:`QUALITIES`, decoded again; for the three
   coarsest also with the card in a frame of smooth random texture and the bench's sensor noise,
   whose blocks show the compression's steps as a small clean render's cannot (the detector's
@@ -37,11 +40,15 @@ from hri_sim.bench import run_main
 from hri_sim.tags import DEFAULT_FAMILY, TagDetector, render_tag
 from hri_sim.tags.jpeg import file_steps
 
-__all__ = ["CLIPS", "DIM_QUALITIES", "QUALITIES", "DegradeRow", "format_degrade_table", "measure_degrade"]
+__all__ = ["CLIPS", "CLIPPED_JPEG", "DIM_QUALITIES", "QUALITIES", "DegradeRow", "format_degrade_table",
+           "measure_degrade"]
 
 #: (gain, offset) of the clipping rows: half the whites clipped; black and whites clipped; black
 #: and the darker code levels clipped.
 CLIPS = ((1.6, -40.0), (2.0, -100.0), (1.0, -60.0))
+#: (gain, offset, JPEG quality) of the rows of a card clipped and then compressed: a black below
+#: the sensor's zero, or the black and the darker code levels, under a camera's JPEG.
+CLIPPED_JPEG = ((0.9, -20.0, 85), (1.0, -60.0, 85), (1.0, -60.0, 95))
 #: JPEG qualities of the compression rows.
 QUALITIES = (15, 25, 35, 50, 70, 90)
 #: JPEG qualities of the dim card's rows.
@@ -64,6 +71,14 @@ class DegradeRow:
 
 def _clipped(image: np.ndarray, gain: float, offset: float) -> np.ndarray:
     return np.clip(np.round(image.astype(float) * gain + offset), 0, 255).astype(np.uint8)
+
+
+def _camera(image: np.ndarray, seed: int, gain: float, offset: float) -> np.ndarray:
+    """``image`` as a camera with a low offset takes it: blurred (0.8 px), ``gain`` and ``offset``,
+    sensor noise (sigma 3, the tags bench's), then clipped to the sensor's range."""
+    rng = np.random.default_rng([seed, 0xC11])
+    img = cv2.GaussianBlur(image.astype(float), (0, 0), 0.8) * gain + offset
+    return np.clip(np.round(img + rng.normal(0.0, 3.0, img.shape)), 0, 255).astype(np.uint8)
 
 
 def _jpeg_file(image: np.ndarray, quality: int) -> bytes:
@@ -118,6 +133,8 @@ def measure_degrade(*, footprints: Sequence[int] = DEGRADE_FOOTPRINTS, step: int
     faults += [(f"JPEG quality {q}", lambda im, v, q=q: alone(_jpeg(im, q))) for q in QUALITIES]
     faults += [(f"JPEG quality {q}, in a textured frame", lambda im, v, q=q: (*_in_texture(im, v, q), None))
                for q in QUALITIES[:3]]
+    faults += [(f"blurred, noisy, clipped x{g:g} {o:+g}, then JPEG quality {q}", lambda im, v, g=g, o=o, q=q: alone(
+        _jpeg(_camera(im, v, g, o), q))) for g, o, q in CLIPPED_JPEG]
     faults += [(f"JPEG quality {q}, the file's steps", lambda im, v, q=q: with_header(im, q)) for q in QUALITIES[:3]]
     faults += [(f"JPEG quality {q}, dim card in a textured frame", lambda im, v, q=q: (*_in_texture(_dim(im, v), v, q), None))
                for q in DIM_QUALITIES]

@@ -42,8 +42,11 @@ _PERSPECTIVE_RADIUS = 12.0
 _MIN_RESPONSE = 0.12
 # Clipped pixels (fit_tag, _unclipped): a pixel within _CLIP_EPS of 0 or 1 is at the end of the
 # image's range; it is taken as clipped where the model lies more than _CLIP_MARGIN (2.5 grey
-# levels of 255) beyond that end, found in up to _CLIP_ROUNDS fits.
-_CLIP_EPS = 1e-6
+# levels of 255) beyond that end, found in up to _CLIP_ROUNDS fits. The band is two grey levels
+# wide, not one value: JPEG turns a clipped stretch into values of 0-3, which fitted as values
+# bend the amplitudes (python -m hri_sim.bench.degrade, "then JPEG" rows: a 64 px card whose black
+# lay 20 levels below zero read 3.00 bits at quality 85 with exact zeros alone taken, 7.75 now).
+_CLIP_EPS = 2.5 / 255
 _CLIP_MARGIN = 0.01
 _CLIP_ROUNDS = 4
 # Occluders (fit_tag, _occluded): the window is cut into cells, _SECTORS equal angles about the

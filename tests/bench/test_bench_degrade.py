@@ -1,13 +1,23 @@
 """The degradation bench: clean renders through clipping or coarse JPEG, read and scored."""
 import pytest
 
-from hri_sim.bench.degrade import CLIPS, DIM_QUALITIES, QUALITIES, format_degrade_table, main, measure_degrade
+from hri_sim.bench.degrade import (
+    CLIPPED_JPEG,
+    CLIPS,
+    DIM_QUALITIES,
+    QUALITIES,
+    format_degrade_table,
+    main,
+    measure_degrade,
+)
 
 
 def test_rows_score_every_fault_and_clipped_cards_read_right():
     rows = measure_degrade(footprints=(48,), step=32)
     assert [r.fault for r in rows] == ([f"clipped x{g:g} {o:+g}" for g, o in CLIPS] + [f"JPEG quality {q}" for q in QUALITIES]
                                        + [f"JPEG quality {q}, in a textured frame" for q in QUALITIES[:3]]
+                                       + [f"blurred, noisy, clipped x{g:g} {o:+g}, then JPEG quality {q}"
+                                          for g, o, q in CLIPPED_JPEG]
                                        + [f"JPEG quality {q}, the file's steps" for q in QUALITIES[:3]]
                                        + [f"JPEG quality {q}, dim card in a textured frame" for q in DIM_QUALITIES]
                                        + [f"JPEG quality {q}, dim card in a small flat frame" for q in DIM_QUALITIES])

@@ -256,3 +256,17 @@ def test_a_small_frame_whose_table_cannot_be_estimated_is_guarded_by_the_coarses
 def test_the_guards_quality_is_an_ijg_quality(quality):
     with pytest.raises(ValueError, match=r"^quality must be an int in \[1, 100\] \(IJG\), got "):
         coarse_compression(np.zeros((32, 32), np.uint8), quality=quality)
+
+
+def test_a_card_clipped_and_then_compressed_reads_whole():
+    # A black 20 grey levels below the sensor's zero, then JPEG: the clipped stretch comes back as
+    # values of 0-3, which are left out as clipped (taken as values, they bent the amplitudes and
+    # the 64 px card read no bit at quality 85 or 95).
+    rng = np.random.default_rng(2)
+    img = cv2.GaussianBlur(render_tag(214, 64, margin=48).astype(np.float32) * 0.9 - 20, (0, 0), 0.8)
+    img = np.clip(np.round(img + rng.normal(0, 3, img.shape)), 0, 255).astype(np.uint8)
+    for q in (85, 95):
+        frame = cv2.imdecode(np.frombuffer(encoded(img, q), np.uint8), cv2.IMREAD_GRAYSCALE)
+        assert 0 < (frame <= 3).mean() and not (frame == 0).all()
+        (d,) = TagDetector().detect(frame)
+        assert d.value == 214, (q, d.bits)
