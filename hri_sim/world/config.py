@@ -389,6 +389,7 @@ class WorldConfig:
         # The shows in the order given (their numbers are the file's).
         for i, c in enumerate(given, start=1):
             self._check_held(c, f"{w}cards #{i}: ")
+        self._check_arrivals(given, w)
         for name, hi in DEGRADATION_MAX.items():
             _set(self, name, _number(getattr(self, name), f"{w}{name}", lo=0.0, hi=hi))
         _set(self, "shadows", _boolean(self.shadows, f"{w}shadows"))
@@ -403,6 +404,23 @@ class WorldConfig:
             if abs(v) > SEABED_HALF_EXTENT:
                 raise ValueError(f"{name} {axis} must be between -{SEABED_HALF_EXTENT:g} and {SEABED_HALF_EXTENT:g} m "
                                  f"(over the arena's seabed), got {v:g}")
+
+    def _check_arrivals(self, given, w: str) -> None:
+        """Raise ValueError where a show that moves the diver (``diver_pos``, ``diver_yaw_deg``)
+        cannot be reached by its ``t_start``: the diver swims there only once the show before has
+        ended, and would show the card while still swimming."""
+        from hri_sim.world.diver import DIVER_SPEED, DIVER_TURN_RATE, diver_schedule  # noqa: PLC0415
+
+        for k, arrive in diver_schedule(self.diver_pose, self.cards)[1]:
+            show = self.cards[k]
+            if arrive > show.t_start + 1e-9:
+                i = next(j for j, c in enumerate(given, start=1) if c is show)
+                raise ValueError(
+                    f"{w}cards #{i}: the diver cannot be at its diver_pos/diver_yaw_deg by t_start = "
+                    f"{show.t_start:g} s: swimming {DIVER_SPEED:g} m/s and turning "
+                    f"{math.degrees(DIVER_TURN_RATE):g} deg/s from where it is (it leaves once the show before "
+                    f"ends), it arrives at {arrive:.3g} s; start the show at {math.ceil(arrive * 10) / 10:g} s "
+                    "or later, or give a place nearer")
 
     def _check_held(self, show: CardShow, where: str) -> None:
         """Raise ValueError unless the diver's right hand can hold ``show``'s card where its

@@ -16,7 +16,7 @@ import numpy as np
 from hri_sim.world.anatomy import FOREARM, SHOULDER_R, UPPER_ARM, card_frame, grip_point, kick_angles, rot_x, rot_y, rot_z
 from hri_sim.world.config import CARD_WIDTH_RATIO, CardShow, WorldConfig
 
-__all__ = ["DIVER_SPEED", "DIVER_TURN_RATE", "DiverPose", "DiverScript", "mat_to_quat", "rot_z"]
+__all__ = ["DIVER_SPEED", "DIVER_TURN_RATE", "DiverPose", "DiverScript", "diver_schedule", "mat_to_quat", "rot_z"]
 
 # The elbow bends down and out, as a diver's does when holding a slate in front of the chest.
 _ELBOW_HINT_R = np.array([0.0, -0.5, -1.0])
@@ -44,6 +44,39 @@ def _smoothstep(x: float) -> float:
     return x * x * (3 - 2 * x)
 
 
+def diver_schedule(diver_pose, cards) -> tuple[list, list]:
+    """Where the diver is when: ``(keys, arrivals)``. ``keys`` are ``(t, torso position, heading)``
+    from the start pose ``diver_pose`` (x, y, z, yaw in degrees), between which it swims
+    straight at :data:`DIVER_SPEED` and turns at :data:`DIVER_TURN_RATE`; ``arrivals`` are
+    ``(index of the show, arrival time)`` of each show of ``cards`` that moves the diver
+    (``diver_pos`` or ``diver_yaw_deg``). The diver leaves for a show's place so as to arrive at
+    its ``t_start``, but never before the show before it has ended (it holds still while it shows
+    a card), so a trip too long for the time between arrives late."""
+    x, y, z, yaw_deg = diver_pose
+    keys = [(0.0, np.array([x, y, z], float), math.radians(yaw_deg))]
+    arrivals = []
+    busy_until = 0.0  # the diver holds still while it shows a card
+    for i, show in enumerate(cards):
+        pos = np.array(show.diver_pos, float) if show.diver_pos is not None else None
+        yaw = math.radians(show.diver_yaw_deg) if show.diver_yaw_deg is not None else None
+        if pos is not None or yaw is not None:
+            t_last, last_pos, last_yaw = keys[-1]
+            pos = last_pos if pos is None else pos
+            yaw = last_yaw if yaw is None else yaw
+            turn = abs(math.atan2(math.sin(yaw - last_yaw), math.cos(yaw - last_yaw)))
+            travel = max(float(np.linalg.norm(pos - last_pos)) / DIVER_SPEED, turn / DIVER_TURN_RATE,
+                         MIN_TRAVEL_S)
+            depart = max(t_last, busy_until, show.t_start - travel)
+            arrive = depart + travel
+            if depart > t_last:
+                keys.append((depart, last_pos, last_yaw))
+            keys.append((arrive, pos, yaw))
+            keys.append((max(arrive, show.t_end), pos, yaw))
+            arrivals.append((i, arrive))
+        busy_until = show.t_end
+    return keys, arrivals
+
+
 @dataclass(frozen=True)
 class DiverPose:
     """The diver at one instant (world frame unless stated)."""
@@ -68,27 +101,7 @@ class DiverScript:
     def __init__(self, config: WorldConfig) -> None:
         self.config = config
         self.card_radius = config.card_diameter / 2
-        x, y, z, yaw_deg = config.diver_pose
-        keys = [(0.0, np.array([x, y, z]), math.radians(yaw_deg))]
-        busy_until = 0.0  # the diver holds still while it shows a card
-        for show in config.cards:
-            pos = np.array(show.diver_pos) if show.diver_pos is not None else None
-            yaw = math.radians(show.diver_yaw_deg) if show.diver_yaw_deg is not None else None
-            if pos is not None or yaw is not None:
-                t_last, last_pos, last_yaw = keys[-1]
-                pos = last_pos if pos is None else pos
-                yaw = last_yaw if yaw is None else yaw
-                turn = abs(math.atan2(math.sin(yaw - last_yaw), math.cos(yaw - last_yaw)))
-                travel = max(float(np.linalg.norm(pos - last_pos)) / DIVER_SPEED, turn / DIVER_TURN_RATE,
-                             MIN_TRAVEL_S)
-                depart = max(t_last, busy_until, show.t_start - travel)
-                arrive = depart + travel
-                if depart > t_last:
-                    keys.append((depart, last_pos, last_yaw))
-                keys.append((arrive, pos, yaw))
-                keys.append((max(arrive, show.t_end), pos, yaw))
-            busy_until = show.t_end
-        self._keys = keys
+        self._keys = diver_schedule(config.diver_pose, config.cards)[0]
         self._held_cache: dict = {}  # see _held
 
     # ------------------------------------------------------------------ where and what

@@ -59,6 +59,10 @@ def test_from_dict_maps_every_table():
                                       "got -3; give it a z in that range, or a seabed_depth of at least 3.5 m"]),
     ({"world": {"seabed_depth": 3}, "robot": {"pos": [0, 0, -2]}},
      ["[diver] pos z must be between -1.48 and -0.58 m", "or a seabed_depth of at least 4.52 m"]),
+    # A place the diver cannot swim to by the show's start (2 m at 0.4 m/s from its start pose).
+    ({"diver": {"cards": [{"value": 3, "t_start": 1.0, "t_end": 3.0, "diver_pos": [4.0, 0.0, -3.0]}]}},
+     ["[[diver.cards]] #1: the diver cannot be at its diver_pos/diver_yaw_deg by t_start = 1 s",
+      "it arrives at 5 s; start the show at 5 s or later, or give a place nearer"]),
     # A card too large for the default grip: the card's size named as well as the offset.
     ({"world": {"card_diameter": 0.75}, "diver": {"cards": [{"value": 3, "t_start": 0, "t_end": 2}]}},
      ["offset [0.45, -0.12, 0.05] is beyond the diver's reach",
