@@ -150,10 +150,13 @@ def check_env_kwargs(env_id: str, env_kwargs: dict) -> None:
     if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
         return
     named = [n for n, p in params.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
-    unknown = [k for k in env_kwargs if k not in named]
+    # gymnasium.make's own arguments (max_episode_steps, disable_env_checker, ...) are taken too.
+    made = [n for n, p in inspect.signature(gym.make).parameters.items()
+            if n != "id" and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    unknown = [k for k in env_kwargs if k not in named and k not in made]
     if unknown:
         raise ValueError(f"env_kwargs: {env_id} takes no argument {', '.join(map(repr, unknown))}; "
-                         f"its arguments are {', '.join(named)}")
+                         f"its arguments are {', '.join(named)} (and gymnasium.make's: {', '.join(made)})")
 
 
 def make_features_env(env_id: str, env_kwargs: dict | None = None):
