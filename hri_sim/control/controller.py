@@ -129,9 +129,11 @@ class ControllerConfig:
     picture_hold : float
         ``take_picture`` holds still for this long after the shot, s.
     command_timeout : float
-        A turn or a depth change not completed within this long ends as ``"timeout"``, s; a
-        depth change that times out (below the seabed, against a current) then holds the depth
-        reached.
+        A command that ends on reaching its target (a turn, a depth change, a stop) and has not
+        within this long ends as ``"timeout"``, s; a depth change that times out (below the
+        seabed, against a current) then holds the depth reached. Commands of a fixed duration
+        (``forward``, ``backward``, ``hover``, ``follow_me``, ``take_picture``) end at it,
+        however long it is set.
     yaw_tolerance_deg : float
         A turn is complete within this heading error, degrees, in (0, 45] (and yaw rate below
         0.15 rad/s).
@@ -334,6 +336,8 @@ class _Task:
         elif isinstance(c, GoToDepth):
             self.kind = "depth"
             ctl._depth_hold = _clip_depth(c.metres, cfg)
+        if self.until is not None:
+            self.deadline = math.inf  # a command of fixed duration ends at it, however long it is
 
 
 # What the controller reads of a RobotState: three-vectors, and the depth.
@@ -486,7 +490,8 @@ class Controller:
         """A sentence was accepted at ``t``: queue its program (two flashes).
 
         A program that begins with ``stop`` first aborts the running command and drops the
-        queue; any new program ends a running ``follow_me``.
+        queue; any new program with a command to run ends a running ``follow_me`` (an empty one,
+        a sentence that only records a macro, leaves it running).
 
         Parameters
         ----------
@@ -583,7 +588,9 @@ class Controller:
         vx, vy = float(state.velocity_body[0]), float(state.velocity_body[1])
         self._odom += dt * np.array([c * vx - s * vy, s * vx + c * vy])
         seen = target is not None and target.confirmed and t - target.last_seen <= self.config.lost_time
-        if seen and target.last_seen >= t - 1e-9:
+        # The direction to the diver from a measurement of this control period only: a track that
+        # coasts gives its bearing as the robot was heading then, not now.
+        if seen and target.last_seen > t - self.dt + 1e-9:
             self._diver_yaw = wrap_angle(yaw - target.bearing)
             # Bearing is positive to the right; body y points left.
             r, b = float(target.range_m), float(target.bearing)
@@ -610,12 +617,15 @@ class Controller:
             else:
                 sp = Setpoint(yaw=wrap_angle(sp.yaw + _SHAKE_AMPLITUDE * math.sin(2 * math.pi * age / _SHAKE_PERIOD)),
                               depth=sp.depth, surge=sp.surge, sway=sp.sway)
-        command = self.loops.efforts(state, sp, dt if dt > 0 else self.dt, scale=self.parameters["gains"])
+        # A second tick at the same time integrates nothing more (dt 0), as the odometry above.
+        command = self.loops.efforts(state, sp, dt, scale=self.parameters["gains"])
         return ControlOutput(command=command, light=self._light(t), picture=picture, mode=mode, setpoint=sp)
 
     # ------------------------------------------------------------------ station keeping
     def _station(self, t, state, target, sentence_open, *, distance, follow_depth):
         cfg = self.config
+        if target is not None and self._diver_yaw is None:
+            target = None  # a track that has only coasted since the controller began: no direction yet
         if target is None:
             self._unread_since = None
             if self._diver_yaw is not None:

@@ -164,7 +164,7 @@ class RobotSenses:
         f[12:15] = s.velocity_body
         f[15:18] = s.angular_velocity_body
         low, high = _BOUNDS
-        return np.clip(f.astype(np.float32), low, high)
+        return np.clip(f, low, high).astype(np.float32)  # clipped first: a far range fits a float32
 
 
 _BOUNDS = feature_bounds(TAG_FEATURES)

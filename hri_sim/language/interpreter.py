@@ -248,7 +248,8 @@ class Interpreter:
                 events.append(self._reject(exc.reason, t))
             return events
         # Only now, with the whole sentence valid, do its recordings take effect.
-        self._macros = macros
+        self._macros.clear()  # in place: a view of macros taken before sees the recording
+        self._macros.update(macros)
         events.append(SentenceAccepted(program, t, parsed, tuple(self._pending)))
         self._pending.clear()
         return events

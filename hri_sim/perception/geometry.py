@@ -181,6 +181,8 @@ def range_bearing(center, radius: float, intrinsics, *, card_diameter: float = 0
     """
     fx, fy, cx, cy = check_intrinsics(intrinsics)
     try:
+        if any(isinstance(c, (bool, np.bool_)) for c in center):  # numbers, as the tracker takes them
+            raise TypeError
         x, y = (float(c) for c in center)
     except (TypeError, ValueError):
         raise ValueError(f"center must be (x, y) in pixels, got {center!r}") from None

@@ -39,6 +39,9 @@ from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 
 __all__ = ["TrackerConfig", "Track", "AcceptedValue", "TrackerFrame", "TagTracker", "MAX_FRAME_STEP"]
 
+#: Largest standard deviation a TrackerConfig takes for its filter's noises (px, px/s, px/s^2,
+#: 1/s, 1/s^2): far beyond any camera, and its square times a frame step's powers stays finite.
+_MAX_NOISE_STD = 1e9
 #: Slack when comparing accumulated frame times against ``hold_time`` (t is often k * dt).
 _TIME_EPS = 1e-9
 
@@ -118,6 +121,10 @@ class TrackerConfig:
         # Python or NumPy numbers (not bools), stored as float and int.
         for name in positive:
             object.__setattr__(self, name, check_number(name, getattr(self, name), owner="TrackerConfig: "))
+        for name in ("position_std_px", "radius_std_px", "accel_std_px", "scale_accel_std", "init_velocity_std_px",
+                     "init_scale_rate_std"):
+            if getattr(self, name) > _MAX_NOISE_STD:  # squared, and by powers of a frame step, it overflows
+                raise ValueError(f"TrackerConfig: {name} must be at most {_MAX_NOISE_STD:g}, got {getattr(self, name)!r}")
         for name in ("radius_std_frac", "hold_time"):
             object.__setattr__(self, name, check_number(name, getattr(self, name), inclusive=True,
                                                         owner="TrackerConfig: "))
@@ -355,6 +362,7 @@ class TagTracker:
         self._states: list[_TrackState] = []
         self._next_id = 1
         self._t: float | None = None
+        self._step: float | None = None  # the last step from one frame's time to the next
         self._last: TrackerFrame | None = None
 
     @property
@@ -404,11 +412,19 @@ class TagTracker:
         t = self._check_time(t)
         dets, evidence = self._check_detections(detections)
         cfg = self.config
-        if self._t is not None:
-            f, q = self._motion(t - self._t)
+        previous, step = self._t, self._step
+        if previous is not None:
+            f, q = self._motion(t - previous)
             for s in self._states:
                 s.kf.predict(F=f, Q=q)
+            self._step = t - previous
         self._t = t
+        if previous is not None and step is not None and t - previous > 1.5 * step:
+            # A pause in the stream (not a frame's jitter): the frames it did not bring (at the
+            # last frame step, none showing a card) still age the tracks, so that a card seen
+            # again after a gap is a new showing or a new track, as where every frame came.
+            missed = previous + step * (math.ceil((t - previous) / step - 1e-6) - 1)
+            self._states = [s for s in self._states if self._ages(s, missed - s.last_seen)]
 
         pairs = self._associate(dets)
         matched_tracks = {i for i, _ in pairs}
@@ -428,12 +444,8 @@ class TagTracker:
         for i, s in enumerate(self._states):
             if i not in matched_tracks:
                 s.misses += 1
-                unseen = t - s.last_seen
-                confirmed = s.hits >= cfg.confirm_hits
-                if unseen > cfg.coast_time or (not confirmed and unseen >= cfg.gap_time - _TIME_EPS):
+                if not self._ages(s, t - s.last_seen):
                     continue
-                if unseen >= cfg.gap_time - _TIME_EPS:
-                    s.end_showing()
             survivors.append(s)
         self._states = survivors
 
@@ -453,6 +465,17 @@ class TagTracker:
         return self._last
 
     # ------------------------------------------------------------------ parts
+    def _ages(self, s, unseen: float) -> bool:
+        """Whether track ``s``, unseen for ``unseen`` s in a frame without it, lives on (its showing
+        ended where it has been unseen for ``gap_time``): not beyond ``coast_time``, nor an
+        unconfirmed one beyond ``gap_time``."""
+        cfg = self.config
+        if unseen > cfg.coast_time or (s.hits < cfg.confirm_hits and unseen >= cfg.gap_time - _TIME_EPS):
+            return False
+        if unseen >= cfg.gap_time - _TIME_EPS:
+            s.end_showing()
+        return True
+
     def _check_time(self, t) -> float:
         t = check_time(t)
         if self._t is not None and t <= self._t:
@@ -478,8 +501,9 @@ class TagTracker:
             if not _numbers((d.radius,), 1, _MAX_PX) or not d.radius >= _MIN_RADIUS_PX:
                 raise ValueError(f"detections[{i}].radius must be a number of pixels in [{_MIN_RADIUS_PX:g}, "
                                  f"{_MAX_PX:g}], got {d.radius!r}")
-            if not _numbers(d.axes, 2, _MAX_PX) or min(d.axes) < 0:
-                raise ValueError(f"detections[{i}].axes must be two finite numbers of pixels >= 0, got {d.axes!r}")
+            if not _numbers(d.axes, 2, _MAX_PX) or min(d.axes) < 0 or d.axes[1] > d.axes[0]:
+                raise ValueError(f"detections[{i}].axes must be (semi_major, semi_minor), finite numbers of pixels "
+                                 f"with 0 <= semi_minor <= semi_major, got {d.axes!r}")
             if not _numbers((d.angle,), 1, 1e6):
                 raise ValueError(f"detections[{i}].angle must be a finite number of radians, got {d.angle!r}")
             if not isinstance(d.confidence, (tuple, list)) or not all(is_finite_real(c) for c in d.confidence):

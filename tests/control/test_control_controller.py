@@ -365,3 +365,40 @@ def test_numbers_may_be_numpy_scalars_but_not_bools():
             Controller(dt=dt)
     with pytest.raises(ValueError, match="station_distance must be a finite number > 0, got True"):
         ControllerConfig(station_distance=True)
+
+
+def test_a_coasting_target_gives_no_direction_and_one_measured_within_the_period_does():
+    from types import SimpleNamespace
+
+    def target(bearing, last_seen):
+        return SimpleNamespace(range_m=1.5, bearing=bearing, elevation=0.0, last_seen=last_seen, value=76,
+                               confirmed=True, track_id=1)
+
+    # The first target coasts (last seen before this tick): no direction yet, the heading held.
+    ctl = Controller(dt=DT)
+    out = ctl.update(1.0, still_state(), target(0.1, 0.9))
+    assert out.setpoint.yaw == 0.0 and out.mode == "holding"
+    # Ticks a little after the frames they read (a controller not stamped as the camera is): the
+    # bearing of a frame within the period turns the robot.
+    ctl = Controller(dt=DT)
+    ctl.update(0.0, still_state(), target(0.0, 0.0))
+    assert ctl.update(0.11, still_state(), target(0.5, 0.1)).setpoint.yaw == pytest.approx(-0.5)
+
+
+def test_a_fixed_duration_command_longer_than_the_timeout_runs_its_time(world):
+    ctl = fresh(world, ControllerConfig(hover_duration=40.0, command_timeout=30.0))
+    ctl.enqueue(0.0, [Imperative("hover")])
+    run(world, ctl, 41.0)
+    (ec,) = ctl.executed
+    assert ec.status == "done" and ec.t_end == pytest.approx(40.0, abs=DT)
+
+
+def test_ticks_at_one_time_give_one_effort():
+    # The depth integral, like the odometry, advances with time, not with the number of calls.
+    ctl = Controller(dt=DT)
+    ctl.update(0.0, still_state())
+    state = still_state(depth=3.1)   # 0.1 m too deep: inside the integral's band
+    first = ctl.update(0.1, state).command
+    for _ in range(20):
+        again = ctl.update(0.1, state).command
+    np.testing.assert_array_equal(again, first)

@@ -209,3 +209,11 @@ def test_random_streams_give_only_events(stream):
             if isinstance(event, SentenceRejected):
                 assert event.reason
     assert all(_executable(body) for body in it.macros.values())
+
+
+def test_the_macros_view_shows_later_recordings():
+    it = Interpreter()
+    view = it.macros
+    for i, tok in enumerate("start record macro_1 turn_left end go".split()):
+        it.feed(tok, float(i))
+    assert dict(view) == {1: (Imperative("turn_left"),)}

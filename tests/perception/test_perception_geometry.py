@@ -118,6 +118,7 @@ def test_intrinsics_from_fovy_top_edge_is_half_the_fov():
     (dict(radius=1e-300), "radius must be"),             # was ZeroDivisionError
     (dict(card_diameter=-0.2), "card_diameter must be"),
     (dict(center=(1.0,)), "center must be"),
+    (dict(center=(True, False)), r"center must be \(x, y\) in pixels, got \(True, False\)"),
     (dict(center=(1e9, 240.0)), "center must lie within 1e\\+06 pixels"),
     (dict(angle=float("nan")), "angle must be a finite number of radians, got nan"),  # was a NaN range
     (dict(angle="0.3"), "angle must be a finite number"),

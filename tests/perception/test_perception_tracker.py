@@ -229,6 +229,9 @@ def test_bad_input_is_a_clear_value_error():
         TrackerConfig(max_llr=3.0)
     with pytest.raises(ValueError, match="hold_frames must be an int"):
         TrackerConfig(hold_frames=0)
+    for name in ("accel_std_px", "position_std_px", "scale_accel_std"):   # an OverflowError at the first frames
+        with pytest.raises(ValueError, match=rf"^TrackerConfig: {name} must be at most 1e\+09, got 1e\+200$"):
+            TrackerConfig(**{name: 1e200})
     with pytest.raises(ValueError, match="card_diameter"):
         TagTracker(intrinsics=K, card_diameter=0)
     with pytest.raises(ValueError, match="intrinsics"):
@@ -260,7 +263,8 @@ def test_a_time_too_far_after_the_last_frame_is_refused_by_name():
     tracker = new()
     run(tracker, [[det(A)]] * 3)
     frame = tracker.update(1e9, [det(A)])   # a step of nearly the longest is taken
-    assert [tr.track_id for tr in frame.tracks] == [1] and math.isfinite(frame.tracks[0].range_m)
+    # (and the card seen again after so long a pause is a track of its own: the first is gone)
+    assert [tr.track_id for tr in frame.tracks] == [2] and math.isfinite(frame.tracks[0].range_m)
 
 
 @pytest.mark.parametrize("conf", [("0.9",) * 8, (True,) * 8, (None,) * 8])
@@ -293,3 +297,31 @@ def test_numbers_and_counts_may_be_numpy_scalars_but_not_bools():
         TrackerConfig(gate_chi2=np.True_)
     with pytest.raises(ValueError, match="fovy must be a vertical field of view"):
         intrinsics_from_fovy(np.True_, 640, 480)
+
+
+def test_a_pause_in_the_stream_ages_the_tracks_as_missed_frames_would():
+    # Frames at 10 Hz, then none for 4 s, then the card again: the frames the pause did not bring
+    # age the track as frames without the card would have (gone after coast_time), so the card
+    # is a new track, and its value is accepted again; within gap_time the same track goes on.
+    tracker = new()
+    first = run(tracker, [[det(A)]] * 8)
+    assert [a.track_id for f in first for a in f.accepted] == [1]
+    frames = [tracker.update(4.7 + 0.1 * k, [det(A)]) for k in range(8)]
+    assert [a.track_id for f in frames for a in f.accepted] == [2]
+    assert [tr.track_id for tr in frames[-1].tracks] == [2]
+    short = new()
+    run(short, [[det(A)]] * 8)
+    again = short.update(0.7 + 0.3, [det(A)])  # 0.3 s without a frame, under gap_time
+    assert [tr.track_id for tr in again.tracks] == [1] and not again.accepted
+
+
+def test_a_detection_the_tracker_refuses_leaves_it_as_it_was():
+    tracker = new()
+    run(tracker, [[det(A)]] * 3)
+    before = tracker.t
+    bad = det(A)
+    bad = type(bad)(**{**bad.__dict__, "axes": (bad.radius * 0.5, bad.radius)})
+    with pytest.raises(ValueError, match=r"detections\[0\]\.axes must be \(semi_major, semi_minor\)"):
+        tracker.update(before + 0.1, [bad])
+    assert tracker.t == before
+    assert [tr.track_id for tr in tracker.update(before + 0.1, [det(A)]).tracks] == [1]
