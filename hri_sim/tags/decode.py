@@ -46,6 +46,9 @@ _MIN_RESPONSE = 0.12
 # wide, not one value: JPEG turns a clipped stretch into values of 0-3, which fitted as values
 # bend the amplitudes (python -m hri_sim.bench.degrade, "then JPEG" rows: a 64 px card whose black
 # lay 20 levels below zero read 3.00 bits at quality 85 with exact zeros alone taken, 7.75 now).
+# It applies at an end where some window pixel lies exactly on it (_range_ends): a dark finger's
+# 1s and 2s over a card, with no 0 among them, are values (taken as clipped, one card of the
+# occlusion bench's 30 at 96 px under a deep finger was lost).
 _CLIP_EPS = 2.5 / 255
 _CLIP_MARGIN = 0.01
 _CLIP_ROUNDS = 4
@@ -596,12 +599,26 @@ def _phi(z: float) -> float:
     return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
 
 
+def _range_ends(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which pixels are at the low and at the high end of the range: within :data:`_CLIP_EPS` of
+    it, at an end where some pixel of the window lies on it exactly (the camera clipped there;
+    a dark finger's values of 1 or 2 with no 0 among them are not clipped)."""
+    low = y <= _CLIP_EPS
+    high = y >= 1.0 - _CLIP_EPS
+    if low.any() and not (y <= 1e-9).any():
+        low = np.zeros_like(low)
+    if high.any() and not (y >= 1.0 - 1e-9).any():
+        high = np.zeros_like(high)
+    return low, high
+
+
 def _unclipped(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, p: int) -> np.ndarray | None:
     """Which window pixels to keep, or None to keep them all: those at the end of the range
     (``y`` of 0 or 1) where the linear fit at ``(ell, sigma)`` puts the model more than
     :data:`_CLIP_MARGIN` beyond it are dropped. The fit is made again without them (a fit to the
     clipped values understates how far beyond the range the truth lies) until none is added."""
-    at_end = (y <= _CLIP_EPS) | (y >= 1.0 - _CLIP_EPS)
+    low, high = _range_ends(y)
+    at_end = low | high
     if not at_end.any():
         return None
     X, _ = _columns(family, xs, ys, ell, sigma)
@@ -611,7 +628,7 @@ def _unclipped(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, p: int)
             break
         beta, _, _ = _solve(X[keep], y[keep], p)
         model = X[:, :p] @ beta
-        clipped = at_end & (((y <= _CLIP_EPS) & (model < -_CLIP_MARGIN)) | ((y >= 1.0 - _CLIP_EPS) & (model > 1.0 + _CLIP_MARGIN)))
+        clipped = (low & (model < -_CLIP_MARGIN)) | (high & (model > 1.0 + _CLIP_MARGIN))
         if not (clipped & keep).any():
             break
         keep &= ~clipped
@@ -897,7 +914,7 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
     # Pixels at an end of the range are looked at again once the geometry is refined, even where
     # the outline's model found none clipped: a fit at the outline's ellipse can bend to the
     # clipped values and hide them (24 px cards with half their whites clipped read wrong bits).
-    at_range_end = kept is not None or bool(((y <= _CLIP_EPS) | (y >= 1.0 - _CLIP_EPS)).any())
+    at_range_end = kept is not None or any(end.any() for end in _range_ends(y))
 
     # The contour-based radius is good to about a pixel: search scale and blur coarsely first.
     # Geometry needs far fewer pixels than the bits: refine on a regular subsample of large discs.
