@@ -10,7 +10,7 @@ export PYOPENGL_PLATFORM ?= $(MUJOCO_GL)
 .PHONY: demo test bench os-deps clean
 
 $(STAMP): pyproject.toml
-	@$(MAKE) --no-print-directory os-deps
+	@command -v $(PYTHON) >/dev/null || { echo "hri_sim needs Python 3.11 or 3.12; '$(PYTHON)' is not on PATH. Set PYTHON=python3.11 (or install it)"; exit 1; }
 	@$(PYTHON) -c 'import sys; v=sys.version_info; sys.exit(0 if (3,11)<=v[:2]<=(3,12) else "hri_sim needs Python 3.11 or 3.12 (dm-control has no 3.13 wheels); found %d.%d. Set PYTHON=python3.11" % v[:2])'
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
@@ -31,15 +31,17 @@ os-deps:
 	  else echo "MuJoCo offscreen rendering needs the OS packages: $$pkgs (e.g. sudo apt-get install $$pkgs)"; exit 1; fi; \
 	fi
 
-demo: $(STAMP)
+# os-deps on every run (a look at ldconfig when nothing is missing): the packages depend on
+# MUJOCO_GL, which may differ from the run that made .venv.
+demo: $(STAMP) os-deps
 	$(VENV)/bin/hri-sim demo
 
-test: $(STAMP)
+test: $(STAMP) os-deps
 	$(PY) -m pytest -n 2 -q
 
 # One BLAS/OpenCV thread: the benchmarks compare single-threaded detectors.
 bench: export OMP_NUM_THREADS = 1
-bench: $(STAMP)
+bench: $(STAMP) os-deps
 	$(VENV)/bin/hri-sim bench tags
 	$(VENV)/bin/hri-sim bench sim
 	$(VENV)/bin/hri-sim bench env

@@ -31,12 +31,24 @@ def register(sub) -> None:
     p.set_defaults(func=_bench)
 
 
+#: Packages of the ``bench`` extra (import name: distribution) the benches compare against.
+BENCH_EXTRA = {"pupil_apriltags": "pupil-apriltags", "skimage": "scikit-image"}
+
+
 def _bench(args) -> int:
+    from hri_sim.cli import CliError
+
     module, fn = BENCHES[args.which]
-    run = getattr(importlib.import_module(module), fn)
-    if args.which == "tags":
-        table = run(seed=args.seed, quick=args.quick)
-    else:
-        table = run(args)
+    try:
+        run = getattr(importlib.import_module(module), fn)
+        if args.which == "tags":
+            table = run(seed=args.seed, quick=args.quick)
+        else:
+            table = run(args)
+    except ModuleNotFoundError as exc:
+        if exc.name not in BENCH_EXTRA:
+            raise
+        raise CliError(f"the {args.which} bench needs {BENCH_EXTRA[exc.name]} (the bench extra): "
+                       "pip install -e '.[bench]', or make bench, which installs it") from None
     print(table)
     return 0

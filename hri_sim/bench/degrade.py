@@ -119,6 +119,8 @@ def measure_degrade(*, footprints: Sequence[int] = DEGRADE_FOOTPRINTS, step: int
     """Read every ``step``-th value at each footprint through each fault of the module docstring."""
     step = check_count("step", step)
     fps = [check_count("footprint", int(f), at_least=16) for f in footprints]
+    if any(f > 200 for f in fps):  # as the other benches: a render of thousands of px takes minutes a card
+        raise ValueError(f"footprint must be an int in [16, 200] px, got {max(fps)}")
     n = DEFAULT_FAMILY.payload_bits
     det = TagDetector()
 
@@ -177,7 +179,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m hri_sim.bench.degrade", description=__doc__.split("\n\n")[0])
     p.add_argument("--step", type=int, default=4, help="read every STEP-th payload value (default 4)")
     p.add_argument("--footprints", type=int, nargs="+", default=list(DEGRADE_FOOTPRINTS),
-                   help="disc diameters, px (default 32 40 48 56 64)")
+                   help="disc diameters, px, in [16, 200] (default 32 40 48 56 64)")
     args = p.parse_args(argv)
     return run_main(p, lambda: measure_degrade(footprints=args.footprints, step=args.step),
                     lambda rows: f"Clean renders through one fault, every {args.step}th value:\n\n"

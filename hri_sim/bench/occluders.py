@@ -531,6 +531,16 @@ def measure_occluders(*, seeds: Sequence[int] = DEFAULT_SEEDS, frames_per_family
     families = [_check_family(f) for f in families]
     if not families or len(set(families)) != len(families):
         raise ValueError(f"families must be distinct, at least one, got {families!r}")
+    if frames_per_family is None:
+        # The default sweep's counts exist for its own seeds only: any other draws nothing.
+        default = ", ".join(map(str, DEFAULT_SEEDS))
+        idle = [s for s in seeds if not any(default_frame_count(s, f) for f in families)]
+        empty = [f for f in families if not any(default_frame_count(s, f) for s in seeds)]
+        if idle or empty:
+            what = (f"seed {', '.join(map(str, idle))}" if idle else f"{', '.join(empty)} under these seeds")
+            raise ValueError(f"the default frame counts draw no frame for {what} (the default sweep's seeds are "
+                             f"{default}, and seed {_EXTRA_SEED} only for {', '.join(EXTRA_FAMILIES)}); "
+                             "give --frames N")
     if detector is None:
         from hri_sim.tags import TagDetector
         detector = TagDetector()

@@ -61,7 +61,10 @@ def check_conditions(name: str, values, high: float, what: str) -> tuple[float, 
     for v in vs:
         if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not 0 < v <= high:
             raise ValueError(f"{name} must be {what} in (0, {high:g}], got {v!r}")
-    return tuple(float(v) for v in vs)
+    out = tuple(float(v) for v in vs)
+    if len(set(out)) != len(out):  # each condition's cells are tallied by its value
+        raise ValueError(f"{name} must be distinct, got {vs!r}")
+    return out
 
 
 def measure_sweep(conditions: Sequence[float], image_of: ImageOf, *, footprints: Sequence[float], trials: int,

@@ -17,7 +17,8 @@ def test_the_bench_reads_every_marker_through_blur_and_scores_the_tag_free_photo
     assert "| 64 | Fourier: mean bits vouched | 8.00 |" in table and "| tag-free photos | σ 0.8 px | σ 3 px |" in table
 
 
-@pytest.mark.parametrize("blurs", [(), (0.0,), (-1.0,), (float("nan"),), (51.0,), ("2",), (True,)])
+@pytest.mark.parametrize("blurs", [(), (0.0,), (-1.0,), (float("nan"),), (51.0,), ("2",), (True,),
+                                   (0.8, 0.8)])   # a repeated blur was tallied twice into one cell
 def test_a_blur_outside_its_range_is_refused_by_name(blurs):
     with pytest.raises(ValueError, match="blurs"):
         measure_blur(blurs=blurs, trials=1, free_photos=False)

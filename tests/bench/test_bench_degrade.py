@@ -41,3 +41,5 @@ def test_bad_arguments_exit_2_naming_them(capsys):
     assert e.value.code == 2 and "step must be an int >= 1, got 0" in capsys.readouterr().err
     with pytest.raises(ValueError, match="footprint must be an int >= 16, got 8"):
         measure_degrade(footprints=(8,))
+    with pytest.raises(ValueError, match=r"footprint must be an int in \[16, 200\] px, got 3000"):
+        measure_degrade(footprints=(3000,))

@@ -49,6 +49,8 @@ def test_the_bench_reads_every_marker_through_haze_and_scores_the_tag_free_photo
 def test_bad_arguments_are_named(capsys):
     with pytest.raises(ValueError, match="transmissions"):
         measure_haze(transmissions=(1.0, 2.0), trials=1)
+    with pytest.raises(ValueError, match=r"transmissions must be distinct, got \(1, 1\)"):
+        measure_haze(transmissions=(1, 1), trials=1)   # tallied twice into one cell (found 2.00)
     with pytest.raises(ValueError, match="footprints"):
         measure_haze(footprints=(), trials=1)
     with pytest.raises(SystemExit) as e:

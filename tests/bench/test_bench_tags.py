@@ -98,3 +98,15 @@ def test_bench_rejects_bad_arguments():
         measure_tags(trials=0)
     with pytest.raises(ValueError, match="footprints"):
         measure_tags(footprints=(1000,))
+
+
+def test_the_bench_without_its_extra_says_what_to_install():
+    import subprocess
+    import sys
+
+    code = ("import sys; sys.modules['pupil_apriltags'] = None; sys.modules['skimage'] = None\n"
+            "from hri_sim.cli import main; raise SystemExit(main(['bench', 'tags', '--quick']))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip() == ("hri-sim bench: error: the tags bench needs pupil-apriltags (the bench extra): "
+                                "pip install -e '.[bench]', or make bench, which installs it")

@@ -113,6 +113,10 @@ def test_the_default_sweep_has_the_readmes_4800_frames():
     (["--seeds", "1", "1"], "--seeds"),
     (["--families", "nope"], "--families"),
     (["--families", "blob", "blob"], "--families"),
+    # The default counts draw nothing for a seed outside the default sweep: that was a table of
+    # zero frames and "no frame with a wrong bit".
+    (["--seeds", "5", "--families", "clean", "blob"], "draw no frame for seed 5"),
+    (["--seeds", "3", "--families", "clean"], "give --frames N"),
 ])
 def test_bad_arguments_exit_2_naming_them(capsys, argv, named):
     with pytest.raises(SystemExit) as e:
