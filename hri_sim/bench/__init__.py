@@ -32,6 +32,15 @@ Each prints Markdown tables; the README holds the latest numbers and
 from collections.abc import Callable  # noqa: E402
 
 
+def add_trial_options(parser, *, trials: int, footprints) -> None:
+    """The options every sweep over the tags bench's scenes takes: ``--trials``, ``--seed`` and
+    ``--footprints``, each with its default in its help."""
+    parser.add_argument("--trials", type=int, default=trials, help=f"trials per cell (default {trials})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the scenes, values and noise (default 0)")
+    parser.add_argument("--footprints", type=float, nargs="+", default=list(footprints), metavar="PX",
+                        help=f"marker footprints, px (default {' '.join(f'{f:g}' for f in footprints)})")
+
+
 def run_main(parser, measure: Callable[[], object], report: Callable[[object], str]) -> int:
     """The end of a bench module's ``main``: ``measure()``, where a ValueError (a bad argument,
     named) becomes the parser's own error (one line, exit status 2), then ``report`` of the result

@@ -44,7 +44,7 @@ import cv2
 import numpy as np
 
 from hri_sim._checks import check_count, is_finite_real
-from hri_sim.bench import photos, run_main
+from hri_sim.bench import add_trial_options, photos, run_main
 from hri_sim.bench.tags import (
     MARKERS,
     BenchFrame,
@@ -361,9 +361,7 @@ def format_occlusion_table(rows: Sequence[OcclusionRow]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m hri_sim.bench.occlusion", description=__doc__.split("\n\n")[0])
-    p.add_argument("--trials", type=int, default=DEFAULT_TRIALS)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--footprints", type=float, nargs="+", default=list(FOOTPRINTS))
+    add_trial_options(p, trials=DEFAULT_TRIALS, footprints=FOOTPRINTS)
     args = p.parse_args(argv)
     return run_main(p, lambda: measure_occlusion(footprints=args.footprints, trials=args.trials, seed=args.seed),
                     lambda rows: f"Fingers over the markers, {args.trials} trials per cell, seed {args.seed} (w: "

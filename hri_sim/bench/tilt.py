@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from hri_sim._checks import check_count
-from hri_sim.bench import photos, run_main
+from hri_sim.bench import add_trial_options, photos, run_main
 from hri_sim.bench.tags import _SCENE_HALF_EXTENT, MARKERS, PlanarMarker, _check_footprints, match_tolerance
 from hri_sim.tags import DEFAULT_FAMILY
 from hri_sim.tags.printing import card_half_side
@@ -197,10 +197,9 @@ def format_tilt_table(rows: Sequence[TiltRow]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m hri_sim.bench.tilt", description=__doc__.split("\n\n")[0])
-    p.add_argument("--trials", type=int, default=DEFAULT_TRIALS)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--footprints", type=float, nargs="+", default=list(FOOTPRINTS))
-    p.add_argument("--tilts", type=float, nargs="+", default=list(TILTS_DEG), help="degrees")
+    add_trial_options(p, trials=DEFAULT_TRIALS, footprints=FOOTPRINTS)
+    p.add_argument("--tilts", type=float, nargs="+", default=list(TILTS_DEG), metavar="DEG",
+                   help=f"tilts from the line of sight, degrees (default {' '.join(f'{t:g}' for t in TILTS_DEG)})")
     args = p.parse_args(argv)
     return run_main(p, lambda: measure_tilt(footprints=args.footprints, tilts_deg=args.tilts, trials=args.trials,
                                             seed=args.seed),
