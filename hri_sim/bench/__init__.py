@@ -41,13 +41,24 @@ def add_trial_options(parser, *, trials: int, footprints) -> None:
                         help=f"marker footprints, px (default {' '.join(f'{f:g}' for f in footprints)})")
 
 
+# A measure's parameter as the command line spells it, where the two differ or an error names
+# it bare: the error of a bad option then names the option.
+_OPTION_OF = {"trials": "--trials", "seed": "--seed", "seeds": "--seeds", "footprints": "--footprints",
+              "footprint": "--footprints", "tilts_deg": "--tilts", "blurs": "--blurs",
+              "transmissions": "--transmissions", "step": "--step", "frames": "--frames", "families": "--families"}
+
+
 def run_main(parser, measure: Callable[[], object], report: Callable[[object], str]) -> int:
     """The end of a bench module's ``main``: ``measure()``, where a ValueError (a bad argument,
-    named) becomes the parser's own error (one line, exit status 2), then ``report`` of the result
-    printed."""
+    named, and named as its option where the message begins with the parameter) becomes the
+    parser's own error (one line, exit status 2), then ``report`` of the result printed."""
     try:
         result = measure()
     except ValueError as exc:
-        parser.error(str(exc))
+        text = str(exc)
+        name = text.split(" ", 1)[0]
+        if name in _OPTION_OF:
+            text = _OPTION_OF[name] + text[len(name):]
+        parser.error(text)
     print(report(result))
     return 0

@@ -334,6 +334,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be at least 1, got {args.seeds}")
+    if args.seeds * args.trials == 1:  # a mean's standard error needs two trials (it printed "± nan")
+        parser.error("--trials 1 with --seeds 1 gives no standard error; give --trials 2 or more, or more --seeds")
     return run_main(parser, lambda: [reading_bound(seed=s, trials=args.trials, llr_vouch=args.llr_vouch,
                                                    z_vouch=args.z_vouch)
                                      for s in range(args.seed, args.seed + args.seeds)],

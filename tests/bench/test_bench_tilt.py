@@ -45,4 +45,6 @@ def test_bad_arguments_are_named(capsys):
         measure_tilt(markers=("qr",), trials=1)
     with pytest.raises(SystemExit) as e:
         main(["--tilts", "90"])
-    assert e.value.code == 2 and "tilts_deg" in capsys.readouterr().err
+    # The command line's error names the option (the measure's names the parameter).
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and "error: --tilts must be angles in [0, 80) degrees, got [90.0]" in err

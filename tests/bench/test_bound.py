@@ -104,3 +104,9 @@ def test_bad_arguments_are_named():
     with pytest.raises(SystemExit) as exc:
         main(["--seeds", "0"])
     assert exc.value.code == 2
+
+
+def test_one_trial_of_one_seed_is_refused_by_the_command(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--trials", "1"])
+    assert e.value.code == 2 and "--trials 1 with --seeds 1 gives no standard error" in capsys.readouterr().err
