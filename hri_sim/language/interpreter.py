@@ -199,6 +199,20 @@ class Interpreter:
         self._last_t = None
 
     # ------------------------------------------------------------------ input
+    def _unrecorded_macro(self) -> str | None:
+        """The reason to reject where the open sentence has just named, after ``execute``, a macro
+        that is neither recorded nor recorded earlier in this sentence (``record`` then its name);
+        else None."""
+        p = self._pending
+        if len(p) < 2 or p[-2].name != "execute" or not p[-1].name.startswith("macro_"):
+            return None
+        k = int(p[-1].name.split("_", 1)[1])
+        names = [tok.name for tok in p[:-2]]
+        if k in self._macros or any(a == "record" and b == p[-1].name for a, b in zip(names, names[1:])):
+            return None
+        known = ", ".join(map(str, sorted(self._macros))) or "none yet"
+        return f"macro {k} has not been recorded (recorded: {known})"
+
     def poll(self, t: float) -> list[Event]:
         """Events due at time ``t`` (s) without a new token: the open sentence's timeout."""
         self._advance(t)
@@ -239,6 +253,10 @@ class Interpreter:
         self._last_t = t
         if token.name == "cancel":
             events.append(self._reject("cancelled by the diver", t))
+            return events
+        unknown = self._unrecorded_macro()
+        if unknown is not None:  # no sentence that goes on from here can be valid: said now, not at go
+            events.append(self._reject(unknown, t))
             return events
         try:
             parsed = self.parser.parse(self._pending)

@@ -133,10 +133,16 @@ def test_macros_hold_what_their_macros_held_when_recorded():
 
 
 def test_executing_an_unrecorded_macro_rejects():
+    # Rejected as soon as the macro is named (no sentence that goes on from there is valid),
+    # not at go: the go that follows is a card outside any sentence.
     it = Interpreter()
-    [event] = show(it, "start forward and execute macro_5 go")
-    assert isinstance(event, SentenceRejected)
-    assert event.reason == "macro 5 has not been recorded (recorded: none yet)"
+    rejected, ignored = show(it, "start forward and execute macro_5 go")
+    assert isinstance(rejected, SentenceRejected) and [tok.name for tok in rejected.tokens][-1] == "macro_5"
+    assert rejected.reason == "macro 5 has not been recorded (recorded: none yet)"
+    assert isinstance(ignored, TokenIgnored) and ignored.token.name == "go"
+    # A macro recorded earlier in the same sentence may be executed in it.
+    [ok] = show(it, "start record macro_5 turn_left end and execute macro_5 go", t0=10.0)
+    assert isinstance(ok, SentenceAccepted) and ok.commands == (Imperative("turn_left"),)
 
 
 def test_macros_that_repeat_macros_are_bounded_once_unrolled():
