@@ -124,6 +124,7 @@ class UnderwaterEnv(gym.Env):
         self._detector = None
         self._frame: SensedFrame | None = None
         self._terminated = False
+        self._truncated_here = False
 
     # ------------------------------------------------------------------ task hooks
     def _episode_world(self, rng: np.random.Generator):
@@ -179,6 +180,7 @@ class UnderwaterEnv(gym.Env):
         self.senses = RobotSenses(self.world, detector=self._detector)
         self._frame = self.senses.sense()
         self._terminated = False
+        self._truncated_here = False
         self._after_reset(self._frame)
         # The same keys as a step's info (a vector env's info then needs no masks for them).
         return self._observation(self._frame), {**self._info(self._frame), **self._start_info(self._frame)}
@@ -200,10 +202,12 @@ class UnderwaterEnv(gym.Env):
     def step(self, action):
         if self.world is None:
             raise RuntimeError("call reset() before step()")
-        if self._terminated:
+        if self._terminated or self._truncated_here:
             # Gymnasium leaves a step after the end undefined; here it would go on paying the
-            # final reward terms, so it is refused instead.
-            raise RuntimeError("the episode has terminated; call reset() before step()")
+            # final reward terms (or, truncated where the env's own episode ends, step past it),
+            # so it is refused instead.
+            ended = "has terminated" if self._terminated else "was truncated where it ends"
+            raise RuntimeError(f"the episode {ended}; call reset() before step()")
         # Real numbers only, each checked as itself: NumPy would parse strings, drop an imaginary
         # part and take booleans as 0 and 1 (beside floats too).
         a = None
@@ -225,7 +229,8 @@ class UnderwaterEnv(gym.Env):
         info.update(score.terms)
         info.update(score.info)
         self._terminated = bool(score.terminated)
-        return self._observation(self._frame), reward, self._terminated, self._truncated(), info
+        self._truncated_here = bool(self._truncated())
+        return self._observation(self._frame), reward, self._terminated, self._truncated_here, info
 
     def render(self):
         if self.render_mode is None:

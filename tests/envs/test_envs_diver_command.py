@@ -199,6 +199,9 @@ def test_an_episode_is_truncated_where_its_scenario_ends():
     env.reset(seed=0)
     flags = [env.step(np.zeros(4, np.float32))[3] for _ in range(3)]
     assert flags == [False, False, True]
+    # Past its scenario's end the episode is over, as after termination: a step is refused.
+    with pytest.raises(RuntimeError, match=r"^the episode was truncated where it ends; call reset\(\) before step\(\)$"):
+        env.step(np.zeros(4, np.float32))
     env.reset(seed=0)  # a reset starts the count again
     assert env.step(np.zeros(4, np.float32))[3] is False
     # A shorter max_episode_steps still cuts episodes shorter.
