@@ -264,8 +264,7 @@ class DiverCommandEnv(UnderwaterEnv):
         for acc in frame.accepted:
             tok = token_for_value(acc.value)
             if acc.track_id != self._attended and (adopted := self._attention.start_on(
-                    frame.tracks, acc.track_id, tok, t, in_sentence=interp.in_sentence,
-                    only_start=len(interp.pending) == 1, yaw=yaw)) is not None:
+                    frame.tracks, acc.track_id, tok, t, pending=len(interp.pending), yaw=yaw)) is not None:
                 target, self._attended = adopted, acc.track_id  # a sentence begins on the tag that shows start
             if tok is not None and acc.track_id == self._attended:
                 self._tokens.append(tok.name)

@@ -160,23 +160,23 @@ class Attention:
             self.adopt(chosen, t, yaw=yaw)
         return chosen
 
-    def start_on(self, tracks, track_id: int, token, t: float, *, in_sentence: bool, only_start: bool = False,
-                 yaw: float = 0.0):
+    def start_on(self, tracks, track_id: int, token, t: float, *, pending: int, yaw: float = 0.0):
         """``token`` (a :class:`~hri_sim.language.Token` or None) read from the track ``track_id``
-        of ``tracks``: where it is ``start`` and no sentence is open, a sentence begins on that
-        tag, so it is attended from now on (a marker in view before the diver began keeps no
-        hold). So too where the open sentence holds nothing but its ``start`` (``only_start``)
-        and the tag that showed it is in view now: that tag shows no more than its ``start``
-        while another begins (a marker that shows ``start``, the diver's card beside it), and the
-        newer ``start`` begins the sentence again, as a repeated one does on one tag. A card
-        between two shows is out of view, and keeps its sentence. Returns the track so attended,
-        or None (another token, a sentence open, or the track not among ``tracks``)."""
+        of ``tracks``, with ``pending`` tokens in the open sentence (0: none open): where it is
+        ``start`` and no sentence is open, a sentence begins on that tag, so it is attended from
+        now on (a marker in view before the diver began keeps no hold). So too where the open
+        sentence holds nothing but its ``start`` (``pending`` 1) and the tag that showed it is in
+        view now: that tag shows no more than its ``start`` while another begins (a marker that
+        shows ``start``, the diver's card beside it), and the newer ``start`` begins the sentence
+        again, as a repeated one does on one tag. A card between two shows is out of view, and
+        keeps its sentence. Returns the track so attended, or None (another token, a sentence
+        open, or the track not among ``tracks``)."""
         if token is None or token.name != "start":
             return None
-        if in_sentence:
+        if pending:
             holder = self._last
             seen = holder is not None and any(tr.track_id == holder.track_id and tr.detected for tr in tracks)
-            if not (only_start and seen and holder.track_id != track_id):
+            if not (pending == 1 and seen and holder.track_id != track_id):
                 return None
         track = next((tr for tr in tracks if tr.track_id == track_id), None)
         if track is not None:
@@ -269,8 +269,7 @@ def run_episode(scenario: Scenario, *, seed: int | None = None, out_dir: str | P
                 tok = token_for_value(acc.value)
                 used = tok is not None and acc.track_id == attended_id
                 if not used and (adopted := attention.start_on(
-                        frame.tracks, acc.track_id, tok, t, in_sentence=interp.in_sentence,
-                        only_start=len(interp.pending) == 1, yaw=yaw)) is not None:
+                        frame.tracks, acc.track_id, tok, t, pending=len(interp.pending), yaw=yaw)) is not None:
                     target, attended_id, used = adopted, acc.track_id, True
                 events = interp.feed(tok, t) if used else []
                 ignored = next((ev.reason for ev in events if isinstance(ev, TokenIgnored)), None)
