@@ -238,7 +238,7 @@ class DiverCommandEnv(UnderwaterEnv):
         self._tokens: list[str] = []
         self._pictures = 0
         self._positions: list[tuple[float, np.ndarray]] = []
-        self._card_shown: list[tuple[float, np.ndarray]] = []
+        self._card_shown: np.ndarray | None = None  # where the card was last shown (ground truth)
         self._light = False
         self._steps = 0
         self._update_language_and_controller(frame)
@@ -274,7 +274,7 @@ class DiverCommandEnv(UnderwaterEnv):
         state = frame.robot  # sensed at time t
         self._positions.append((t, state.position.copy()))
         if world.card_value() is not None:  # ground truth, for judging a forward only
-            self._card_shown.append((t, world.card_position()))
+            self._card_shown = world.card_position()
         out = ctl.update(t, state, target, sentence_open=interp.in_sentence)
         if out.light != self._light:
             world.set_light(out.light)
@@ -296,12 +296,6 @@ class DiverCommandEnv(UnderwaterEnv):
         # Positions are recorded every frame; commands start and end on frames.
         return min(self._positions, key=lambda p: abs(p[0] - t))[1]
 
-    def _card_at(self, t: float) -> np.ndarray | None:
-        """Where the diver's card was last shown at or before time ``t`` (ground truth, recorded
-        every frame), or None before any card was shown."""
-        shown = [pos for tp, pos in self._card_shown if tp <= t + 1e-9]
-        return shown[-1] if shown else None
-
     def _judge(self, ec, index: int) -> bool:
         if index >= len(self.expected) or ec.label != self.expected[index] or ec.status != "done":
             return False
@@ -314,7 +308,8 @@ class DiverCommandEnv(UnderwaterEnv):
             # A forward never swims into the diver: the controller stops it short of its
             # safety_distance from the card (where it was last shown, once put away), and
             # stopping there, where _MOVE_MIN more would have taken it inside, is its right effect.
-            card = self._card_at(ec.t_end)
+            # A command is judged in the frame it ends, so the card's last showing is up to then.
+            card = self._card_shown
             near = card is not None and float(np.linalg.norm(self._position_at(ec.t_end) - card)) < (
                 self._ctl.config.safety_distance + _MOVE_MIN)
             return along >= _MOVE_MIN or near
