@@ -118,17 +118,22 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
-        # The reader went away (`hri-sim tag decode video.mp4 --json | head`): stop quietly, and
-        # point stdout at /dev/null so the interpreter's final flush does not fail again.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        # The reader went away (`hri-sim tag decode video.mp4 --json | head`): stop quietly.
+        _stdout_to_devnull()
         return 141
     except OSError as exc:
         # A write the system refused (stdout on a full disk, an output file on a device that went
-        # away): one line, and stdout pointed at /dev/null so the final flush does not fail again.
+        # away): one line.
         print(f"{name}: error: {exc}", file=sys.stderr)
-        with contextlib.suppress(OSError, ValueError):
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        _stdout_to_devnull()
         return 2
+
+
+def _stdout_to_devnull() -> None:
+    """Point stdout at /dev/null, so that the interpreter's final flush of what a failed write
+    left buffered does not fail again."""
+    with contextlib.suppress(OSError, ValueError):
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
 def _is_gl_error(exc: BaseException) -> bool:
