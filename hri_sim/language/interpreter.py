@@ -127,13 +127,17 @@ def _check_length(commands, what: str) -> None:
         raise ParseError(f"{what} {n} commands with its repeats unrolled; at most {MAX_PROGRAM_COMMANDS}")
 
 
+def _not_recorded(macro_id: int, table: Mapping[int, tuple]) -> str:
+    """Why a sentence that executes macro ``macro_id``, not in ``table``, is rejected."""
+    return f"macro {macro_id} has not been recorded (recorded: {', '.join(map(str, sorted(table))) or 'none yet'})"
+
+
 def _expand(steps, table: Mapping[int, tuple]) -> tuple:
     out: list[Command] = []
     for step in steps:
         if isinstance(step, ExecuteMacro):
             if step.id not in table:
-                known = ", ".join(map(str, sorted(table))) or "none yet"
-                raise ParseError(f"macro {step.id} has not been recorded (recorded: {known})")
+                raise ParseError(_not_recorded(step.id, table))
             out.extend(table[step.id])
         elif isinstance(step, Repeat):
             out.append(Repeat(step.times, _expand(step.commands, table)))
@@ -210,8 +214,7 @@ class Interpreter:
         names = [tok.name for tok in p[:-2]]
         if k in self._macros or any(a == "record" and b == p[-1].name for a, b in zip(names, names[1:])):
             return None
-        known = ", ".join(map(str, sorted(self._macros))) or "none yet"
-        return f"macro {k} has not been recorded (recorded: {known})"
+        return _not_recorded(k, self._macros)
 
     def poll(self, t: float) -> list[Event]:
         """Events due at time ``t`` (s) without a new token: the open sentence's timeout."""
