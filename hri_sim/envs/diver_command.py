@@ -62,17 +62,39 @@ class DiverCommandEnv(UnderwaterEnv):
     command, completed, with the right effect, earns a reward; anything else is penalised.
 
     ## Action Space
-    ``Box(-1, 1, (4,), float32)``: ``[surge, sway, heave, yaw]`` efforts held for one frame
-    period (the scenario's ``frame_rate``), saturated to [-1, 1]; as in
-    :class:`~hri_sim.envs.TagApproachEnv`.
+    ``Box(-1, 1, (4,), float32)``: normalised body-frame efforts held for one frame period (the
+    scenario's ``frame_rate``); values outside [-1, 1] are saturated. As in
+    :class:`~hri_sim.envs.TagApproachEnv`:
+
+    | Num | Action | Min | Max | Unit |
+    |-----|--------|-----|-----|------|
+    | 0 | surge effort (x forward); 1 ≈ 0.6 m/s at steady state | -1 | 1 | 1 |
+    | 1 | sway effort (y left); 1 ≈ 0.6 m/s | -1 | 1 | 1 |
+    | 2 | heave effort (z up); 1 ≈ 0.4 m/s | -1 | 1 | 1 |
+    | 3 | yaw effort (positive turns left); 1 ≈ 1.9 rad/s | -1 | 1 | 1 |
 
     ## Observation Space
     ``obs_mode="features"``: ``Box(low, high, (24,), float32)``: the 18 features of
     :class:`~hri_sim.envs.TagApproachEnv` (card track and proprioception, from the camera chain
-    and the navigation state only), then:
+    and the navigation state only; card features are those of the tracker's primary track and
+    keep their last known values while it is out of view), then the controller's set-point:
 
     | Num | Observation | Min | Max | Unit |
     |-----|-------------|-----|-----|------|
+    | 0 | card_seen: primary track detected recently | 0 | 1 | 1 |
+    | 1 | bearing of the card, positive right | -π/2 | π/2 | rad |
+    | 2 | elevation of the card, positive up | -π/2 | π/2 | rad |
+    | 3 | range from the imaged disc size (10 before any sighting) | 0 | 10 | m |
+    | 4 | disc radius / image height | 0 | 1 | 1 |
+    | 5 | fused bits vouched / payload bits | 0 | 1 | 1 |
+    | 6 | least posterior of the fused bits | 0 | 1 | 1 |
+    | 7 | time since the card was detected | 0 | 5 | s |
+    | 8 | depth | 0 | 200 | m |
+    | 9 | roll | -π | π | rad |
+    | 10 | pitch | -π/2 | π/2 | rad |
+    | 11 | heading (yaw), counter-clockwise from +x | -π | π | rad |
+    | 12-14 | body velocity (surge, sway, heave) | -5 | 5 | m/s |
+    | 15-17 | body angular velocity (roll, pitch, yaw rate) | -10 | 10 | rad/s |
     | 18 | executing: a diver's command runs | 0 | 1 | 1 |
     | 19 | sentence_open: a sentence is being shown | 0 | 1 | 1 |
     | 20 | yaw_error: set-point heading - heading | -π | π | rad |

@@ -219,16 +219,11 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
     rng = np.random.default_rng(config.seed)
     t_start = time.perf_counter()
     steps = episodes = 0
-    if config.init == "imitation":
-        seeds = [int(x) for x in rng.integers(0, 2 ** 31 - 1, config.imitation_episodes)]
-        mean, steps = imitation_start(env, names, seeds=seeds)
-        episodes = len(seeds)
-    else:
-        mean = np.zeros(n)
-    std = np.full(n, config.init_std)
+    imitating = config.init == "imitation"
+    # One tick per episode, the scripted ones of the imitation start too.
+    bar = tqdm(total=(config.imitation_episodes if imitating else 0) + config.total_episodes
+               + 2 * config.select_episodes, desc=f"CEM {env_id}", unit="ep", disable=not progress)
     curve: list[dict] = []
-    bar = tqdm(total=config.total_episodes + 2 * config.select_episodes, desc=f"CEM {env_id}", unit="ep",
-               disable=not progress)
     best_theta, best_score, best_gen, best_is_start = None, -np.inf, 0, False
     selection: dict = {}
 
@@ -243,6 +238,15 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
         return float(np.mean([r.ret for r in results]))
 
     try:
+        if imitating:
+            seeds = [int(x) for x in rng.integers(0, 2 ** 31 - 1, config.imitation_episodes)]
+            bar.set_postfix_str("imitation start (scripted episodes)")
+            mean, steps = imitation_start(env, names, seeds=seeds, on_episode=lambda: bar.update(1))
+            episodes = len(seeds)
+            bar.set_postfix_str("")
+        else:
+            mean = np.zeros(n)
+        std = np.full(n, config.init_std)
         for it in range(config.iterations):
             seeds = [int(s) for s in rng.integers(0, 2 ** 31 - 1, config.episodes)]
             thetas = mean + std * rng.standard_normal((config.population, n))
@@ -279,11 +283,12 @@ def train_cem(env_id: str, config: CemConfig = CemConfig(), *, env_kwargs: dict 
                        steps=steps, seconds=time.perf_counter() - t_start, selection=selection)
 
 
-def imitation_start(env, feature_names, *, seeds) -> tuple[np.ndarray, int]:
+def imitation_start(env, feature_names, *, seeds, on_episode=None) -> tuple[np.ndarray, int]:
     """Parameters of a :class:`LinearPolicy` fitted to the scripted policy's actions.
 
     Runs the scripted policy (``policies/<env>_scripted.toml`` when present) for one episode per
     seed, then solves ridge least squares for ``atanh(action) ≈ W x + b`` over every step.
+    ``on_episode``, if given, is called with no argument after each episode (a progress bar).
 
     Returns
     -------
@@ -305,6 +310,8 @@ def imitation_start(env, feature_names, *, seeds) -> tuple[np.ndarray, int]:
             ys.append(np.arctanh(np.clip(action, -_ATANH_CLIP, _ATANH_CLIP)))
             obs, _, terminated, truncated, _ = env.step(action)
             done = terminated or truncated
+        if on_episode is not None:
+            on_episode()
     x = np.hstack([np.array(xs), np.ones((len(xs), 1))])
     y = np.array(ys)
     a = x.T @ x + _RIDGE * np.eye(x.shape[1])

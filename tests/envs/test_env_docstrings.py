@@ -59,31 +59,40 @@ def _bound(text: str) -> float:
     return float(text)
 
 
-def _observation_rows(cls) -> dict[int, tuple[float, float]]:
+def _table_rows(cls, section: str) -> dict[int, tuple[float, float]]:
+    """``{index: (min, max)}`` of the numbered rows of one of the docstring's tables."""
     doc = inspect.getdoc(cls)
-    section = doc.split("## Observation Space", 1)[1].split("\n## ", 1)[0]
+    text = doc.split(f"## {section}", 1)[1].split("\n## ", 1)[0]
     rows = {}
-    for row in re.findall(r"^\|(.+)\|$", section, re.MULTILINE):
+    for row in re.findall(r"^\|(.+)\|$", text, re.MULTILINE):
         cells = [c.strip() for c in row.split("|")]
         if not re.fullmatch(r"\d+(-\d+)?", cells[0]):
             continue
         lo_i, _, hi_i = cells[0].partition("-")
         for i in range(int(lo_i), int(hi_i or lo_i) + 1):
+            assert i not in rows, (section, i)
             rows[i] = (_bound(cells[2]), _bound(cells[3]))
     return rows
 
 
-@pytest.mark.parametrize("cls,first", [(TagApproachEnv, 0), (DiverCommandEnv, 18)],
-                         ids=["TagApproachEnv", "DiverCommandEnv"])
-def test_the_observation_table_is_the_space(cls, first):
-    """Every documented feature row has the space's bounds, and every feature is documented (the
-    DiverCommand table documents what it appends to TagApproach's)."""
+@pytest.mark.parametrize("cls", [TagApproachEnv, DiverCommandEnv], ids=lambda c: c.__name__)
+def test_the_observation_table_is_the_space(cls):
+    """Every feature is documented, each row with the space's bounds."""
     space = cls().observation_space
-    rows = _observation_rows(cls)
-    assert sorted(rows) == list(range(first, space.shape[0]))
+    rows = _table_rows(cls, "Observation Space")
+    assert sorted(rows) == list(range(space.shape[0]))
     for i, (lo, hi) in rows.items():
         got = (float(space.low[i]), float(space.high[i]))
         assert math.isclose(got[0], lo, rel_tol=1e-6) and math.isclose(got[1], hi, rel_tol=1e-6), (i, (lo, hi), got)
+
+
+@pytest.mark.parametrize("cls", [TagApproachEnv, DiverCommandEnv], ids=lambda c: c.__name__)
+def test_the_action_table_is_the_space(cls):
+    space = cls().action_space
+    rows = _table_rows(cls, "Action Space")
+    assert sorted(rows) == list(range(space.shape[0]))
+    for i, (lo, hi) in rows.items():
+        assert (float(space.low[i]), float(space.high[i])) == (lo, hi), i
 
 
 def test_the_first_second_read_is_the_one_the_description_states():

@@ -1,6 +1,7 @@
 """Vector envs, video recording, policy files, a short training run and the shipped policy."""
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -115,10 +116,12 @@ def test_record_video_writes_an_episode(tmp_path):
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
 
 
-def test_a_short_training_run_finishes_and_its_policy_loads(tmp_path):
+def test_a_short_training_run_finishes_and_its_policy_loads(tmp_path, capsys):
     result = train_cem(ID, CemConfig(iterations=1, population=2, elite=1, imitation_episodes=1, seed=3,
                                      select_episodes=1),
-                       env_kwargs={"camera_size": np.array([96, 96]), "max_episode_steps": 8}, progress=False)
+                       env_kwargs={"camera_size": np.array([96, 96]), "max_episode_steps": 8}, progress=True)
+    # The progress bar counts every episode of the budget, the scripted one of the start too.
+    assert re.search(r"\b5/5\b", capsys.readouterr().err.replace("\r", "\n").strip().splitlines()[-1])
     paths = save_artifacts(result, tmp_path / "tiny.json")
     assert all(p.is_file() for p in paths.values())
     policy = load_policy(paths["policy"])
