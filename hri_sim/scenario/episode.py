@@ -89,7 +89,12 @@ def check_outputs(out: Path) -> None:
 def clear_outputs(out: Path) -> None:
     """Remove the files a run writes (``report.json``, ``episode.mp4``, ``plots/{bits,range,reading}.png``,
     ``pictures/picture_NNN.png``) from ``out``: a run in a folder used before must not leave the
-    earlier run's video, plots or pictures beside its report. Nothing else is touched."""
+    earlier run's video, plots or pictures beside its report. Nothing else is touched, but the
+    ``plots`` and ``pictures`` folders that this leaves empty are removed (a run that takes no
+    picture leaves no folder of them)."""
     for p in _run_files(out):
         if p.is_file():
             p.unlink()
+    for d in (out / "plots", out / "pictures"):
+        if d.is_dir() and not any(d.iterdir()):
+            d.rmdir()

@@ -32,7 +32,8 @@ def register(subparsers) -> None:
                   "hri-sim render envs/preview.toml --no-water -o clean.png"))
     p.add_argument("scenario", help="scenario file, e.g. envs/preview.toml")
     p.add_argument("--time", type=float, default=0.0, metavar="T",
-                   help="simulated seconds (rounded to the physics step), default 0")
+                   help="simulated seconds, rounded to the physics step, within the scenario's duration "
+                        "([scenario] duration, default 30); default 0")
     p.add_argument("--camera", default="robot", metavar="NAME",
                    help="robot (default), chase, or any camera of the model")
     p.add_argument("--no-water", action="store_true",
@@ -89,8 +90,9 @@ def render_scenario_at(path: str | Path, *, time: float = 0.0, camera: str = "ro
     path : str or Path
         A scenario file (or a file of world tables alone).
     time : float
-        Simulated seconds, >= 0 and within the scenario's duration; rounded to the nearest whole
-        number of physics steps (``[world] timestep``).
+        Simulated seconds, >= 0; rounded to the nearest whole number of physics steps (``[world]
+        timestep``), which must lie within the scenario's duration (``[scenario] duration``,
+        default 30 s, also for a file of world tables alone).
     camera : str
         ``"robot"``, ``"chase"`` or any camera of the model.
     water : bool
@@ -113,14 +115,16 @@ def render_scenario_at(path: str | Path, *, time: float = 0.0, camera: str = "ro
     if not is_finite_real(time) or time < 0:
         raise ValueError(f"--time must be a finite number of seconds >= 0, got {time!r}")
     config, duration, own_seed = _scenario_world(path)
-    if duration is not None and time > duration:
-        raise ValueError(f"--time must be within the scenario's duration, [0, {duration:g}] s, got {time!r}")
+    steps = round(time / config.timestep)
+    # The time rendered, as a decimal of the step's precision (201 steps of 0.005 s are 1.005 s,
+    # not 1.0050000000000001), is what must lie within the scenario.
+    if duration is not None and round(steps * config.timestep, 9) > duration:
+        raise ValueError(f"--time must be within the scenario's duration, [0, {duration:g}] s (the file's "
+                         f"[scenario] duration, default 30), got {time!r}")
     world = UnderwaterWorld(config, seed=own_seed if seed is None else seed)
     try:
         world.camera_id(camera)  # fail on a bad camera name before simulating
-        steps = round(time / config.timestep)
         world.step(np.zeros(4), steps * config.timestep)
-        # As a decimal of the step's precision (201 steps of 0.005 s are 1.005 s, not 1.0050000000000001).
         return world.render(camera, water=water), round(steps * config.timestep, 9)
     finally:
         world.close()

@@ -98,6 +98,11 @@ def test_a_run_in_a_used_folder_replaces_the_earlier_runs_files_and_nothing_else
     assert not (used / "episode.mp4").exists() and not (used / "pictures" / "picture_001.png").exists()
     assert sorted(p.name for p in (used / "plots").iterdir()) == sorted(n.split("/")[1] for n in report["files"]["plots"])
     assert (used / "notes.txt").read_text() == "mine" and (used / "pictures" / "holiday.png").read_bytes() == b"mine"
+    # Without a file of the user's in it, the pictures folder the earlier run made goes too.
+    (used / "pictures" / "holiday.png").unlink()
+    shutil.copy(tmp / "out" / "pictures" / "picture_001.png", used / "pictures")
+    assert main(["run", str(tmp_path / "quiet.toml"), "--out", str(used), "--no-video"]) == 0
+    assert not (used / "pictures").exists() and (used / "plots").is_dir()
 
 
 def test_failed_expectation_exits_1(tmp_path, capsys):

@@ -315,4 +315,5 @@ def test_the_readmes_scenario_file_example_loads_as_written():
     (block,) = re.findall(r"```toml\n(.*?)```", readme, flags=re.S)
     sc = parse_scenario(block, path="README.md")
     assert sc.name == "every_table" and sc.duration == 18.0 and sc.expect.rejected == 0
+    assert sc.description == "Every table, each key at a working value."
     assert [c.value for c in sc.world.cards][:2] == [77, value_of("start")]

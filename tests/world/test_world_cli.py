@@ -53,6 +53,18 @@ def test_render_reports_bad_options(tmp_path, capsys, argv, fragment):
     assert fragment in capsys.readouterr().err
 
 
+def test_render_bounds_the_time_it_renders_not_the_time_given(tmp_path, capsys):
+    """``--time`` is rounded to the physics step first: a time that rounds to the scenario's end
+    is rendered there, and one that rounds beyond it is refused."""
+    short = tmp_path / "short.toml"
+    short.write_text("[scenario]\nduration = 1.0\n")
+    assert main(["render", str(short), "--time", "1.002", "-o", str(tmp_path / "end.png")]) == 0
+    assert "1.0" in capsys.readouterr().out and (tmp_path / "end.png").is_file()
+    assert main(["render", str(short), "--time", "1.003", "-o", str(tmp_path / "past.png")]) == 2
+    assert "--time must be within the scenario's duration, [0, 1] s" in capsys.readouterr().err
+    assert not (tmp_path / "past.png").exists()
+
+
 def test_render_refuses_outputs_it_cannot_write_before_rendering(tmp_path, capsys):
     import os
     import subprocess
