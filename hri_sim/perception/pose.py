@@ -20,7 +20,12 @@ import numpy as np
 from hri_sim._checks import is_finite_real
 from hri_sim.perception.geometry import MAX_INTRINSIC_PX, MIN_RADIUS_PX, check_card_diameter, check_intrinsics
 
-__all__ = ["PoseEstimate", "TagPose", "estimate_pose", "outline_conic"]
+__all__ = ["PERSPECTIVE_MIN_RADIUS_PX", "PoseEstimate", "TagPose", "estimate_pose", "outline_conic"]
+
+#: Semi-major axis (px) from which the detector fits the disc's perspective (where its centre
+#: images): a smaller detection's ``perspective`` is (0, 0), not measured, and its facing is
+#: ambiguous wherever the two poses differ (:func:`estimate_pose`).
+PERSPECTIVE_MIN_RADIUS_PX = 12.0
 
 # Two poses whose normals differ by less than this are, for the facing, one pose, rad: a disc seen
 # nearly face-on has two poses a few degrees either side of the truth, and choosing between them
@@ -195,7 +200,9 @@ def estimate_pose(detection, intrinsics, *, card_diameter: float = 0.20,
         Physical diameter of the coded disc (the rim's outer edge), metres, in (0, 1000].
     margin_px : float, keyword-only
         The poses are told apart only if the imaged centre lies closer to where one of them
-        images it than to the other's by more than this, pixels, >= 0.
+        images it than to the other's by more than this, pixels, >= 0. On a disc under
+        :data:`PERSPECTIVE_MIN_RADIUS_PX` whose ``perspective`` is (0, 0) (the detector fits none
+        there) they are not told apart at all.
 
     Returns
     -------
@@ -253,5 +260,10 @@ def estimate_pose(detection, intrinsics, *, card_diameter: float = 0.20,
         poses.append(TagPose(tuple(float(x) for x in position), tuple(float(x) for x in normal), float(err)))
     poses.sort(key=lambda t: t.centre_error_px)
     apart = math.acos(min(1.0, float(np.dot(poses[0].normal, poses[1].normal)))) > _SAME_NORMAL
-    ambiguous = apart and poses[1].centre_error_px - poses[0].centre_error_px <= margin_px
+    # The detector fits where the disc's centre images only on discs of PERSPECTIVE_MIN_RADIUS_PX
+    # or more; on a smaller one a perspective of (0, 0) is no measurement, and the centre it
+    # implies tells the poses apart by chance (a 25-degree tilt at 11.6 px chose the facing 50
+    # degrees off). Terms given on a smaller disc, by hand, are taken as measured.
+    measured = a >= PERSPECTIVE_MIN_RADIUS_PX or persp != (0.0, 0.0)
+    ambiguous = apart and (not measured or poses[1].centre_error_px - poses[0].centre_error_px <= margin_px)
     return PoseEstimate((poses[0], poses[1]), bool(ambiguous))

@@ -182,21 +182,32 @@ def _render(args) -> int:
     # first, so that no arithmetic meets a number of hundreds of digits.
     if args.size < MIN_RENDER_SIZE:
         raise ValueError(f"--size must be an integer >= {MIN_RENDER_SIZE} px (the disc diameter), got {args.size}")
+    def default_margin(size: int) -> int:
+        return int(round(DEFAULT_FAMILY.surround * size / 2))
+
+    # The largest --size whose image fits with the margin given, or with the default one.
+    largest = MAX_RENDER_SIDE
+    if args.margin is None:
+        while largest + 2 * default_margin(largest) > MAX_RENDER_SIDE:
+            largest -= 1
     if args.size > MAX_RENDER_SIDE:
-        raise ValueError(f"--size must be at most {MAX_RENDER_SIDE} px (the disc diameter; --size + 2 * --margin "
-                         f"is the image's side, at most {MAX_RENDER_SIDE} px), got {shown(args.size)}")
+        raise ValueError(f"--size must be at most {largest} px (the disc diameter; --size + 2 * --margin "
+                         f"is the image's side, at most {MAX_RENDER_SIDE} px"
+                         + (", and the default --margin is the family's surround" if args.margin is None else "")
+                         + f"), got {shown(args.size)}")
     if args.margin is not None and args.margin < 0:
         raise ValueError(f"--margin must be an integer >= 0 px, got {shown(args.margin)}")
     if args.margin is not None and args.margin > MAX_RENDER_SIDE:
         raise ValueError(f"--margin must be at most {MAX_RENDER_SIDE} px (--size + 2 * --margin is the image's "
                          f"side, at most {MAX_RENDER_SIDE} px), got {shown(args.margin)}")
-    margin = args.margin if args.margin is not None else int(round(DEFAULT_FAMILY.surround * args.size / 2))
+    margin = args.margin if args.margin is not None else default_margin(args.size)
     side = args.size + 2 * margin
     if side > MAX_RENDER_SIDE:
         given = f"--margin {margin}" if args.margin is not None else \
             f"the default --margin of {margin} px (the family's surround)"
+        most = f" (with the default --margin, --size at most {largest})" if args.margin is None else ""
         raise ValueError(f"--size {args.size} and {given} make an image {side} px square; "
-                         f"--size + 2 * --margin must be at most {MAX_RENDER_SIDE} px")
+                         f"--size + 2 * --margin must be at most {MAX_RENDER_SIDE} px{most}")
     out = Path(args.output)
     if out.name.lower() == ".png":
         raise ValueError(f"--output {args.output!r} has no file name before .png (give one, e.g. tag.png)")

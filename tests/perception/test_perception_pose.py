@@ -1,5 +1,6 @@
 """A tag's 3-D pose from its imaged disc: exact cones, the detector's fits of tilted tags in the
 benchmark's camera chain, and markers rendered by MuJoCo, each against the true pose."""
+import dataclasses
 import math
 
 import cv2
@@ -11,8 +12,8 @@ from hri_sim.bench.tags import PlanarMarker
 from hri_sim.bench.tilt import _angle_deg as angle_between
 from hri_sim.bench.tilt import _true_pose
 from hri_sim.perception import PoseEstimate, TagPose, estimate_pose
-from hri_sim.perception.pose import _circle_poses, outline_conic
-from hri_sim.tags import TagDetection, TagDetector
+from hri_sim.perception.pose import PERSPECTIVE_MIN_RADIUS_PX, _circle_poses, outline_conic
+from hri_sim.tags import TagDetection, TagDetector, render_tag
 
 K = (500.0, 500.0, 320.0, 240.0)
 K_MAT = np.array([[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]])
@@ -198,3 +199,51 @@ def test_a_bad_field_of_the_detection_is_named_with_what_it_must_be(change, matc
     with pytest.raises(ValueError, match=match):
         estimate_pose(dataclasses.replace(d, **change), K)
     assert estimate_pose(dataclasses.replace(d, center=np.array([320.0, 240.0])), K).best.range_m > 0
+
+
+def _wide_angle_frame(position, normal, *, value=77, diameter=0.2, f=300.0, size=(320, 240)):
+    """A disc of ``diameter`` m at ``position`` (camera frame, m) facing along ``normal``, imaged
+    through the exact homography of a pinhole camera of focal ``f`` px (8x supersampled), and the
+    camera's intrinsics."""
+    s, m = 256, 128
+    tex = render_tag(value, s, margin=m).astype(np.float32)
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    a = np.cross(n, [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    half = (s + 2 * m) / 2 * diameter / s
+    to_card = np.array([[diameter / s, 0.0, -half], [0.0, diameter / s, -half], [0.0, 0.0, 1.0]])
+    k = np.array([[f, 0.0, size[0] / 2], [0.0, f, size[1] / 2], [0.0, 0.0, 1.0]])
+    h = np.diag([8.0, 8.0, 1.0]) @ k @ np.column_stack([a, b, position]) @ to_card
+    big = cv2.warpPerspective(tex, h, (size[0] * 8, size[1] * 8), flags=cv2.INTER_LINEAR, borderValue=128)
+    img = cv2.resize(big, size, interpolation=cv2.INTER_AREA)
+    return np.clip(np.round(img), 0, 255).astype(np.uint8), (f, f, size[0] / 2, size[1] / 2)
+
+
+def test_a_small_disc_off_axis_is_ambiguous_where_the_unmeasured_centre_would_pick_the_wrong_facing():
+    """Under 12 px radius the detector fits no perspective; the (0, 0) it reports is no
+    measurement. A wide-angle camera's corner disc, tilted 25 degrees, then imaged its centre
+    nearer the mirror pose (0.05 against 0.34 px), and the estimate chose a facing 50 degrees
+    off as if it knew."""
+    p = np.array([-1.215, -0.81, 2.7])
+    los = -p / np.linalg.norm(p)
+    axis = np.cross(los, [1.0, 1.0, 0.0])
+    axis /= np.linalg.norm(axis)
+    th = math.radians(25.0)  # the normal turned 25 degrees away from the line of sight
+    n = los * math.cos(th) + np.cross(axis, los) * math.sin(th) + axis * np.dot(axis, los) * (1 - math.cos(th))
+    img, k = _wide_angle_frame(p, n)
+    (d,) = TagDetector().detect(img)
+    assert d.radius < PERSPECTIVE_MIN_RADIUS_PX and d.perspective == (0.0, 0.0)
+    est = estimate_pose(d, k, card_diameter=0.2)
+    assert est.ambiguous
+    assert min(angle_between(q.normal, n) for q in est.poses) < 3.0
+    assert np.linalg.norm(np.array(est.best.position) - p) < 0.03 * np.linalg.norm(p)
+    # The same detection with perspective terms given (by hand) is taken as measured.
+    given = dataclasses.replace(d, perspective=(1e-3, 0.0))
+    assert not estimate_pose(given, k, card_diameter=0.2, margin_px=0.0).ambiguous
+
+
+def test_the_pose_knows_the_radius_from_which_the_detector_fits_perspective():
+    from hri_sim.tags import decode
+
+    assert PERSPECTIVE_MIN_RADIUS_PX == decode._PERSPECTIVE_RADIUS

@@ -323,21 +323,26 @@ def test_render_refuses_an_image_too_large_before_rendering(tmp_path, capsys):
         assert main(["tag", "render", "1", *extra, "-o", str(out)]) == 2, extra
         err = _one_error_line(capsys, "render")
         assert fragment in err and "--size + 2 * --margin must be at most 8192 px" in err, err
+        # The largest --size that the default margin leaves room for (5461 + 2 * 1365 = 8191).
+        assert ("(with the default --margin, --size at most 5461)" in err) == ("--margin" not in extra), err
     # Before, a --size of 401 digits was an OverflowError traceback (the default margin's float),
     # one of 23 digits a default margin rounded through a float ("24999999999999997902848 px").
     huge = "1" + "0" * 400
-    for extra, fragment in ((["--size", huge], ("--size must be at most 8192 px (the disc diameter; --size + 2 * "
-                                                "--margin is the image's side, at most 8192 px), got an integer of "
-                                                "401 digits")),
-                            (["--size", "99999999999999999999999"], "--size must be at most 8192 px"),
-                            (["--size", "99999999"], "--size must be at most 8192 px"),
+    for extra, fragment in ((["--size", huge], ("--size must be at most 5461 px (the disc diameter; --size + 2 * "
+                                                "--margin is the image's side, at most 8192 px, and the default "
+                                                "--margin is the family's surround), got an integer of 401 digits")),
+                            (["--size", "99999999999999999999999"], "--size must be at most 5461 px"),
+                            (["--size", huge, "--margin", "0"], "--size must be at most 8192 px (the disc diameter; "
+                                                                "--size + 2 * --margin is the image's side, at most "
+                                                                "8192 px), got an integer of 401 digits"),
+                            (["--size", "99999999"], "--size must be at most 5461 px"),
                             (["--size", "64", "--margin", huge], ("--margin must be at most 8192 px (--size + 2 * "
                                                                   "--margin is the image's side, at most 8192 px), "
                                                                   "got an integer of 401 digits")),
                             (["--size", "64", "--margin", "99999999"], "--margin must be at most 8192 px")):
         assert main(["tag", "render", "1", *extra, "-o", str(out)]) == 2, extra
         err = _one_error_line(capsys, "render")
-        assert fragment in err and "default --margin" not in err and len(err) < 200, err
+        assert fragment in err and len(err) < 220, err
     for extra, fragment in ((["--size", "4"], "--size must be an integer >= 8 px"),
                             (["--size", "64", "--margin", "-1"], "--margin must be an integer >= 0 px")):
         assert main(["tag", "render", "1", *extra, "-o", str(out)]) == 2, extra

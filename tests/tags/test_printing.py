@@ -432,8 +432,14 @@ def test_max_diameter_is_the_largest_that_fits_the_page(page, labels):
         max_diameter_mm("B7")
 
 
-def test_an_a4_page_takes_the_cards_the_readme_says():
-    # README, Printing: "an A4 page takes two cards of 60 mm discs, eight of 40 mm, fifteen of 30 mm".
-    for d, n in ((60, 2), (40, 8), (30, 15)):
-        layout = sheet_layout(list(range(n + 1)), diameter_mm=d)
+def test_an_a4_page_takes_the_cards_the_readme_says(tmp_path, capsys):
+    # README, Printing: "an A4 page takes two labelled cards of 60 mm discs, six of 40 mm, twelve
+    # of 30 mm", as `hri-sim tag print` lays them out (the value under each card).
+    from hri_sim.cli import main
+
+    for d, n in ((60, 2), (40, 6), (30, 12)):
+        values = [str(v) for v in range(n + 1)]
+        assert main(["tag", "print", *values, "--diameter-mm", str(d), "-o", str(tmp_path / f"s{d}.pdf")]) == 0
+        assert f"{n + 1} tag(s) of {d} mm on 2 page(s)" in capsys.readouterr().out, d
+        layout = sheet_layout(list(range(n + 1)), diameter_mm=d, labels=values)
         assert layout.columns * layout.rows == n and layout.pages == 2, d
