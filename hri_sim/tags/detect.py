@@ -281,9 +281,14 @@ class DetectorOptions:
         the image's pixel noise, for a disc found by its hole to be reported. A card's surround is
         uniform grey out to 1.55 radii; a ring of clutter, such as a printed letter "o" among
         others, has neighbours there. ``math.inf`` turns the test off.
-    decode_radius : float
-        Discs larger than this are decoded on a coarser pyramid level (every bit is readable well
-        below it and the fit costs grow with the area).
+    decode_radius : float or None
+        Discs larger than this (px) are decoded on a coarser pyramid level (every bit is readable
+        well below it and the fit costs grow with the area). None (the default): 4.5 px for each
+        payload bit of the family (:data:`DECODE_RADIUS_PER_BIT`), 36 px for ``ft8``. A family of
+        more bits needs more: its highest harmonics near a coarser level's resolution were read
+        2-3 times too strong, and a 16-bit family's clean 144 px renders of values 1-3 were not
+        reported (9 of 174 renders of 100-300 px missed or read short at 36 px; none at 54 or
+        72).
     jpeg_guard : bool
         Where the frame was JPEG-compressed at quality 84 or coarser (its blocks' DCT
         coefficients lie on the quantisation's lattice, :mod:`hri_sim.tags.jpeg`), stop a
@@ -308,7 +313,7 @@ class DetectorOptions:
     faint_noise_ratio: float = 1.2
     faint_contrast_snr: float = 5.0
     faint_min_radius: float = 12.0
-    decode_radius: float = 36.0
+    decode_radius: float | None = None
     max_sigma: float = 2.0
     max_blur_ratio: float = 0.3
     max_excursion_z: float = 5.0
@@ -334,9 +339,10 @@ class DetectorOptions:
         if not (is_integer(block) and block >= 3 and block % 2 == 1):
             bad("threshold_block", block, "an odd int >= 3")
         object.__setattr__(self, "threshold_block", int(block))  # a NumPy integer as Python's
-        for name in ("threshold_offset", "min_contrast_snr", "decode_radius", "max_sigma", "faint_contrast_snr",
-                     "faint_min_radius"):
+        for name in ("threshold_offset", "min_contrast_snr", "max_sigma", "faint_contrast_snr", "faint_min_radius"):
             check_number(name, getattr(self, name), owner="TagDetector: ")
+        if self.decode_radius is not None:
+            check_number("decode_radius", self.decode_radius, owner="TagDetector: ", unit=" px (or None)")
         check_number("max_blur_ratio", self.max_blur_ratio, inclusive=True, owner="TagDetector: ")
         check_vouching(self.z_vouch, self.llr_vouch, self.noise_inflation, owner="TagDetector: ")
         for name, what in (("max_excursion_z", "standard errors"), ("max_hole_surround", "times the pixel noise")):
@@ -371,6 +377,9 @@ class DetectorOptions:
                 "min_r2": self.min_r2, "full_fit_band": self.full_fit_band, "full_fit_radius": self.full_fit_radius,
                 "faint_noise_ratio": self.faint_noise_ratio}
 
+
+#: Default :attr:`DetectorOptions.decode_radius` per payload bit of the family, px.
+DECODE_RADIUS_PER_BIT = 4.5
 
 # A disc blurred beyond DetectorOptions.max_sigma is reported only where its model explains this
 # much of its window and its rim's black (image units) is at least this (_accept).
@@ -463,6 +472,9 @@ class TagDetector:
             raise TypeError(f"TagDetector: unknown option(s) {sorted(unknown)}; valid: {sorted(valid)}")
         self.family = family
         self.options = DetectorOptions(**options)
+        # Discs over this radius are decoded on a coarser level (DetectorOptions.decode_radius).
+        self._decode_radius = (self.options.decode_radius if self.options.decode_radius is not None
+                               else DECODE_RADIUS_PER_BIT * family.payload_bits)
         self._call = threading.local()
 
     # What detect() learns of the frame it reads, per thread (see the class notes).
@@ -617,7 +629,7 @@ class TagDetector:
         o = self.options
         # Decode at the finest level where the disc is no larger than decode_radius.
         dl = 0
-        while full.a / 2 ** dl > o.decode_radius and dl + 1 < len(levels):
+        while full.a / 2 ** dl > self._decode_radius and dl + 1 < len(levels):
             dl += 1
         e_dl = full.to_level(dl)
         q, e_dl = self._screen(levels[dl], e_dl)

@@ -306,7 +306,12 @@ def render_tag(value: int, size: int, *, family: TagFamily = DEFAULT_FAMILY,
         The tag family.
     margin : int, keyword-only
         Pixels of surround grey added on every side (the output is ``size + 2 * margin`` square,
-        at most :data:`MAX_RENDER_SIDE`).
+        at most :data:`MAX_RENDER_SIDE`). The default 0 gives the ``(size, size)`` image of the
+        disc alone, for compositing onto a card or a texture; its rim touches the image's edges,
+        and :class:`~hri_sim.tags.TagDetector` does not find a disc with no surround beyond its
+        rim. To detect the render itself, give a margin: a pixel is enough, and the family's
+        surround (``round(family.surround * size / 2)``, what ``hri-sim tag render`` uses by
+        default) is what a printed card has.
     samples : int, keyword-only
         Stratified sub-pixel samples per pixel side (``samples**2`` per pixel), paper §3.1.
 
@@ -328,6 +333,9 @@ def render_tag(value: int, size: int, *, family: TagFamily = DEFAULT_FAMILY,
     ((64, 64), dtype('uint8'))
     >>> int(img[0, 0]) == round(DEFAULT_FAMILY.grey * 255)
     True
+    >>> from hri_sim.tags import TagDetector
+    >>> [d.value for d in TagDetector().detect(render_tag(210, 64, margin=16))]
+    [210]
     """
     if not isinstance(family, TagFamily):
         raise ValueError(f"family must be a TagFamily, got {type(family).__name__}")

@@ -53,6 +53,26 @@ def test_the_centre_is_exact_whichever_pyramid_level_reads_the_disc(size):
     assert abs(d.radius - size / 2) < 0.05 * size / 2 and d.value == 210
 
 
+def test_a_family_of_more_bits_is_decoded_at_a_level_fine_enough_for_its_harmonics():
+    """The coarser pyramid levels take discs over 4.5 px of radius per payload bit: a 16-bit
+    family's 144 px discs whose payload sits in its highest harmonics were not reported when the
+    ft8 default (36 px, level 1 at 18 px radius) served every family."""
+    from hri_sim.tags import TagFamily
+    from hri_sim.tags.detect import DECODE_RADIUS_PER_BIT
+
+    assert DECODE_RADIUS_PER_BIT * F.payload_bits == 36.0 and DET.options.decode_radius is None
+    f16 = TagFamily(name="ft16", payload_bits=16)
+    det = TagDetector(family=f16)
+    for v in (1, 2, 3, 5, 43690):
+        found = det.detect(render_tag(v, 144, family=f16, margin=36))
+        assert [d.value for d in found] == [v], (v, [d.bits for d in found])
+    # An explicit radius is kept: at ft8's 36 px the same disc of value 1 is not read.
+    assert not [d.value for d in TagDetector(family=f16, decode_radius=36).detect(
+        render_tag(1, 144, family=f16, margin=36)) if d.value is not None]
+    with pytest.raises(ValueError, match="decode_radius must be a finite number > 0 px"):
+        TagDetector(decode_radius=0)
+
+
 def test_detection_record():
     canvas = np.full((120, 160), 128, np.uint8)
     c = _paste(canvas, _card(210, 64), 30, 10)
