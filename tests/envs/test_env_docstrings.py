@@ -24,12 +24,15 @@ def _split_top_level(text: str) -> list[str]:
     return [*parts, cur.strip()]
 
 
+def _cells(cls, section: str) -> list[list[str]]:
+    """The cells of each row of the table under ``## {section}`` of the class docstring."""
+    text = inspect.getdoc(cls).split(f"## {section}", 1)[1].split("\n## ", 1)[0]
+    return [[c.strip() for c in row.split("|")] for row in re.findall(r"^\|(.+)\|$", text, re.MULTILINE)]
+
+
 def _arguments_table(cls) -> dict:
-    doc = inspect.getdoc(cls)
-    section = doc.split("## Arguments", 1)[1].split("\n## ", 1)[0]
     table = {}
-    for row in re.findall(r"^\|(.+)\|$", section, re.MULTILINE):
-        cells = [c.strip() for c in row.split("|")]
+    for cells in _cells(cls, "Arguments"):
         if cells[0] in ("Argument", "") or set(cells[0]) <= {"-"}:
             continue
         names = [n.strip() for n in cells[0].split(",")]
@@ -61,11 +64,8 @@ def _bound(text: str) -> float:
 
 def _table_rows(cls, section: str) -> dict[int, tuple[float, float]]:
     """``{index: (min, max)}`` of the numbered rows of one of the docstring's tables."""
-    doc = inspect.getdoc(cls)
-    text = doc.split(f"## {section}", 1)[1].split("\n## ", 1)[0]
     rows = {}
-    for row in re.findall(r"^\|(.+)\|$", text, re.MULTILINE):
-        cells = [c.strip() for c in row.split("|")]
+    for cells in _cells(cls, section):
         if not re.fullmatch(r"\d+(-\d+)?", cells[0]):
             continue
         lo_i, _, hi_i = cells[0].partition("-")
@@ -75,24 +75,25 @@ def _table_rows(cls, section: str) -> dict[int, tuple[float, float]]:
     return rows
 
 
+@pytest.mark.parametrize("section", ["Action Space", "Observation Space"])
 @pytest.mark.parametrize("cls", [TagApproachEnv, DiverCommandEnv], ids=lambda c: c.__name__)
-def test_the_observation_table_is_the_space(cls):
-    """Every feature is documented, each row with the space's bounds."""
-    space = cls().observation_space
-    rows = _table_rows(cls, "Observation Space")
+def test_the_action_and_observation_tables_are_the_spaces(cls, section):
+    """Every action and every feature is documented, each row with the space's bounds."""
+    env = cls()
+    space = env.action_space if section == "Action Space" else env.observation_space
+    rows = _table_rows(cls, section)
     assert sorted(rows) == list(range(space.shape[0]))
     for i, (lo, hi) in rows.items():
         got = (float(space.low[i]), float(space.high[i]))
         assert math.isclose(got[0], lo, rel_tol=1e-6) and math.isclose(got[1], hi, rel_tol=1e-6), (i, (lo, hi), got)
 
 
-@pytest.mark.parametrize("cls", [TagApproachEnv, DiverCommandEnv], ids=lambda c: c.__name__)
-def test_the_action_table_is_the_space(cls):
-    space = cls().action_space
-    rows = _table_rows(cls, "Action Space")
-    assert sorted(rows) == list(range(space.shape[0]))
-    for i, (lo, hi) in rows.items():
-        assert (float(space.low[i]), float(space.high[i])) == (lo, hi), i
+@pytest.mark.parametrize("section", ["Action Space", "Observation Space"])
+def test_diver_commands_tables_repeat_tag_approachs_rows_word_for_word(section):
+    """Each class docstring is the env's whole specification (``help(env)``), so DiverCommand's
+    tables repeat the rows it shares with TagApproach; they must not drift apart."""
+    numbered = [c for c in _cells(TagApproachEnv, section) if re.fullmatch(r"\d+(-\d+)?", c[0])]
+    assert numbered and all(c in _cells(DiverCommandEnv, section) for c in numbered)
 
 
 def test_the_first_second_read_is_the_one_the_description_states():
