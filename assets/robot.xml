@@ -1,5 +1,5 @@
 <!--
-  The robot: a flat, Aqua-sized hull (0.66 x 0.44 x 0.14 m) driven by six thrusters, four vectored
+  The robot: a flat hull (an ellipsoid 0.66 x 0.44 x 0.14 m) driven by six thrusters, four vectored
   horizontal ones (surge, sway, yaw) and two vertical ones (heave). Roll and pitch are left to the
   righting moment between the centre of buoyancy (the hull's centre) and the ballast below it.
 

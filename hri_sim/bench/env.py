@@ -5,7 +5,7 @@ card is in view and the detector has real work, as in training) and reports step
 (resets excluded and timed apart: a reset starts the episode in the same world, see
 :meth:`hri_sim.world.UnderwaterWorld.start_episode`), with the split of a step between
 physics, rendering (camera and water model), the detector and the rest (tracker, features,
-reward). Targets from the issue: ≥ 300 steps/s with feature observations, ≥ 100 with 96x96 images.
+reward). The project's targets: ≥ 300 steps/s with feature observations, ≥ 100 with 96x96 images.
 """
 from __future__ import annotations
 

@@ -133,6 +133,8 @@ class DiverCommandEnv(UnderwaterEnv):
     ``macro``), as the scenario runner plays it; the registration sets no step limit of its own,
     and a ``max_episode_steps`` given to ``gymnasium.make`` cuts episodes shorter.
     ``info["is_success"]``: every expected command was judged correct.
+    ``info["distance_to_diver"]`` and ``["distance_to_card"]`` (m) are ground truth, for
+    analysis only: no observation holds them.
 
     ## Arguments
 

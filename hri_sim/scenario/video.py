@@ -73,7 +73,7 @@ def compose_frame(image: np.ndarray, detections, chase: np.ndarray, record, *, r
     right = np.ascontiguousarray(chase.copy())
     if right.shape[:2] != (h, w):
         right = cv2.resize(right, (w, h), interpolation=cv2.INTER_AREA)
-    _text(right, [f"chase   depth {record.depth:.2f} m   range {record.range_true:.2f} m"], scale=scale)
+    _text(right, [f"chase   true depth {record.depth:.2f} m   true range {record.range_true:.2f} m"], scale=scale)
     return np.concatenate([left, right], axis=1)
 
 

@@ -10,7 +10,7 @@ ENVS = Path(__file__).resolve().parents[2] / "envs"
 SCENARIOS = sorted(p for p in ENVS.glob("*.toml") if load_scenario(p).expect is not None)
 
 
-def test_the_issue_scenarios_are_all_there():
+def test_the_required_scenarios_are_all_there():
     names = {p.stem for p in SCENARIOS}
     assert {"imperative_close", "numeric_parameter", "macro", "far_approach", "turbid",
             "out_of_grammar", "timeout", "two_tags"} <= names
