@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from hri_sim._checks import is_finite_real, shown
+
 __all__ = ["JERLOV_KD", "JERLOV_WAVELENGTHS_NM", "CAMERA_PEAKS_NM", "CAMERA_SIGMA_NM", "derive_preset",
            "camera_response"]
 
@@ -77,7 +79,15 @@ def derive_preset(water_type: str, *, reference_range_m: float = 3.0, ambient_de
     ambient_depth_m : float
         Water depth that filters the ambient light the veiling light is made of, m.
     veil_luminance : float
-        Luminance, in [0, 1], of the veiling light after exposure.
+        Luminance, in [0, 1], of the veiling light after exposure; where a channel would then
+        exceed 1 (a luminance near 1 in coloured water), all three are scaled down together.
+
+    Raises
+    ------
+    ValueError
+        An unknown ``water_type``, or a parameter that is not a finite number in its range
+        (``reference_range_m`` in (0, 1000] m, ``ambient_depth_m`` in [0, 1000] m,
+        ``veil_luminance`` in [0, 1]).
 
     Returns
     -------
@@ -85,8 +95,15 @@ def derive_preset(water_type: str, *, reference_range_m: float = 3.0, ambient_de
         ``beta_D`` and ``beta_B`` (1/m) and ``B_inf`` (linear RGB in [0, 1]), each an ``(r, g, b)``
         tuple.
     """
-    if water_type not in JERLOV_KD:
+    if not isinstance(water_type, str) or water_type not in JERLOV_KD:
         raise ValueError(f"water_type must be one of {', '.join(JERLOV_KD)}, got {water_type!r}")
+    for name, v, low, high in (("reference_range_m", reference_range_m, 0.0, 1000.0),
+                               ("ambient_depth_m", ambient_depth_m, 0.0, 1000.0),
+                               ("veil_luminance", veil_luminance, 0.0, 1.0)):
+        inside = is_finite_real(v) and (low < v <= high if name == "reference_range_m" else low <= v <= high)
+        if not inside:
+            span = f"in ({low:g}, {high:g}]" if name == "reference_range_m" else f"in [{low:g}, {high:g}]"
+            raise ValueError(f"{name} must be a finite number {span}, got {shown(v)}")
     kd = np.interp(_GRID_NM, JERLOV_WAVELENGTHS_NM, np.asarray(JERLOV_KD[water_type]))
     s = camera_response(_GRID_NM)                       # (3, N)
     z = float(reference_range_m)

@@ -63,10 +63,17 @@ def _check_inputs(image: np.ndarray, range_m: np.ndarray) -> tuple[np.ndarray, n
     if range_m.dtype.kind not in "iuf":  # a string would fail in float(), a complex number lose its imaginary part
         raise ValueError(f'Parameter "range_m" must be a real (integer or float) array of metres, got dtype '
                          f"{range_m.dtype}")
-    d = np.ascontiguousarray(range_m, dtype=np.float32)
-    if not d.min() >= 0:  # also catches NaN, which min propagates
-        raise ValueError('Parameter "range_m" must be >= 0 metres (+inf where no surface is seen), '
-                         "got NaN or negative values")
+    n_nan = int(np.isnan(range_m).sum()) if range_m.dtype.kind == "f" else 0
+    negative = range_m < 0
+    n_neg = int(negative.sum())
+    if n_nan or n_neg:
+        found = ([f"{n_neg} negative (the least {float(range_m[negative].min()):g})"] if n_neg else []) + \
+            ([f"{n_nan} NaN"] if n_nan else [])
+        raise ValueError(f'Parameter "range_m" must be >= 0 metres (+inf where no surface is seen), got '
+                         f"{' and '.join(found)} of its {range_m.size} values")
+    # Ranges beyond float32's are +inf, as far as the water is concerned (no surface seen).
+    with np.errstate(over="ignore"):
+        d = np.ascontiguousarray(range_m, dtype=np.float32)
     return np.ascontiguousarray(image), d
 
 

@@ -47,11 +47,11 @@ def texture_from_image(image: np.ndarray) -> np.ndarray:
         # A float image cast to uint8 would show 0.7 as 0 and 300 as 44: refused, not converted.
         raise ValueError(f'Parameter "image" must be a uint8 array, got '
                          f"{type(image).__name__ if not isinstance(image, np.ndarray) else image.dtype}")
-    if image.ndim == 2:
-        image = np.repeat(image[:, :, None], 3, axis=2)
-    if image.shape != (CARD_TEXTURE_PX, CARD_TEXTURE_PX, 3):
+    if image.shape not in ((CARD_TEXTURE_PX, CARD_TEXTURE_PX), (CARD_TEXTURE_PX, CARD_TEXTURE_PX, 3)):
         raise ValueError(f'Parameter "image" must be ({CARD_TEXTURE_PX}, {CARD_TEXTURE_PX}) or '
                          f"({CARD_TEXTURE_PX}, {CARD_TEXTURE_PX}, 3) uint8, got {image.shape}")
+    if image.ndim == 2:
+        image = np.repeat(image[:, :, None], 3, axis=2)
     return np.ascontiguousarray(image[::-1]).ravel()
 
 

@@ -16,9 +16,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import warnings
 
-from hri_sim._checks import is_finite_real, shown
+from hri_sim._checks import check_count, is_finite_real, shown
 from hri_sim.world.gl import import_mujoco
 
 import_mujoco()  # chooses the GL backend before mujoco loads it
@@ -51,6 +52,13 @@ _MAX_STEPS_PER_CALL = 2 ** 31 - 1
 _MAX_RISE_SPEED = 4.0
 
 _DIVER_JOINTS = ("shoulder_r", "elbow_r", "shoulder_l", "elbow_l", "hip_r", "knee_r", "hip_l", "knee_l")
+
+
+def _check_seed(seed) -> None:
+    """Refuse a camera-noise seed the water model would refuse (an int >= 0, None or a NumPy
+    Generator), before a caller changes anything."""
+    if not (seed is None or isinstance(seed, np.random.Generator)):
+        check_count("seed", seed, at_least=0, unit=" (or None, or a numpy Generator)")
 
 
 def _submerged_share(depth_ratio: float) -> float:
@@ -171,7 +179,9 @@ class UnderwaterWorld:
 
         ``seed`` restarts the camera noise from that seed; ``None`` lets it run on (as in
         Gymnasium), so successive episodes differ yet the whole run is fixed by the first seed.
+        A bad ``seed`` is refused before anything changes.
         """
+        _check_seed(seed)
         mujoco.mj_resetData(self.model, self.data)
         if seed is not None:
             self._water.reseed(seed)
@@ -197,6 +207,7 @@ class UnderwaterWorld:
         """
         if not isinstance(config, WorldConfig):
             raise ValueError(f"config must be a WorldConfig, got {type(config).__name__}")
+        _check_seed(seed)  # before anything changes
         same = all(getattr(config, f.name) == getattr(self.config, f.name)
                    for f in dataclasses.fields(WorldConfig) if f.name not in self.EPISODE_FIELDS)
         if not same:
@@ -224,10 +235,18 @@ class UnderwaterWorld:
         return True
 
     def close(self) -> None:
-        """Free the renderer (also done when the world is garbage-collected)."""
+        """Free the renderer and its GL context (also done when the world is garbage-collected,
+        or on leaving a ``with`` block). Closing twice is harmless. The physics stays usable, and
+        a later render makes a new renderer."""
         if self._camera is not None:
             self._camera.close()
             self._camera = None
+
+    def __enter__(self) -> "UnderwaterWorld":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def __del__(self) -> None:
         try:
@@ -270,7 +289,11 @@ class UnderwaterWorld:
         n = len(self._thrusters)
         given = u
         try:
-            u = np.asarray(u, dtype=float)
+            raw = np.asarray(u)
+            # Real numbers only: a string, a bool or a complex number is no thrust (as in step).
+            if raw.dtype.kind not in "iuf":
+                raise TypeError
+            u = raw.astype(float)
         except (TypeError, ValueError):
             raise ValueError(f"u (the thruster controls) must be {n} finite numbers in [-1, 1] (order "
                              f"{', '.join(self.thruster_names)}), got {given!r}") from None
@@ -456,7 +479,12 @@ class UnderwaterWorld:
         return cid
 
     def _renderer(self) -> OffscreenCamera:
+        if self._camera is not None and self._camera_thread != threading.get_ident():
+            # A GL context works only in the thread that made it (EGL_BAD_ACCESS elsewhere).
+            raise RuntimeError("this world's renderer was made in another thread, and an OpenGL context works "
+                               "only there: render from that thread, or give each thread a world of its own")
         if self._camera is None:
+            self._camera_thread = threading.get_ident()
             self._camera = OffscreenCamera(self.model, self.config.camera_width, self.config.camera_height,
                                            shadows=self.config.shadows, reflections=self.config.reflections)
             self._dirty_textures.clear()  # a new context uploads every texture from the model
@@ -485,6 +513,8 @@ class UnderwaterWorld:
         noise-free, so rendering a chase or overview view leaves the robot's frames unchanged.
         Without ``water``, the clean render.
         """
+        if not isinstance(water, (bool, np.bool_)):
+            raise ValueError(f"water must be True or False, got {water!r}")
         cid, (rgb, zbuf) = self._capture(camera, depth=water)
         if not water:
             return rgb.copy()
@@ -513,8 +543,12 @@ class UnderwaterWorld:
         not 3 finite coordinates or not in front of the camera (no pinhole image there)."""
         fx, fy, cx, cy = self.camera_intrinsics(camera)
         pos, rot = self.camera_pose(camera)
-        p = np.asarray(point, float)
-        if p.shape != (3,) or not np.isfinite(p).all():
+        try:
+            raw = np.asarray(point)
+            p = raw.astype(float) if raw.dtype.kind in "iuf" else None
+        except (TypeError, ValueError):
+            p = None
+        if p is None or p.shape != (3,) or not np.isfinite(p).all():
             raise ValueError(f"point must be 3 finite coordinates in metres (world frame), got {point!r}")
         c = rot.T @ (p - pos)
         depth = float(-c[2])
