@@ -83,11 +83,22 @@ def add_command(sub, name: str, *, help: str, description: str, examples=()) -> 
                           formatter_class=argparse.RawDescriptionHelpFormatter)
 
 
+def _version() -> str:
+    """The installed package's version (that of ``pyproject.toml``)."""
+    from importlib.metadata import PackageNotFoundError, version  # noqa: PLC0415
+
+    try:
+        return version("hri_sim")
+    except PackageNotFoundError:  # run from a checkout that was never installed
+        return "(not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     text, epilog = _help_text(_DESCRIPTION, _EXAMPLES)
     parser = argparse.ArgumentParser(prog="hri-sim", description=text, epilog=epilog + "\n\n"
                                      "'hri-sim COMMAND --help' describes each command.",
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for module in _COMMAND_MODULES:
         try:
@@ -101,8 +112,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        # Building the parser imports the commands' modules (NumPy, OpenCV): an interrupt there
+        # is as quiet as one in the command.
+        parser = build_parser()
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:
+        return 130
     # The command as typed ("hri-sim tag decode"), as argparse names it in its own errors.
     name = f"hri-sim {args.command}" + (f" {args.tag_command}" if getattr(args, "tag_command", None) else "")
     try:

@@ -135,3 +135,11 @@ def test_the_readme_command_lines_parse_and_its_tag_renders_and_prints_run(tmp_p
     for c in runnable:
         assert main(shlex.split(c, comments=True)[1:]) == 0, c
     capsys.readouterr()
+
+
+def test_version_is_the_installed_packages(capsys):
+    from importlib.metadata import version
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0 and capsys.readouterr().out.strip() == f"hri-sim {version('hri_sim')}"

@@ -173,7 +173,7 @@ def _table(env_id: str, scores: dict, seed: int, *, env_kwargs: dict | None = No
     from hri_sim.envs.train import env_kwargs_text
 
     n = next(iter(scores.values()))["episodes"]
-    rows = [f"{env_id}: {n} episodes per policy, seeds {seed}..{seed + n - 1}"]
+    rows = [f"{env_id}: {n} episode{'' if n == 1 else 's'} per policy, seeds {seed}..{seed + n - 1}"]
     extra = {k: v for k, v in (env_kwargs or {}).items() if k != "obs_mode"}
     if extra:
         rows.append(f"every policy on {env_id} made with {env_kwargs_text(extra)} ({source})")

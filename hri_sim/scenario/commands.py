@@ -26,8 +26,9 @@ def register(subparsers) -> None:
         description="Run a scenario headless: the diver shows its cards, the robot reads them from its "
                     "rendered camera frames and carries out the commands. Writes DIR/report.json "
                     "(tokens read, commands executed, the expected outcome's checks), "
-                    "DIR/episode.mp4 (robot camera beside a chase view) and DIR/plots/*.png, replacing "
-                    "those an earlier run left in DIR.\n\n"
+                    "DIR/episode.mp4 (robot camera beside a chase view), DIR/plots/*.png and, for "
+                    "take_picture, DIR/pictures/, replacing those an earlier run left in DIR (an "
+                    "interrupted run leaves no video).\n\n"
                     "Exit status 0 when the scenario's expected outcome held (or it states none), 1 "
                     "when it did not, 2 on bad input. A scenario is a TOML file: a shipped name "
                     "(envs/NAME.toml) or a path.",

@@ -39,14 +39,22 @@ def run_scenario(scenario: Scenario | str | Path, *, out_dir: str | Path | None 
 
     With ``out_dir``, writes ``report.json``, ``plots/{bits,range,reading}.png``,
     ``pictures/*.png`` and (``video``) ``episode.mp4`` there, first removing what an earlier
-    run wrote there (:func:`clear_outputs`), so that the folder holds one run's files.
+    run wrote there (:func:`clear_outputs`), so that the folder holds one run's files. An episode
+    that does not finish (an interrupt, an error) leaves no video behind.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         check_outputs(out)
         clear_outputs(out)
-    log = run_episode(sc, seed=seed, out_dir=out, video=video, on_frame=on_frame)
+    try:
+        log = run_episode(sc, seed=seed, out_dir=out, video=video, on_frame=on_frame)
+    except BaseException:
+        # Interrupted (Ctrl-C) or failed mid-episode: no half-written video is left to pass for
+        # a run's (the pictures taken so far stay, numbered as they were taken).
+        if out is not None and video:
+            (out / "episode.mp4").unlink(missing_ok=True)
+        raise
     checks = check_expectation(log)
     files = {}
     if out is not None:

@@ -105,7 +105,7 @@ def register(sub) -> None:
         examples=("hri-sim tag print 3 17 173 --diameter-mm 60 -o sheet.pdf",
                   "hri-sim tag print --token start forward go --diameter-mm 120 --page letter -o deck.svg"))
     p.add_argument("values", type=int, nargs="*", metavar="VALUE", help="payloads to print")
-    p.add_argument("--token", nargs="+", default=[], metavar="NAME",
+    p.add_argument("--token", nargs="+", action="extend", default=[], metavar="NAME",
                    help="gesture-language tokens to print as a cue-card deck (see README)")
     p.add_argument("--diameter-mm", type=_number, required=True, metavar="MM",
                    help="diameter of each coded disc, mm")
@@ -128,7 +128,8 @@ def register(sub) -> None:
                     "on stderr, before any is read: every file named must exist first) or an "
                     "unreadable one (one line on stderr naming it, e.g. a damaged or incomplete "
                     "video file; every other source is still decoded, and the status is 2 at the "
-                    "end); 1 when --plot was asked but no frame had a tag to plot. A file that "
+                    "end, as it is where --annotate left out frames of another size than the "
+                    "first); 1 when --plot was asked but no frame had a tag to plot. A file that "
                     "decodes only in part (a truncated JPEG, or a video cut short whose index is "
                     "at its front) is read as far as it goes, with one warning line on stderr. "
                     "Outputs are checked before any frame is read and made only once every input "
@@ -460,27 +461,33 @@ def _opencv_quiet():
 
 
 def _camera_options(args) -> tuple[tuple[float, float, float, float], float] | None:
-    """``(intrinsics, disc diameter m)`` from --intrinsics and --diameter-m, or None without them."""
+    """``(intrinsics, disc diameter m)`` from --intrinsics and --diameter-m, or None without them.
+    Each option given is checked on its own first, so that fixing one error does not meet
+    another."""
+    from hri_sim.perception.geometry import MAX_CARD_DIAMETER_M, check_card_diameter, check_intrinsics
+
+    k = None
+    if args.intrinsics is not None:
+        try:
+            k = tuple(float(v) for v in args.intrinsics.split(","))
+        except ValueError:
+            k = ()
+        if len(k) != 4:
+            raise ValueError(f"--intrinsics must be four numbers FX,FY,CX,CY in pixels, got {args.intrinsics!r}")
+        if not all(math.isfinite(v) for v in k):
+            raise ValueError(f"--intrinsics must be four finite numbers FX,FY,CX,CY in pixels, "
+                             f"got {args.intrinsics!r}")
+        check_intrinsics(k, label="--intrinsics", names=("FX", "FY", "CX", "CY"))  # any camera's bounds
+    if args.diameter_m is not None:
+        try:
+            check_card_diameter(args.diameter_m)
+        except ValueError:  # the same test, its message naming the option
+            raise ValueError(f"--diameter-m must be a length in metres in (0, {MAX_CARD_DIAMETER_M:g}], "
+                             f"got {_as_typed(args.diameter_m)}") from None
     if (args.intrinsics is None) != (args.diameter_m is None):
         raise ValueError("give both --intrinsics FX,FY,CX,CY and --diameter-m M for poses, or neither")
     if args.intrinsics is None:
         return None
-    from hri_sim.perception.geometry import MAX_CARD_DIAMETER_M, check_card_diameter, check_intrinsics
-
-    try:
-        k = tuple(float(v) for v in args.intrinsics.split(","))
-    except ValueError:
-        k = ()
-    if len(k) != 4:
-        raise ValueError(f"--intrinsics must be four numbers FX,FY,CX,CY in pixels, got {args.intrinsics!r}")
-    if not all(math.isfinite(v) for v in k):
-        raise ValueError(f"--intrinsics must be four finite numbers FX,FY,CX,CY in pixels, got {args.intrinsics!r}")
-    check_intrinsics(k, label="--intrinsics", names=("FX", "FY", "CX", "CY"))  # any camera's bounds
-    try:
-        check_card_diameter(args.diameter_m)
-    except ValueError:  # the same test, its message naming the option
-        raise ValueError(f"--diameter-m must be a length in metres in (0, {MAX_CARD_DIAMETER_M:g}], "
-                         f"got {_as_typed(args.diameter_m)}") from None
     return k, float(args.diameter_m)
 
 

@@ -41,7 +41,8 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int_at_least(0), default=None, metavar="N",
                    help="camera-noise seed (default: the scenario's [scenario] seed; 0 for a file of world "
                         "tables alone)")
-    p.add_argument("-o", "--output", required=True, metavar="FILE.png", help="image file to write")
+    p.add_argument("-o", "--output", required=True, metavar="FILE.png",
+                   help="image file to write: .png (or .jpg, .jpeg, .bmp, .tif, .tiff)")
     p.set_defaults(func=_main)
 
 

@@ -279,3 +279,19 @@ def test_the_readmes_scenario_of_every_table_runs_and_passes(tmp_path, capsys):
         "commands", "tokens", "unattended_tokens", "rejected", "rejections", "pictures", "depth", "range",
         "min_range", "approach_within", "parameters", "all_done"}
     assert all(c["passed"] for c in report["checks"])
+
+
+def test_an_interrupted_run_leaves_no_half_written_video(tmp_path):
+    from hri_sim.scenario import run_scenario
+
+    frames = []
+
+    def interrupt(*_):
+        frames.append(1)
+        if len(frames) == 5:
+            raise KeyboardInterrupt
+
+    out = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        run_scenario(write(tmp_path), out_dir=out, video=True, on_frame=interrupt)
+    assert len(frames) == 5 and not (out / "episode.mp4").exists() and not (out / "report.json").exists()

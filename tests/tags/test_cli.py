@@ -744,3 +744,20 @@ def test_a_full_disk_under_stdout_is_one_line(tmp_path):
                            stderr=subprocess.PIPE, text=True)
     assert r.returncode == 2
     assert r.stderr.strip() == "hri-sim tag decode: error: [Errno 28] No space left on device", r.stderr
+
+
+def test_a_repeated_token_option_adds_its_names(tmp_path, capsys):
+    out = tmp_path / "deck.pdf"
+    assert main(["tag", "print", "--token", "start", "--token", "go", "--diameter-mm", "60", "-o", str(out)]) == 0
+    assert "2 tag(s) of 60 mm" in capsys.readouterr().out
+
+
+def test_a_malformed_camera_option_is_named_before_its_missing_partner(tmp_path, capsys):
+    img = tmp_path / "t.png"
+    assert main(["tag", "render", "1", "--size", "64", "-o", str(img)]) == 0
+    capsys.readouterr()
+    for extra, fragment in ((["--intrinsics", "1,2,3"], "--intrinsics must be four numbers FX,FY,CX,CY"),
+                            (["--diameter-m", "-1"], "--diameter-m must be a length in metres"),
+                            (["--intrinsics", "300,300,48,48"], "give both --intrinsics")):
+        assert main(["tag", "decode", str(img), *extra]) == 2, extra
+        assert fragment in _one_error_line(capsys, "decode"), extra
