@@ -22,7 +22,7 @@ from types import MappingProxyType
 from hri_sim._checks import check_time
 from hri_sim.language.parser import ParseError, Parser
 from hri_sim.language.program import MAX_PROGRAM_COMMANDS, Command, ExecuteMacro, RecordMacro, Repeat, program_length
-from hri_sim.language.tokens import Token, token_by_name
+from hri_sim.language.tokens import TOKENS, Token, token_by_name
 
 __all__ = ["DEFAULT_TIMEOUT", "Event", "Interpreter", "SentenceAccepted", "SentenceRejected",
            "TokenIgnored", "expand_macros"]
@@ -127,6 +127,9 @@ def _check_length(commands, what: str) -> None:
         raise ParseError(f"{what} {n} commands with its repeats unrolled; at most {MAX_PROGRAM_COMMANDS}")
 
 
+_TOKEN_NAMES = frozenset(t.name for t in TOKENS)
+
+
 def _not_recorded(macro_id: int, table: Mapping[int, tuple]) -> str:
     """Why a sentence that executes macro ``macro_id``, not in ``table``, is rejected."""
     return f"macro {macro_id} has not been recorded (recorded: {', '.join(map(str, sorted(table))) or 'none yet'})"
@@ -205,14 +208,18 @@ class Interpreter:
     # ------------------------------------------------------------------ input
     def _unrecorded_macro(self) -> str | None:
         """The reason to reject where the open sentence has just named, after ``execute``, a macro
-        that is neither recorded nor recorded earlier in this sentence (``record`` then its name);
-        else None."""
+        that is neither recorded nor recorded earlier in this sentence (``record``, its name, and
+        the recording's ``end``); else None."""
         p = self._pending
         if len(p) < 2 or p[-2].name != "execute" or not p[-1].name.startswith("macro_"):
             return None
         k = int(p[-1].name.split("_", 1)[1])
         names = [tok.name for tok in p[:-2]]
-        if k in self._macros or any(a == "record" and b == p[-1].name for a, b in zip(names, names[1:])):
+        # Recorded earlier in this sentence: a ``record`` of it whose recording has ended (a macro
+        # executed inside its own recording is not recorded yet, and is rejected at go).
+        recorded = any(a == "record" and b == p[-1].name and "end" in names[i + 2:]
+                       for i, (a, b) in enumerate(zip(names, names[1:])))
+        if k in self._macros or recorded:
             return None
         return _not_recorded(k, self._macros)
 
@@ -241,6 +248,8 @@ class Interpreter:
         """
         if not isinstance(token, Token):
             token = token_by_name(token)
+        elif token.name not in _TOKEN_NAMES or token_by_name(token.name) != token:
+            raise ValueError(f"token must be a token of the language (or its name), got {token!r}")
         events = self.poll(t)
         if not self._pending:
             if token.name == "start":

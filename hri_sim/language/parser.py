@@ -59,6 +59,7 @@ __all__ = ["GRAMMAR", "MAX_SENTENCE_TOKENS", "ParseError", "Parser", "parse_sent
 
 #: Longest sentence accepted, in tokens (a bound on what a diver shows, and on memory).
 MAX_SENTENCE_TOKENS = 64
+_NAMES = frozenset(t.name for t in TOKENS)
 
 _DIGITS = tuple(str(d) for d in range(10))
 _MACROS = tuple(t.name for t in TOKENS if t.name.startswith("macro_"))
@@ -321,9 +322,13 @@ class Parser:
         """
         if isinstance(tokens, str):
             raise ParseError(f"tokens must be a sequence of tokens or names, got the string {tokens!r}")
+        if not isinstance(tokens, Sequence):
+            raise ParseError(f"tokens must be a sequence of tokens or names, got {type(tokens).__name__}")
         resolved = []
         for i, t in enumerate(tokens):
             if isinstance(t, Token):
+                if t.name not in _NAMES or token_by_name(t.name) != t:
+                    raise ParseError(f"token {i}: {t!r} is not a token of the language", position=i)
                 resolved.append(t)
                 continue
             try:
@@ -333,7 +338,14 @@ class Parser:
         if len(resolved) > self.max_tokens:
             raise ParseError(f"sentence is {len(resolved)} tokens long; at most {self.max_tokens} are accepted",
                              position=self.max_tokens)
-        return _Reader(tuple(resolved)).sentence()
+        try:
+            return _Reader(tuple(resolved)).sentence()
+        except ParseError as exc:
+            if exc.incomplete and len(resolved) >= self.max_tokens:
+                # It could go on, but not within the limit: no sentence begins this way.
+                raise ParseError(f"sentence is {len(resolved)} tokens long without 'go'; at most "
+                                 f"{self.max_tokens} are accepted", position=self.max_tokens - 1) from None
+            raise
 
 
 def parse_sentence(names: Sequence[str]) -> tuple[Command, ...]:

@@ -181,6 +181,8 @@ def tokens_from_names(names) -> tuple[Token, ...]:
     """
     if isinstance(names, str):
         raise ValueError(f"names must be a list of token names, got the string {names!r}")
+    if not isinstance(names, (list, tuple)) and not hasattr(names, "__iter__"):
+        raise ValueError(f"names must be a list of token names, got {type(names).__name__}")
     out = []
     for i, name in enumerate(names):
         try:

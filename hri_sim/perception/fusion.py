@@ -82,7 +82,8 @@ def frame_evidence(bits: str, confidence, n_bits: int, *, max_frame_llr: float =
     bits : str
         MSB-first vouched prefix, characters ``0``/``1``, at most ``n_bits`` long.
     confidence : sequence of float
-        One probability in ``(0, 1]`` per vouched bit.
+        One probability in ``[0.5, 1]`` per vouched bit: that the bit is as read (the detector's
+        are at least 0.99). Below 0.5 the reading would count against its own bit.
     n_bits : int
         Payload bits of the family, in [1, 16].
     max_frame_llr : float, keyword-only
@@ -97,7 +98,7 @@ def frame_evidence(bits: str, confidence, n_bits: int, *, max_frame_llr: float =
     ------
     ValueError
         Naming the parameter: ``n_bits`` not an int in [1, 16], ``bits`` not a string of 0/1 of
-        at most ``n_bits``, ``confidence`` not a sequence of one number in ``(0, 1]`` per bit
+        at most ``n_bits``, ``confidence`` not a sequence of one number in ``[0.5, 1]`` per bit
         (strings and bools are not numbers), ``max_frame_llr`` not a finite number > 0.
 
     Examples
@@ -115,8 +116,9 @@ def frame_evidence(bits: str, confidence, n_bits: int, *, max_frame_llr: float =
         raise ValueError(f"confidence must be a sequence of probabilities, one per vouched bit, got {shown(confidence)}")
     if len(confidence) != len(bits):
         raise ValueError(f"confidence must have one entry per vouched bit ({len(bits)}), got {len(confidence)}")
-    if not all(is_finite_real(v) and 0 < v <= 1 for v in confidence):
-        raise ValueError(f"confidence entries must be numbers in (0, 1], got {tuple(confidence)!r}")
+    if not all(is_finite_real(v) and 0.5 <= v <= 1 for v in confidence):
+        raise ValueError(f"confidence entries must be numbers in [0.5, 1] (each the probability that its vouched "
+                         f"bit is as read), got {tuple(confidence)!r}")
     c = np.asarray(confidence, float)
     out = np.zeros(n_bits)
     if c.size:

@@ -407,7 +407,8 @@ class TagTracker:
             ``t`` not a finite time, not after the previous frame's or more than
             :data:`MAX_FRAME_STEP` after it; a detection that is not a
             :class:`~hri_sim.tags.TagDetection` with finite pixel geometry, bits of the family
-            and one confidence (a number in ``(0, 1]``) per bit, named by its index and field.
+            and one confidence (a number in ``[0.5, 1]``: the bit as read is the likelier) per
+            bit, named by its index and field.
         """
         t = self._check_time(t)
         dets, evidence = self._check_detections(detections)
@@ -425,6 +426,10 @@ class TagTracker:
             # again after a gap is a new showing or a new track, as where every frame came.
             missed = previous + step * (math.ceil((t - previous) / step - 1e-6) - 1)
             self._states = [s for s in self._states if self._ages(s, missed - s.last_seen)]
+        elif previous is not None and step is None and t - previous >= cfg.gap_time - _TIME_EPS:
+            # The stream's first step, its frame period unknown, is already a gap: the tracks
+            # age as if frames had come up to this one, none showing a card.
+            self._states = [s for s in self._states if self._ages(s, t - s.last_seen)]
 
         pairs = self._associate(dets)
         matched_tracks = {i for i, _ in pairs}
@@ -507,7 +512,7 @@ class TagTracker:
             if not _numbers((d.angle,), 1, 1e6):
                 raise ValueError(f"detections[{i}].angle must be a finite number of radians, got {d.angle!r}")
             if not isinstance(d.confidence, (tuple, list)) or not all(is_finite_real(c) for c in d.confidence):
-                raise ValueError(f"detections[{i}].confidence must be a tuple of probabilities (numbers in (0, 1]), "
+                raise ValueError(f"detections[{i}].confidence must be a tuple of probabilities (numbers in [0.5, 1]), "
                                  f"got {d.confidence!r}")
             try:
                 evidence.append(frame_evidence(d.bits, d.confidence, n, max_frame_llr=self.config.max_frame_llr))

@@ -223,3 +223,39 @@ def test_the_macros_view_shows_later_recordings():
     for i, tok in enumerate("start record macro_1 turn_left end go".split()):
         it.feed(tok, float(i))
     assert dict(view) == {1: (Imperative("turn_left"),)}
+
+
+def test_a_macro_executed_inside_its_own_recording_is_rejected_when_named():
+    """Recorded earlier in the sentence means a recording that has ended: executing the macro
+    being recorded cannot become valid, and is said at once, not at go."""
+    it = Interpreter()
+    events = show(it, "start record macro_1 execute macro_1")
+    assert [type(e) for e in events] == [SentenceRejected] and events[0].t == 4.0
+    assert events[0].reason == "macro 1 has not been recorded (recorded: none yet)"
+    # Recorded and ended first, it runs.
+    events = show(Interpreter(), "start record macro_1 forward end and execute macro_1 go")
+    assert [type(e) for e in events] == [SentenceAccepted]
+
+
+def test_a_sentence_at_the_token_limit_without_go_is_rejected_then():
+    it = Interpreter()
+    events = show(it, "start " + "forward and " * 31 + "forward", dt=0.1)
+    assert [type(e) for e in events] == [SentenceRejected]
+    assert events[0].reason == "sentence is 64 tokens long without 'go'; at most 64 are accepted"
+    assert not it.in_sentence
+
+
+def test_what_is_no_token_of_the_language_is_refused_by_name():
+    from hri_sim.language import Token, TokenClass, parse_sentence
+    from hri_sim.language.tokens import tokens_from_names
+
+    fake = Token("forward", TokenClass.NUMERIC, 31, "fake")
+    with pytest.raises(ValueError, match=r"^token must be a token of the language \(or its name\), got Token"):
+        Interpreter().feed(fake, 0.0)
+    with pytest.raises(ParseError, match=r"^token 1: Token\(.*\) is not a token of the language"):
+        parse_sentence([token_by_name("start"), fake, token_by_name("go")])
+    for bad, match in ((None, "got NoneType"), (5, "got int")):
+        with pytest.raises(ParseError, match=f"^tokens must be a sequence of tokens or names, {match}$"):
+            parse_sentence(bad)
+    with pytest.raises(ValueError, match="^names must be a list of token names, got NoneType$"):
+        tokens_from_names(None)

@@ -26,8 +26,8 @@ def test_frame_evidence_signs_clips_and_leaves_unvouched_bits_at_zero():
     ("10x", (0.9,) * 3, "characters of 0/1"),
     ("1" * 9, (0.9,) * 9, "at most 8"),
     ("10", (0.9,), "one entry per vouched bit"),
-    ("10", (0.9, 0.0), r"in \(0, 1\]"),
-    ("10", (0.9, 1.5), r"in \(0, 1\]"),
+    ("10", (0.9, 0.0), r"in \[0.5, 1\]"),
+    ("10", (0.9, 1.5), r"in \[0.5, 1\]"),
 ])
 def test_frame_evidence_rejects_bad_records(bits, conf, match):
     with pytest.raises(ValueError, match=match):
@@ -189,9 +189,11 @@ def test_correct_frames_never_fuse_a_wrong_or_unseen_bit(value, frames):
     (("1", None, 8), "confidence must be a sequence of probabilities, one per vouched bit, got None"),
     (("1", 0.9, 8), "confidence must be a sequence of probabilities, one per vouched bit, got 0.9"),
     (("1", "9", 8), "confidence must be a sequence of probabilities"),
-    (("1", ("0.9",), 8), r"confidence entries must be numbers in \(0, 1\], got \('0.9',\)"),
-    (("1", (True,), 8), r"confidence entries must be numbers in \(0, 1\], got \(True,\)"),
-    (("1", (float("nan"),), 8), r"confidence entries must be numbers in \(0, 1\]"),
+    (("1", ("0.9",), 8), r"confidence entries must be numbers in \[0.5, 1\] .*, got \('0.9',\)"),
+    (("1", (True,), 8), r"confidence entries must be numbers in \[0.5, 1\] .*, got \(True,\)"),
+    (("1", (float("nan"),), 8), r"confidence entries must be numbers in \[0.5, 1\]"),
+    # Below 0.5 a vouched bit would count against itself: three frames read "10" fused as "11".
+    (("10", (0.99, 0.1), 8), r"confidence entries must be numbers in \[0.5, 1\] .*, got \(0.99, 0.1\)"),
 ])
 def test_frame_evidence_names_a_bad_argument(args, match):
     with pytest.raises(ValueError, match=match):

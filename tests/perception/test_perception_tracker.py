@@ -272,7 +272,7 @@ def test_confidences_that_are_not_numbers_are_refused_by_name(conf):
     # Strings were converted and bools taken as 1 by numpy.
     bad = TagDetection((320.0, 240.0), 25.0, format(A, "08b"), conf, A, axes=(25.0, 25.0))
     with pytest.raises(ValueError, match=r"detections\[0\]\.confidence must be a tuple of probabilities "
-                                         r"\(numbers in \(0, 1\]\), got"):
+                                         r"\(numbers in \[0.5, 1\]\), got"):
         new().update(0.0, [bad])
 
 
@@ -325,3 +325,17 @@ def test_a_detection_the_tracker_refuses_leaves_it_as_it_was():
         tracker.update(before + 0.1, [bad])
     assert tracker.t == before
     assert [tr.track_id for tr in tracker.update(before + 0.1, [det(A)]).tracks] == [1]
+
+
+def test_the_first_step_of_a_stream_ages_the_tracks_as_a_pause_does():
+    """The frame period is unknown until the second frame; a first step longer than gap_time is
+    a gap all the same: the first frame's unconfirmed track is gone, and a new one begins."""
+    tracker = new()
+    first = tracker.update(0.0, [det(A)]).tracks[0].track_id
+    (track,) = tracker.update(5.0, [det(A)]).tracks
+    assert track.track_id != first and track.hits == 1
+    # A first step of one frame keeps the track.
+    tracker = new()
+    first = tracker.update(0.0, [det(A)]).tracks[0].track_id
+    (track,) = tracker.update(DT, [det(A)]).tracks
+    assert track.track_id == first and track.hits == 2
