@@ -426,10 +426,11 @@ class TagTracker:
             # again after a gap is a new showing or a new track, as where every frame came.
             missed = previous + step * (math.ceil((t - previous) / step - 1e-6) - 1)
             self._states = [s for s in self._states if self._ages(s, missed - s.last_seen)]
-        elif previous is not None and step is None and t - previous >= cfg.gap_time - _TIME_EPS:
-            # The stream's first step, its frame period unknown, is already a gap: the tracks
-            # age as if frames had come up to this one, none showing a card.
-            self._states = [s for s in self._states if self._ages(s, t - s.last_seen)]
+        elif previous is not None and step is None and t - previous >= 2 * cfg.gap_time - _TIME_EPS:
+            # The stream's first step, its frame period unknown, is a pause where it is longer
+            # than a stream whose every frame keeps a track could step (frames gap_time apart):
+            # the tracks age as if frames had come that often, none showing a card.
+            self._states = [s for s in self._states if self._ages(s, t - cfg.gap_time - s.last_seen)]
 
         pairs = self._associate(dets)
         matched_tracks = {i for i, _ in pairs}

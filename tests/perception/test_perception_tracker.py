@@ -334,8 +334,9 @@ def test_the_first_step_of_a_stream_ages_the_tracks_as_a_pause_does():
     first = tracker.update(0.0, [det(A)]).tracks[0].track_id
     (track,) = tracker.update(5.0, [det(A)]).tracks
     assert track.track_id != first and track.hits == 1
-    # A first step of one frame keeps the track.
-    tracker = new()
-    first = tracker.update(0.0, [det(A)]).tracks[0].track_id
-    (track,) = tracker.update(DT, [det(A)]).tracks
-    assert track.track_id == first and track.hits == 2
+    # A first step of one frame keeps the track, and so does a slow stream's (frames gap_time apart).
+    for step in (DT, TrackerConfig().gap_time):
+        tracker = new()
+        first = tracker.update(0.0, [det(A)]).tracks[0].track_id
+        (track,) = tracker.update(step, [det(A)]).tracks
+        assert track.track_id == first and track.hits == 2, step
