@@ -37,7 +37,7 @@ def _arguments_table(cls) -> dict:
             continue
         names = [n.strip() for n in cells[0].split(",")]
         defaults = _split_top_level(cells[1])
-        assert len(names) == len(defaults), row
+        assert len(names) == len(defaults), cells
         for n, d in zip(names, defaults):
             table[n] = ast.literal_eval(d)
     return table
