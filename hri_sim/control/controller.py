@@ -48,6 +48,11 @@ _REJECT_FLASHES = ((0.12, 0.12),) * 5
 _SHAKE_AMPLITUDE = 0.35
 _SHAKE_PERIOD = 1.5
 _SHAKE_CYCLES = 2
+# The largest turn the yaw loop is given, degrees (see Task: turn_deg of 180).
+_LARGEST_TURN_DEG = 179.9
+# The distance parameter's range, m: station_distance is its start.
+_DISTANCE_RANGE = (PARAMETERS["distance"].minimum * PARAMETERS["distance"].to_si,
+                   PARAMETERS["distance"].maximum * PARAMETERS["distance"].to_si)
 
 
 def flatten_commands(commands) -> tuple:
@@ -93,9 +98,11 @@ class ControllerConfig:
     Attributes
     ----------
     station_distance : float
-        Range to the card kept between commands, m.
+        Range to the card kept between commands, m; also the ``distance`` parameter's start, so
+        within that parameter's range, 0.5-10 m.
     safety_distance : float
-        Closest the robot swims to a card, m, when approaching to read it or swimming forward.
+        Closest the robot approaches a card to read it, m; a ``forward`` cuts its thrust 0.1 m
+        outside it and coasts on, to within it at the faster speeds (0.55 m at 0.3 m/s).
     approach_speed : float
         Speed of the approach to read a card, m/s.
     station_speed : float
@@ -178,6 +185,10 @@ class ControllerConfig:
             if getattr(self, name) > hi:
                 raise ValueError(f"ControllerConfig: {name} must be in (0, {hi:g}] {unit} ({why}), "
                                  f"got {getattr(self, name):g}")
+        lo, hi = _DISTANCE_RANGE
+        if not lo <= self.station_distance <= hi:
+            raise ValueError(f"ControllerConfig: station_distance must be in [{lo:g}, {hi:g}] m (it is the "
+                             f"distance parameter's start, and that parameter's range), got {self.station_distance:g}")
         if self.safety_distance >= self.station_distance:
             raise ValueError(f"ControllerConfig: safety_distance must be < station_distance="
                              f"{self.station_distance:g} m, got {self.safety_distance:g}")
@@ -312,7 +323,9 @@ class _Task:
         elif name in ("turn_left", "turn_right"):
             self.kind = "turn"
             sign = 1.0 if name == "turn_left" else -1.0  # yaw is counter-clockwise seen from above
-            self.yaw = wrap_angle(self.yaw0 + sign * math.radians(cfg.turn_deg))
+            # Exactly 180 degrees is either way to the yaw loop (the error wraps to -pi): a
+            # hair short of it keeps the turn's sense.
+            self.yaw = wrap_angle(self.yaw0 + sign * math.radians(min(cfg.turn_deg, _LARGEST_TURN_DEG)))
         elif name in ("ascend", "descend"):
             self.kind = "depth"
             step = -cfg.depth_step if name == "ascend" else cfg.depth_step
@@ -504,10 +517,12 @@ class Controller:
         Raises
         ------
         ValueError
-            ``t`` not a finite time; ``commands`` not a tuple or list of those commands, or one
+            ``t`` not a finite time, or before the last :meth:`update`'s; ``commands`` not a tuple or list of those commands, or one
             that would run more than ``MAX_PROGRAM_COMMANDS`` commands with its repeats unrolled.
         """
         t = check_time(t)
+        if self._t is not None and t < self._t - 1e-9:
+            raise ValueError(f"t must not be before the last update's: got {t:g} s after {self._t:g} s")
         if not isinstance(commands, (tuple, list)):  # a program as the language stage gives it
             raise ValueError("commands must be a tuple or list of commands (Imperative, SetParameter, ScaleParameter, "
                              f"GoToDepth, Repeat), got {type(commands).__name__}")

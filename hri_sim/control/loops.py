@@ -71,9 +71,13 @@ class LoopGains:
             # Stored as floats, as ControllerConfig stores its numbers (NumPy scalars are taken).
             object.__setattr__(self, name, check_number(name, getattr(self, name), inclusive=True,
                                                         owner="LoopGains: "))
-        for name in ("max_speed", "max_heave_speed"):
+        for name in ("max_speed", "max_heave_speed", "heave_speed"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"LoopGains: {name} must be > 0 m/s, got {getattr(self, name)!r}")
+        for name in ("yaw_kp", "depth_kp"):
+            if getattr(self, name) <= 0:  # at 0 no turn or depth change could ever end
+                raise ValueError(f"LoopGains: {name} must be > 0 (the loop's gain; at 0 the robot never turns or "
+                                 f"changes depth), got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)

@@ -402,3 +402,40 @@ def test_ticks_at_one_time_give_one_effort():
     for _ in range(20):
         again = ctl.update(0.1, state).command
     np.testing.assert_array_equal(again, first)
+
+
+def _still(yaw=0.0, depth=3.0):
+    from hri_sim.world.config import RobotState
+
+    return RobotState(position=np.array([0.0, 0.0, -depth]), rpy=np.array([0.0, 0.0, yaw]),
+                      velocity_body=np.zeros(3), angular_velocity_body=np.zeros(3), depth=depth)
+
+
+@pytest.mark.parametrize("name, sense", [("turn_left", 1.0), ("turn_right", -1.0)])
+def test_a_turn_of_180_degrees_keeps_its_sense(name, sense):
+    # Exactly pi away, the yaw error wrapped to -pi and both turns went clockwise.
+    for yaw0 in (0.0, 1.0, -2.0):
+        ctl = Controller(ControllerConfig(turn_deg=180.0))
+        ctl.update(0.0, _still(yaw0))
+        ctl.enqueue(0.0, [Imperative(name)])
+        out = ctl.update(0.1, _still(yaw0))
+        assert np.sign(out.command[3]) == sense, (name, yaw0, out.command)
+
+
+def test_configs_that_could_not_work_are_refused_by_name():
+    from hri_sim.control.loops import LoopGains
+
+    with pytest.raises(ValueError, match=r"station_distance must be in \[0.5, 10\] m \(it is the distance "
+                                         r"parameter's start"):
+        ControllerConfig(station_distance=20.0)
+    for name in ("heave_speed", "yaw_kp", "depth_kp"):
+        with pytest.raises(ValueError, match=f"^LoopGains: {name} must be > 0"):
+            LoopGains(**{name: 0.0})
+
+
+def test_a_sentence_is_not_queued_before_the_controllers_clock():
+    ctl = Controller()
+    ctl.update(5.0, _still())
+    with pytest.raises(ValueError, match=r"^t must not be before the last update's: got 1 s after 5 s$"):
+        ctl.enqueue(1.0, [Imperative("stop")])
+    assert ctl.pending == () and ctl.running is None
