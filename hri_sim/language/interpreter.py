@@ -22,7 +22,7 @@ from types import MappingProxyType
 from hri_sim._checks import check_time
 from hri_sim.language.parser import ParseError, Parser
 from hri_sim.language.program import MAX_PROGRAM_COMMANDS, Command, ExecuteMacro, RecordMacro, Repeat, program_length
-from hri_sim.language.tokens import TOKENS, Token, token_by_name
+from hri_sim.language.tokens import Token, is_token, token_by_name
 
 __all__ = ["DEFAULT_TIMEOUT", "Event", "Interpreter", "SentenceAccepted", "SentenceRejected",
            "TokenIgnored", "expand_macros"]
@@ -125,9 +125,6 @@ def _check_length(commands, what: str) -> None:
     n = program_length(commands)
     if n > MAX_PROGRAM_COMMANDS:
         raise ParseError(f"{what} {n} commands with its repeats unrolled; at most {MAX_PROGRAM_COMMANDS}")
-
-
-_TOKEN_NAMES = frozenset(t.name for t in TOKENS)
 
 
 def _not_recorded(macro_id: int, table: Mapping[int, tuple]) -> str:
@@ -248,7 +245,7 @@ class Interpreter:
         """
         if not isinstance(token, Token):
             token = token_by_name(token)
-        elif token.name not in _TOKEN_NAMES or token_by_name(token.name) != token:
+        elif not is_token(token):
             raise ValueError(f"token must be a token of the language (or its name), got {token!r}")
         events = self.poll(t)
         if not self._pending:

@@ -53,13 +53,12 @@ from hri_sim.language.program import (
     IMPERATIVES, PARAMETERS, REPEAT_RANGE, SCALE_RANGE, Command, ExecuteMacro, GoToDepth,
     Imperative, RecordMacro, Repeat, ScaleParameter, SetParameter,
 )
-from hri_sim.language.tokens import TOKENS, Token, token_by_name
+from hri_sim.language.tokens import TOKENS, Token, is_token, token_by_name
 
 __all__ = ["GRAMMAR", "MAX_SENTENCE_TOKENS", "ParseError", "Parser", "parse_sentence"]
 
 #: Longest sentence accepted, in tokens (a bound on what a diver shows, and on memory).
 MAX_SENTENCE_TOKENS = 64
-_NAMES = frozenset(t.name for t in TOKENS)
 
 _DIGITS = tuple(str(d) for d in range(10))
 _MACROS = tuple(t.name for t in TOKENS if t.name.startswith("macro_"))
@@ -327,7 +326,7 @@ class Parser:
         resolved = []
         for i, t in enumerate(tokens):
             if isinstance(t, Token):
-                if t.name not in _NAMES or token_by_name(t.name) != t:
+                if not is_token(t):
                     raise ParseError(f"token {i}: {t!r} is not a token of the language", position=i)
                 resolved.append(t)
                 continue

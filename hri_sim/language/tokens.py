@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from hri_sim.tags.family import DEFAULT_FAMILY, TagFamily
 
 __all__ = [
-    "CLASS_BITS", "Token", "TokenClass", "TOKENS", "token_by_name", "token_for_value", "value_of",
+    "CLASS_BITS", "Token", "TokenClass", "TOKENS", "is_token", "token_by_name", "token_for_value", "value_of",
     "class_of_prefix", "tokens_matching_prefix", "bits_to_identify", "tokens_from_names",
     "token_table_markdown",
 ]
@@ -181,7 +181,7 @@ def tokens_from_names(names) -> tuple[Token, ...]:
     """
     if isinstance(names, str):
         raise ValueError(f"names must be a list of token names, got the string {names!r}")
-    if not isinstance(names, (list, tuple)) and not hasattr(names, "__iter__"):
+    if not hasattr(names, "__iter__"):
         raise ValueError(f"names must be a list of token names, got {type(names).__name__}")
     out = []
     for i, name in enumerate(names):
@@ -192,10 +192,16 @@ def tokens_from_names(names) -> tuple[Token, ...]:
     return tuple(out)
 
 
+def is_token(token) -> bool:
+    """Whether ``token`` is one of :data:`TOKENS` (a :class:`Token` made by hand with a real name
+    but another class, index or meaning is not)."""
+    return isinstance(token, Token) and _BY_NAME.get(token.name) == token
+
+
 def _as_token(token: Token | str) -> Token:
     if not isinstance(token, Token):
         return token_by_name(token)
-    if _BY_NAME.get(token.name) != token:
+    if not is_token(token):
         raise ValueError(f"{token!r} is not a token of the language (see TOKENS)")
     return token
 
