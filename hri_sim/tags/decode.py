@@ -612,12 +612,14 @@ def _range_ends(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return low, high
 
 
-def _unclipped(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, p: int) -> np.ndarray | None:
+def _unclipped(family: TagFamily, xs, ys, y, ell: Ellipse, sigma: float, p: int,
+               ends: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray | None:
     """Which window pixels to keep, or None to keep them all: those at the end of the range
     (``y`` of 0 or 1) where the linear fit at ``(ell, sigma)`` puts the model more than
     :data:`_CLIP_MARGIN` beyond it are dropped. The fit is made again without them (a fit to the
-    clipped values understates how far beyond the range the truth lies) until none is added."""
-    low, high = _range_ends(y)
+    clipped values understates how far beyond the range the truth lies) until none is added.
+    ``ends``: :func:`_range_ends` of ``y``, where the caller has it already."""
+    low, high = _range_ends(y) if ends is None else ends
     at_end = low | high
     if not at_end.any():
         return None
@@ -908,13 +910,14 @@ def fit_tag(family: TagFamily, gray: np.ndarray, ell: Ellipse, *,
         xs, ys, y = xs[keep], ys[keep], y[keep]
         return len(y) >= 12
 
-    kept = _unclipped(family, xs, ys, y, ell, sigmas[1], resolvable(ell, sigmas[1]))
-    if kept is not None and not drop_clipped(kept):
-        return None
+    ends = _range_ends(y)
     # Pixels at an end of the range are looked at again once the geometry is refined, even where
     # the outline's model found none clipped: a fit at the outline's ellipse can bend to the
     # clipped values and hide them (24 px cards with half their whites clipped read wrong bits).
-    at_range_end = kept is not None or any(end.any() for end in _range_ends(y))
+    at_range_end = any(end.any() for end in ends)
+    kept = _unclipped(family, xs, ys, y, ell, sigmas[1], resolvable(ell, sigmas[1]), ends=ends)
+    if kept is not None and not drop_clipped(kept):
+        return None
 
     # The contour-based radius is good to about a pixel: search scale and blur coarsely first.
     # Geometry needs far fewer pixels than the bits: refine on a regular subsample of large discs.
