@@ -37,8 +37,14 @@ def add_trial_options(parser, *, trials: int, footprints) -> None:
     ``--footprints``, each with its default in its help."""
     parser.add_argument("--trials", type=int, default=trials, help=f"trials per cell (default {trials})")
     parser.add_argument("--seed", type=int, default=0, help="seed of the scenes, values and noise (default 0)")
-    parser.add_argument("--footprints", type=float, nargs="+", default=list(footprints), metavar="PX",
-                        help=f"marker footprints, px (default {' '.join(f'{f:g}' for f in footprints)})")
+    add_values_option(parser, "--footprints", footprints, metavar="PX", what="marker footprints, px")
+
+
+def add_values_option(parser, flag: str, values, *, metavar: str, what: str) -> None:
+    """An option ``flag`` that takes one or more numbers (a sweep's conditions), ``values`` by
+    default, its help ``what`` with the defaults."""
+    parser.add_argument(flag, type=float, nargs="+", default=list(values), metavar=metavar,
+                        help=f"{what} (default {' '.join(f'{v:g}' for v in values)})")
 
 
 # A measure's parameter as the command line spells it, where the two differ or an error names

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hri_sim.bench import add_trial_options, photos, run_main
+from hri_sim.bench import add_trial_options, add_values_option, photos, run_main
 from hri_sim.bench.sweep import (
     SweepCell,
     check_conditions,
@@ -75,8 +75,7 @@ def format_blur_table(rows: Sequence[BlurRow]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m hri_sim.bench.blur", description=__doc__.split("\n\n")[0])
     add_trial_options(p, trials=DEFAULT_TRIALS, footprints=FOOTPRINTS)
-    p.add_argument("--blurs", type=float, nargs="+", default=list(BLURS), metavar="SIGMA",
-                   help=f"Gaussian blurs, px (default {' '.join(f'{b:g}' for b in BLURS)})")
+    add_values_option(p, "--blurs", BLURS, metavar="SIGMA", what="Gaussian blurs, px")
     args = p.parse_args(argv)
     return run_main(p, lambda: measure_blur(footprints=args.footprints, blurs=args.blurs, trials=args.trials,
                                             seed=args.seed),

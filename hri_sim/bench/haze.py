@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hri_sim.bench import add_trial_options, photos, run_main
+from hri_sim.bench import add_trial_options, add_values_option, photos, run_main
 from hri_sim.bench.sweep import SweepCell, check_conditions, format_sweep_table, measure_sweep
 
 __all__ = ["VEIL", "HazeRow", "format_haze_table", "haze_scene", "measure_haze"]
@@ -87,8 +87,7 @@ def format_haze_table(rows: Sequence[HazeRow]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m hri_sim.bench.haze", description=__doc__.split("\n\n")[0])
     add_trial_options(p, trials=DEFAULT_TRIALS, footprints=FOOTPRINTS)
-    p.add_argument("--transmissions", type=float, nargs="+", default=list(TRANSMISSIONS), metavar="T",
-                   help=f"transmissions in (0, 1] (default {' '.join(f'{t:g}' for t in TRANSMISSIONS)})")
+    add_values_option(p, "--transmissions", TRANSMISSIONS, metavar="T", what="transmissions in (0, 1]")
     args = p.parse_args(argv)
     return run_main(p, lambda: measure_haze(footprints=args.footprints, transmissions=args.transmissions,
                                             trials=args.trials, seed=args.seed),

@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from hri_sim._checks import check_count
-from hri_sim.bench import add_trial_options, photos, run_main
+from hri_sim.bench import add_trial_options, add_values_option, photos, run_main
 from hri_sim.bench.tags import _SCENE_HALF_EXTENT, MARKERS, PlanarMarker, _check_footprints, match_tolerance
 from hri_sim.tags import DEFAULT_FAMILY
 from hri_sim.tags.printing import card_half_side
@@ -198,8 +198,7 @@ def format_tilt_table(rows: Sequence[TiltRow]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m hri_sim.bench.tilt", description=__doc__.split("\n\n")[0])
     add_trial_options(p, trials=DEFAULT_TRIALS, footprints=FOOTPRINTS)
-    p.add_argument("--tilts", type=float, nargs="+", default=list(TILTS_DEG), metavar="DEG",
-                   help=f"tilts from the line of sight, degrees (default {' '.join(f'{t:g}' for t in TILTS_DEG)})")
+    add_values_option(p, "--tilts", TILTS_DEG, metavar="DEG", what="tilts from the line of sight, degrees")
     args = p.parse_args(argv)
     return run_main(p, lambda: measure_tilt(footprints=args.footprints, tilts_deg=args.tilts, trials=args.trials,
                                             seed=args.seed),
