@@ -93,12 +93,21 @@ def _version() -> str:
         return "(not installed)"
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: the package's version, looked up only when asked for (reading the installed
+    metadata takes tens of milliseconds, which every other command would pay at start-up)."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(f"{parser.prog} {_version()}")  # on stdout, as argparse's own version action
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     text, epilog = _help_text(_DESCRIPTION, _EXAMPLES)
     parser = argparse.ArgumentParser(prog="hri-sim", description=text, epilog=epilog + "\n\n"
                                      "'hri-sim COMMAND --help' describes each command.",
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    parser.add_argument("--version", action=_VersionAction, nargs=0, help="show the version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for module in _COMMAND_MODULES:
         try:
